@@ -1,0 +1,258 @@
+// The Python module `quatbezier`: the only file that knows pybind11.
+//
+// Arrays in and out are float64 NumPy arrays of quaternion rows in
+// (w, x, y, z) order -- the order of Blender and mathutils, NOT scipy's
+// (x, y, z, w). Inputs may be any array-like (lists, float32 arrays, ...):
+// they are converted, checked, and bad input raises ValueError naming the
+// argument and the key or sample index. The loops run without the GIL.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "quatbezier/curve.hpp"
+#include "quatbezier/errors.hpp"
+
+namespace py = pybind11;
+namespace qb = quatbezier;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+std::string shape_text(const Array& a) {
+    std::ostringstream s;
+    s << "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) s << (i ? ", " : "") << a.shape(i);
+    s << (a.ndim() == 1 ? ",)" : ")");
+    return s.str();
+}
+
+Array to_array(const py::object& obj, const char* name) {
+    if (obj.is_none()) throw qb::InputError(std::string(name) + " is None: expected an array");
+    Array a = Array::ensure(obj);
+    if (!a) {
+        throw qb::InputError(std::string(name) + " cannot be read as an array of numbers (got " +
+                             std::string(py::str(py::type::handle_of(obj).attr("__name__"))) +
+                             ")");
+    }
+    return a;
+}
+
+/// (N, 4) quaternion rows; N may be 0 only if allow_empty.
+Array quat_rows(const py::object& obj, const char* name) {
+    Array a = to_array(obj, name);
+    if (a.size() == 0) return Array(std::vector<py::ssize_t>{0, 4});
+    if (a.ndim() != 2 || a.shape(1) != 4) {
+        throw qb::InputError(std::string(name) + " must have shape (N, 4) with rows (w, x, y, z), got " +
+                             shape_text(a));
+    }
+    return a;
+}
+
+struct Keys {
+    Array times, quats;
+    std::size_t n;
+};
+
+Keys keys_from(const py::object& key_times, const py::object& key_quats) {
+    Keys k{to_array(key_times, "key_times"), quat_rows(key_quats, "key_quats"), 0};
+    k.n = static_cast<std::size_t>(k.quats.shape(0));
+    if (k.n == 0) throw qb::InputError("no keys: key_quats is empty (need at least one key)");
+    if (k.times.ndim() != 1 || static_cast<std::size_t>(k.times.shape(0)) != k.n) {
+        throw qb::InputError("key_times must have shape (" + std::to_string(k.n) +
+                             ",) to match the " + std::to_string(k.n) +
+                             " rows of key_quats, got " + shape_text(k.times));
+    }
+    return k;
+}
+
+/// Output of shape times.shape + (width,).
+Array output_for(const Array& times, py::ssize_t width) {
+    std::vector<py::ssize_t> shape(times.shape(), times.shape() + times.ndim());
+    shape.push_back(width);
+    return Array(shape);
+}
+
+Array evaluate_curve(const qb::Curve& c, const py::object& times_obj) {
+    const Array t = to_array(times_obj, "times");
+    Array out = output_for(t, 4);
+    const double* tp = t.data();
+    double* op = out.mutable_data();
+    const auto m = static_cast<std::size_t>(t.size());
+    {
+        py::gil_scoped_release nogil;
+        c.evaluate(tp, m, op);
+    }
+    return out;
+}
+
+Array velocity_curve(const qb::Curve& c, const py::object& times_obj) {
+    const Array t = to_array(times_obj, "times");
+    Array out = output_for(t, 3);
+    const double* tp = t.data();
+    double* op = out.mutable_data();
+    const auto m = static_cast<std::size_t>(t.size());
+    {
+        py::gil_scoped_release nogil;
+        c.angular_velocity(tp, m, op);
+    }
+    return out;
+}
+
+std::unique_ptr<qb::Curve> make_curve(const py::object& key_times, const py::object& key_quats,
+                                      const std::string& interpolation) {
+    const qb::Interpolation mode = qb::parse_interpolation(interpolation);
+    const Keys k = keys_from(key_times, key_quats);
+    const double* tp = k.times.data();
+    const double* qp = k.quats.data();
+    py::gil_scoped_release nogil;
+    return std::make_unique<qb::Curve>(tp, qp, k.n, mode);
+}
+
+Array rows_copy(const std::vector<qb::Quat<double>>& q) {
+    Array out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(q.size()), 4});
+    double* p = out.mutable_data();
+    for (std::size_t i = 0; i < q.size(); ++i) qb::store_wxyz(q[i], p + 4 * i);
+    return out;
+}
+
+const char* kOrderNote =
+    "Quaternions are rows (w, x, y, z), float64 -- Blender's order, not scipy's (x, y, z, w).";
+
+}  // namespace
+
+PYBIND11_MODULE(quatbezier, m) {
+    m.doc() = std::string(
+                  "Quaternion curves through rotation keys: piecewise slerp, Shoemake's "
+                  "spherical Bezier (Double/Bisect control points, de Casteljau with slerp) "
+                  "and squad, with their exact angular velocity.\n\n") +
+              kOrderNote +
+              "\nTimes are frames; angular velocity is radians per frame in the body frame "
+              "(dq/dt = 1/2 q * (0, w)). Keys are normalised and made continuous first; "
+              "outside the keys the curve holds the end value.";
+    m.attr("__version__") = QUATBEZIER_VERSION;
+
+    py::class_<qb::Curve>(m, "Curve",
+                          "A curve built once from its keys and evaluated many times.")
+        .def(py::init(&make_curve), py::arg("key_times"), py::arg("key_quats"),
+             py::arg("interpolation") = "bezier",
+             "key_times: (N,) strictly increasing frames; key_quats: (N, 4) rows (w, x, y, z); "
+             "interpolation: 'slerp', 'bezier' (default) or 'squad'.")
+        .def("evaluate", &evaluate_curve, py::arg("times"),
+             "Orientation at each time: array of shape times.shape + (4,), rows (w, x, y, z), "
+             "unit norm, continuous along sorted times.")
+        .def("angular_velocity", &velocity_curve, py::arg("times"),
+             "Body-frame angular velocity (radians per frame) at each time: shape "
+             "times.shape + (3,). At a key, the velocity of the segment starting there.")
+        .def_property_readonly("key_times",
+                               [](const qb::Curve& c) {
+                                   return Array(static_cast<py::ssize_t>(c.size()),
+                                                c.key_times().data());
+                               })
+        .def_property_readonly(
+            "key_quats", [](const qb::Curve& c) { return rows_copy(c.keys()); },
+            "The keys as used: normalised and made continuous, rows (w, x, y, z).")
+        .def_property_readonly("interpolation",
+                               [](const qb::Curve& c) { return qb::interpolation_name(c.interpolation()); })
+        .def("__len__", &qb::Curve::size)
+        .def("__repr__", [](const qb::Curve& c) {
+            std::ostringstream s;
+            s << "<quatbezier.Curve " << qb::interpolation_name(c.interpolation()) << ", "
+              << c.size() << " keys, frames " << qb::format_number(c.key_times().front())
+              << " to " << qb::format_number(c.key_times().back()) << ">";
+            return s.str();
+        });
+
+    m.def(
+        "evaluate",
+        [](const py::object& key_times, const py::object& key_quats, const py::object& times,
+           const std::string& interpolation) {
+            return evaluate_curve(*make_curve(key_times, key_quats, interpolation), times);
+        },
+        py::arg("key_times"), py::arg("key_quats"), py::arg("times"),
+        py::arg("interpolation") = "bezier",
+        (std::string("Orientations of the curve through the keys at the given times.\n\n"
+                     "key_times (N,) frames, strictly increasing; key_quats (N, 4); times any "
+                     "shape; interpolation 'slerp' | 'bezier' | 'squad'. Returns times.shape + (4,).\n") +
+         kOrderNote)
+            .c_str());
+
+    m.def(
+        "angular_velocity",
+        [](const py::object& key_times, const py::object& key_quats, const py::object& times,
+           const std::string& interpolation) {
+            return velocity_curve(*make_curve(key_times, key_quats, interpolation), times);
+        },
+        py::arg("key_times"), py::arg("key_quats"), py::arg("times"),
+        py::arg("interpolation") = "bezier",
+        "Exact body-frame angular velocity (radians per frame) of the curve at the given "
+        "times: shape times.shape + (3,), with dq/dt = 1/2 q * (0, w).");
+
+    m.def(
+        "control_points",
+        [](const py::object& key_times, const py::object& key_quats) {
+            const Keys k = keys_from(key_times, key_quats);
+            Array a(std::vector<py::ssize_t>{static_cast<py::ssize_t>(k.n), 4});
+            Array b(std::vector<py::ssize_t>{static_cast<py::ssize_t>(k.n), 4});
+            const double* tp = k.times.data();
+            const double* qp = k.quats.data();
+            double* ap = a.mutable_data();
+            double* bp = b.mutable_data();
+            {
+                py::gil_scoped_release nogil;
+                qb::control_points(tp, qp, k.n, ap, bp);
+            }
+            return py::make_tuple(a, b);
+        },
+        py::arg("key_times"), py::arg("key_quats"),
+        "Spherical Bezier control points (a, b), each (N, 4): segment n is the cubic "
+        "q_n, a_n, b_{n+1}, q_{n+1} (MATH.md), for the keys normalised and made continuous.");
+
+    m.def(
+        "make_continuous",
+        [](const py::object& quats) {
+            const Array q = quat_rows(quats, "quats");
+            const auto n = static_cast<std::size_t>(q.shape(0));
+            Array out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n), 4});
+            const double* qp = q.data();
+            double* op = out.mutable_data();
+            py::gil_scoped_release nogil;
+            qb::make_continuous_rows(qp, n, op);
+            return out;
+        },
+        py::arg("quats"),
+        "Copy of quats (N, 4) with q[n] negated where dot(q[n-1], q[n]) < 0; q[0] keeps its "
+        "sign; not normalised.");
+
+    m.def(
+        "slerp",
+        [](const py::object& q0_obj, const py::object& q1_obj, const py::object& u_obj) {
+            const Array q0 = to_array(q0_obj, "q0"), q1 = to_array(q1_obj, "q1");
+            for (const auto* a : {&q0, &q1}) {
+                if (a->ndim() != 1 || a->shape(0) != 4) {
+                    throw qb::InputError(std::string(a == &q0 ? "q0" : "q1") +
+                                         " must have shape (4,) as (w, x, y, z), got " +
+                                         shape_text(*a));
+                }
+            }
+            const Array u = to_array(u_obj, "u");
+            Array out = output_for(u, 4);
+            const double* p0 = q0.data();
+            const double* p1 = q1.data();
+            const double* up = u.data();
+            double* op = out.mutable_data();
+            const auto m_ = static_cast<std::size_t>(u.size());
+            {
+                py::gil_scoped_release nogil;
+                qb::slerp_rows(p0, p1, up, m_, op);
+            }
+            return out;
+        },
+        py::arg("q0"), py::arg("q1"), py::arg("u"),
+        "Short-way slerp from q0 to q1 (each (4,), normalised first) at u, a float or an "
+        "array: returns u.shape + (4,). u outside [0, 1] extrapolates along the same arc.");
+}

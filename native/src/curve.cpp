@@ -1,0 +1,250 @@
+#include "quatbezier/curve.hpp"
+
+#include <algorithm>
+#include <cctype>
+
+#include "quatbezier/construction.hpp"
+#include "quatbezier/continuity.hpp"
+#include "quatbezier/errors.hpp"
+#include "quatbezier/parallel.hpp"
+#include "quatbezier/squad.hpp"
+
+namespace quatbezier {
+
+namespace {
+
+// Samples per thread below which starting a thread costs more than it saves
+// (a thread start is ~20 us, a Bezier sample ~0.2 us).
+constexpr std::size_t kSamplesPerThread = 16384;
+// Keys per thread for the construction (a key costs ~1 us).
+constexpr std::size_t kKeysPerThread = 4096;
+// Forward steps tried before the cursor falls back to a binary search.
+constexpr int kWalkSteps = 8;
+
+std::vector<Quat<double>> unit_continuous_keys(const double* quats, std::size_t n) {
+    std::vector<Quat<double>> q(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        q[i] = normalized(load_wxyz<double>(quats + 4 * i));
+    }
+    make_continuous(q.data(), n);
+    return q;
+}
+
+}  // namespace
+
+Interpolation parse_interpolation(const std::string& name) {
+    std::string low(name);
+    std::transform(low.begin(), low.end(), low.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (low == "slerp") return Interpolation::Slerp;
+    if (low == "bezier") return Interpolation::Bezier;
+    if (low == "squad") return Interpolation::Squad;
+    throw InputError("unknown interpolation '" + name +
+                     "': expected 'slerp', 'bezier' or 'squad'");
+}
+
+const char* interpolation_name(Interpolation mode) {
+    switch (mode) {
+        case Interpolation::Slerp: return "slerp";
+        case Interpolation::Bezier: return "bezier";
+        case Interpolation::Squad: return "squad";
+    }
+    return "?";
+}
+
+Curve::Curve(const double* key_times, const double* key_quats, std::size_t n,
+             Interpolation mode)
+    : mode_(mode) {
+    validate_keys(key_times, key_quats, n);
+    times_.assign(key_times, key_times + n);
+    keys_ = unit_continuous_keys(key_quats, n);
+    if (n < 2) return;
+
+    const double* t = times_.data();
+    const Quat<double>* q = keys_.data();
+    std::vector<Quat<double>> a, b, s;
+    if (mode_ == Interpolation::Bezier) {
+        a.resize(n);
+        b.resize(n);
+        parallel_for(n, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
+            for (std::size_t i = lo; i < hi; ++i) bezier_control_point(t, q, n, i, a[i], b[i]);
+        });
+    } else if (mode_ == Interpolation::Squad) {
+        s.resize(n);
+        parallel_for(n, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
+            for (std::size_t i = lo; i < hi; ++i) s[i] = squad_intermediate(t, q, n, i);
+        });
+    }
+
+    segments_.resize(n - 1);
+    parallel_for(n - 1, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t k = lo; k < hi; ++k) {
+            Segment& seg = segments_[k];
+            const double dt = t[k + 1] - t[k];
+            seg.t0 = t[k];
+            seg.inv_dt = 1.0 / dt;
+            switch (mode_) {
+                case Interpolation::Slerp:
+                    seg.keys = Arc<double>(q[k], q[k + 1]);
+                    seg.omega = log_rotvec(glm::conjugate(q[k]) * q[k + 1]) * seg.inv_dt;
+                    break;
+                case Interpolation::Bezier:
+                    seg.cubic = SphericalCubic<double>(q[k], a[k], b[k + 1], q[k + 1]);
+                    break;
+                case Interpolation::Squad:
+                    seg.keys = Arc<double>(q[k], q[k + 1]);
+                    seg.inner = Arc<double>(s[k], s[k + 1]);
+                    break;
+            }
+        }
+    });
+}
+
+// Finds the segment of each time; sorted times walk forward from the last hit.
+struct Curve::Cursor {
+    const double* t;
+    std::size_t n;  // keys, >= 2
+    std::size_t k = 0;
+
+    enum Where { Before, Inside, After };
+
+    Where locate(double x) {
+        if (x < t[0]) return Before;
+        if (x > t[n - 1]) return After;
+        const std::size_t last = n - 2;
+        if (x >= t[k]) {
+            for (int step = 0; step < kWalkSteps; ++step) {
+                if (k == last || x < t[k + 1]) return Inside;
+                ++k;
+            }
+            k = static_cast<std::size_t>(std::upper_bound(t + k, t + n, x) - t) - 1;
+        } else {
+            k = static_cast<std::size_t>(std::upper_bound(t, t + k + 1, x) - t) - 1;
+        }
+        if (k > last) k = last;  // x == t[n-1]: end of the last segment
+        return Inside;
+    }
+};
+
+Quat<double> Curve::value(const Segment& s, double u) const {
+    switch (mode_) {
+        case Interpolation::Slerp: {
+            const Quat<double> p = s.keys.at(u);
+            return p * (1.0 / norm4(p));
+        }
+        case Interpolation::Bezier:
+            return s.cubic.at(u);
+        case Interpolation::Squad: {
+            const Quat<double> p = Arc<double>(s.keys.at(u), s.inner.at(u)).at(2.0 * u * (1.0 - u));
+            return p * (1.0 / norm4(p));
+        }
+    }
+    return identity<double>();
+}
+
+Vec3<double> Curve::velocity(const Segment& s, double u) const {
+    QuatJet<double> j;
+    switch (mode_) {
+        case Interpolation::Slerp:
+            return s.omega;
+        case Interpolation::Bezier:
+            j = s.cubic.jet(u);
+            break;
+        case Interpolation::Squad: {
+            const QuatJet<double> outer{s.keys.at(u), s.keys.derivative(u)};
+            const QuatJet<double> inner{s.inner.at(u), s.inner.derivative(u)};
+            j = slerp_jet(outer, inner, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
+            break;
+        }
+    }
+    // d/dt = d/du * du/dt.
+    return body_angular_velocity(j.v, j.d) * s.inv_dt;
+}
+
+template <typename Kernel>
+void Curve::run(const double* times, std::size_t m, unsigned threads, Kernel&& kernel) const {
+    validate_finite(times, m, "times");
+    parallel_for(m, kSamplesPerThread, threads, [&](std::size_t lo, std::size_t hi) {
+        Cursor cur{times_.data(), times_.size()};
+        for (std::size_t i = lo; i < hi; ++i) {
+            const double x = times[i];
+            const Cursor::Where w = cur.locate(x);
+            kernel(i, w, cur.k, x);
+        }
+    });
+}
+
+void Curve::evaluate(const double* times, std::size_t m, double* out, unsigned threads) const {
+    if (times_.size() == 1) {
+        validate_finite(times, m, "times");
+        for (std::size_t i = 0; i < m; ++i) store_wxyz(keys_[0], out + 4 * i);
+        return;
+    }
+    const Quat<double> first = keys_.front(), last = keys_.back();
+    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
+        Quat<double> q;
+        if (w == Cursor::Before) {
+            q = first;
+        } else if (w == Cursor::After) {
+            q = last;
+        } else {
+            const Segment& s = segments_[k];
+            q = value(s, (x - s.t0) * s.inv_dt);
+        }
+        store_wxyz(q, out + 4 * i);
+    });
+}
+
+void Curve::angular_velocity(const double* times, std::size_t m, double* out,
+                             unsigned threads) const {
+    auto store = [out](std::size_t i, const Vec3<double>& v) {
+        out[3 * i] = v.x;
+        out[3 * i + 1] = v.y;
+        out[3 * i + 2] = v.z;
+    };
+    if (times_.size() == 1) {
+        validate_finite(times, m, "times");
+        for (std::size_t i = 0; i < m; ++i) store(i, Vec3<double>(0, 0, 0));
+        return;
+    }
+    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
+        if (w != Cursor::Inside) {
+            store(i, Vec3<double>(0, 0, 0));
+            return;
+        }
+        const Segment& s = segments_[k];
+        store(i, velocity(s, (x - s.t0) * s.inv_dt));
+    });
+}
+
+void control_points(const double* key_times, const double* key_quats, std::size_t n,
+                    double* a_out, double* b_out) {
+    validate_keys(key_times, key_quats, n);
+    const std::vector<Quat<double>> q = unit_continuous_keys(key_quats, n);
+    std::vector<Quat<double>> a(n), b(n);
+    bezier_control_points(key_times, q.data(), n, a.data(), b.data());
+    for (std::size_t i = 0; i < n; ++i) {
+        store_wxyz(a[i], a_out + 4 * i);
+        store_wxyz(b[i], b_out + 4 * i);
+    }
+}
+
+void make_continuous_rows(const double* quats, std::size_t n, double* out) {
+    validate_quats(quats, n, "quats");
+    std::vector<Quat<double>> q(n);
+    for (std::size_t i = 0; i < n; ++i) q[i] = load_wxyz<double>(quats + 4 * i);
+    make_continuous(q.data(), n);
+    for (std::size_t i = 0; i < n; ++i) store_wxyz(q[i], out + 4 * i);
+}
+
+void slerp_rows(const double* q0, const double* q1, const double* u, std::size_t m, double* out) {
+    validate_quat(q0, "q0");
+    validate_quat(q1, "q1");
+    validate_finite(u, m, "u");
+    const Quat<double> a = load_wxyz<double>(q0), b = load_wxyz<double>(q1);
+    parallel_for(m, kSamplesPerThread, 0, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t i = lo; i < hi; ++i) store_wxyz(slerp_short(a, b, u[i]), out + 4 * i);
+    });
+}
+
+}  // namespace quatbezier
