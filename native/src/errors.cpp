@@ -70,6 +70,14 @@ void validate_keys(const double* times, const double* quats, std::size_t n) {
                              " is not after key_times[" + std::to_string(i - 1) +
                              "] = " + format_number(times[i - 1]));
         }
+        // The curves divide by the gap: it and its reciprocal must be finite.
+        const double gap = times[i] - times[i - 1];
+        if (!std::isfinite(gap) || !std::isfinite(1.0 / gap)) {
+            throw InputError("key_times[" + std::to_string(i) + "] - key_times[" +
+                             std::to_string(i - 1) + "] = " + format_number(gap) +
+                             " frames cannot be divided by: gaps between keys must lie "
+                             "between 1e-300 and 1e300 frames");
+        }
     }
 }
 

@@ -310,8 +310,12 @@ TEST(Curve, OneSidedVelocitiesAtRepeatedKeys) {
                 const Vec3<double> fwd = log_rotvec(glm::conjugate(q[1]) * q[2]) * (1.0 / h);
                 const auto w = omega(c, {std::nextafter(t, -1e300), t});
                 const std::string at = where(mode, trial) + " " + qbtest::at_key(trial, i, t);
-                if (i > 0) ASSERT_TRUE(SameVec(w[0], back, 1e-5 * (1 + glm::length(back)), at + " left"));
-                if (i + 1 < k.size()) ASSERT_TRUE(SameVec(w[1], fwd, 1e-5 * (1 + glm::length(fwd)), at + " right"));
+                if (i > 0) {
+                    ASSERT_TRUE(SameVec(w[0], back, 1e-5 * (1 + glm::length(back)), at + " left"));
+                }
+                if (i + 1 < k.size()) {
+                    ASSERT_TRUE(SameVec(w[1], fwd, 1e-5 * (1 + glm::length(fwd)), at + " right"));
+                }
             }
         }
     }

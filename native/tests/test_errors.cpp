@@ -48,6 +48,9 @@ TEST(Errors, KeysAreChecked) {
     const double td[] = {0, 10, 10};
     EXPECT_NE(error_of(build(td, q3, 3)).find("key_times[2] = 10 is not after key_times[1] = 10"), std::string::npos);
 
+    const double tg[] = {0, 5e-324, 1};
+    EXPECT_NE(error_of(build(tg, q3, 3)).find("key_times[1] - key_times[0] = 5e-324 frames cannot be divided by"), std::string::npos);
+
     const double tb[] = {0, 10.0000001, 10};
     EXPECT_NE(error_of(build(tb, q3, 3)).find("key_times[2] = 10 is not after key_times[1] = 10.0000001"), std::string::npos);
 }
