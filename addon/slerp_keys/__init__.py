@@ -1,0 +1,69 @@
+"""Slerp Keys: rotation keys on true quaternion curves.
+
+Turns the rotation F-curves of the selected objects and pose bones into keys
+that follow piecewise slerp, Shoemake's spherical Bezier or squad, computed
+by the compiled `quatbezier` module (or its NumPy fallback).
+
+Layout: api (convert), operators and ui (Blender UI), animdata (where F-curves
+live, per Blender release), resample and rotations (array logic, no bpy),
+native (loads quatbezier), curves_numpy (the fallback), cli (command line).
+"""
+
+bl_info = {
+    "name": "Slerp Keys",
+    "author": "Slerp Keys developers",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "Graph Editor / Dope Sheet > Key; 3D View > Object (or Pose) > Animation",
+    "description": "Rotation keys on true quaternion curves: slerp, spherical Bezier, squad",
+    "doc_url": "https://example.invalid/slerp-keys",
+    "category": "Animation",
+}
+
+if "bpy" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
+    import importlib
+    for _name in ("rotations", "curves_numpy", "native", "resample", "animdata", "api", "operators", "ui"):
+        if _name in locals():
+            importlib.reload(locals()[_name])
+
+import bpy  # noqa: E402
+
+from . import animdata, api, curves_numpy, native, operators, resample, rotations, ui  # noqa: E402,F401
+
+
+class SLERPKEYS_preferences(bpy.types.AddonPreferences):
+    bl_idname = __package__
+
+    def draw(self, context):
+        layout = self.layout
+        layout.label(text=f"Curves computed by: {native.describe()}",
+                     icon='CHECKMARK' if native.is_native() else 'INFO')
+        if native.notice():
+            col = layout.column()
+            for line in _wrap(native.notice(), 90):
+                col.label(text=line)
+
+
+def _wrap(text, width):
+    words, line, out = text.split(), "", []
+    for w in words:
+        if len(line) + len(w) + 1 > width:
+            out.append(line)
+            line = w
+        else:
+            line = f"{line} {w}".strip()
+    return out + [line]
+
+
+_classes = (operators.ANIM_OT_slerp_keys, SLERPKEYS_preferences)
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
+
+
+def register():
+    _register_classes()
+    ui.register()
+
+
+def unregister():
+    ui.unregister()
+    _unregister_classes()

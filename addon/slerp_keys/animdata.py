@@ -1,0 +1,245 @@
+"""Where an ID's F-curves live, and bulk key I/O: the only module that knows
+the difference between Blender releases.
+
+- Up to 4.3 an Action holds its F-curves directly (`action.fcurves`).
+- From 4.4 every Action is slotted: the F-curves of an ID are in the
+  channelbag of the slot it is assigned (`adt.action_slot`), inside a keyframe
+  strip of a layer; `Action.fcurves` is a proxy for the first slot only in
+  4.4/4.5 and is gone in 5.0. Gate on the version, never on hasattr.
+"""
+import bpy
+import numpy as np
+
+SLOTTED = bpy.app.version >= (4, 4, 0)
+HAS_GENERATED_KEY_TYPE = bpy.app.version >= (4, 2, 0)
+
+# DNA values behind the enums (stable across releases): BEZT_IPO_*, HD_*, BEZT_KEYTYPE_*.
+IPO_CONSTANT, IPO_LINEAR, IPO_BEZIER = 0, 1, 2
+HANDLE_FREE, HANDLE_ALIGNED = 0, 3
+HANDLE_NAMES = {HANDLE_FREE: "FREE", HANDLE_ALIGNED: "ALIGNED"}
+KEY_KEYFRAME, KEY_BREAKDOWN, KEY_GENERATED = 0, 2, 5
+#: the key type of keys the tool adds between source keys
+KEY_TYPE_ADDED = KEY_GENERATED if HAS_GENERATED_KEY_TYPE else KEY_BREAKDOWN
+
+# Every per-key attribute, by buffer type: what a snapshot saves and restores.
+_PAIRS = ("co", "handle_left", "handle_right")
+_ENUMS = ("interpolation", "type", "easing")
+_HANDLE_TYPES = ("handle_left_type", "handle_right_type")
+_FLOATS = ("back", "amplitude", "period")
+_BOOLS = ("select_control_point", "select_left_handle", "select_right_handle")
+
+
+class ActionSpot:
+    """The action an ID plays and where its F-curves are in it."""
+
+    def __init__(self, id_data):
+        self.id = id_data
+        adt = id_data.animation_data
+        self.adt = adt
+        self.action = adt.action if adt is not None else None
+        self.slot = None
+        self.tweak = bool(adt is not None and adt.use_tweak_mode)
+        self.tweak_strip = None
+        self._bag = None
+        if self.action is None:
+            return
+        if SLOTTED:
+            self.slot = adt.action_slot
+            if self.slot is not None:
+                self._bag = _channelbag(self.action, self.slot)
+        if self.tweak:
+            self.tweak_strip = _tweaked_strip(adt)
+
+    @property
+    def fcurves(self):
+        """The F-curve collection of this ID (None: nothing animated)."""
+        if self.action is None:
+            return None
+        if SLOTTED:
+            return self._bag.fcurves if self._bag is not None else None
+        return self.action.fcurves
+
+    def describe(self):
+        if self.action is None:
+            return "no action"
+        text = f"action '{self.action.name}'"
+        if SLOTTED and self.slot is not None:
+            text += f", slot '{self.slot.name_display}'"
+        if self.tweak:
+            strip = self.tweak_strip
+            text += f" (NLA tweak mode, strip '{strip.name}')" if strip else " (NLA tweak mode)"
+        return text
+
+    def find(self, data_path, index):
+        fcs = self.fcurves
+        return fcs.find(data_path, index=index) if fcs is not None else None
+
+    def new(self, data_path, index, group_name):
+        fcs = self.fcurves
+        if bpy.app.version >= (5, 0, 0):
+            return fcs.new(data_path, index=index, group_name=group_name)
+        if SLOTTED:
+            fc = fcs.new(data_path, index=index)
+            if group_name:
+                groups = self._bag.groups
+                group = next((g for g in groups if g.name == group_name), None) or groups.new(group_name)
+                fc.group = group
+            return fc
+        return fcs.new(data_path, index=index, action_group=group_name or "")
+
+    def remove(self, fcurve):
+        self.fcurves.remove(fcurve)
+
+    def driver(self, data_path, index):
+        return self.adt.drivers.find(data_path, index=index) if self.adt is not None else None
+
+    def users_besides(self, id_data):
+        """Other IDs that play the same action (and slot): they change too."""
+        if self.action is None or self.action.users <= 1:
+            return []
+        out = []
+        for ob in bpy.data.objects:
+            adt = ob.animation_data
+            if ob is id_data or adt is None or adt.action is not self.action:
+                continue
+            if SLOTTED and adt.action_slot is not self.slot:
+                continue
+            out.append(ob.name)
+        return out
+
+    def scene_to_action(self, frame):
+        """Scene frame -> action frame through the tweaked NLA strip, if any
+        (offset and scale; repeats are not unrolled)."""
+        s = self.tweak_strip
+        if s is None:
+            return frame
+        scale = s.scale if s.scale else 1.0
+        return (frame - s.frame_start) / scale + s.action_frame_start
+
+    def scale(self):
+        s = self.tweak_strip
+        return s.scale if (s is not None and s.scale) else 1.0
+
+
+def _channelbag(action, slot):
+    for layer in action.layers:
+        for strip in layer.strips:
+            if strip.type == "KEYFRAME":
+                bag = strip.channelbag(slot)
+                if bag is not None:
+                    return bag
+    return None
+
+
+def _tweaked_strip(adt):
+    for track in adt.nla_tracks:
+        for strip in track.strips:
+            if strip.active:
+                return strip
+    return None
+
+
+def is_linked(id_data):
+    return id_data is not None and id_data.library is not None
+
+
+# --- bulk keyframe I/O ------------------------------------------------------------
+
+def read_keys(fcurve, full=True):
+    """All keys of an F-curve as arrays: frames/values (float64) and, with
+    full, every attribute needed to write them back exactly."""
+    kp = fcurve.keyframe_points
+    n = len(kp)
+    keys = {}
+    for name in _PAIRS if full else ("co",):
+        buf = np.empty(2 * n, np.float32)
+        kp.foreach_get(name, buf)
+        keys[name] = buf.reshape(n, 2)
+    if full:
+        for name in _ENUMS:
+            buf = np.empty(n, np.int32)
+            kp.foreach_get(name, buf)
+            keys[name] = buf
+        for name in _HANDLE_TYPES:
+            keys[name] = _get_handle_types(kp, name, n)
+        for name in _FLOATS:
+            buf = np.empty(n, np.float32)
+            kp.foreach_get(name, buf)
+            keys[name] = buf
+        for name in _BOOLS:
+            buf = np.empty(n, bool)
+            kp.foreach_get(name, buf)
+            keys[name] = buf
+    return keys
+
+
+_bulk_handle_types = None  # None: not probed yet; then True/False for this session
+
+
+def _enum_values(name):
+    return {e.identifier: e.value for e in bpy.types.Keyframe.bl_rna.properties[name].enum_items}
+
+
+def _get_handle_types(kp, name, n):
+    """Handle types as DNA values; bulk where it works (a sentinel shows that
+    3.4 leaves the buffer untouched), else key by key."""
+    buf = np.full(n, -1, np.int32)
+    if n and _bulk_handle_types is not False:
+        kp.foreach_get(name, buf)
+        if np.all(buf >= 0):
+            return buf
+    values = _enum_values(name)
+    return np.array([values[getattr(k, name)] for k in kp], np.int32)
+
+
+def _set_handle_types(kp, left, right):
+    """Handle types in bulk where Blender supports it (verified on first use:
+    3.4 silently ignores foreach_set on these), else key by key."""
+    global _bulk_handle_types
+    n = len(kp)
+    if n == 0:
+        return
+    if _bulk_handle_types is not False:
+        kp.foreach_set("handle_left_type", np.ascontiguousarray(left, np.int32))
+        kp.foreach_set("handle_right_type", np.ascontiguousarray(right, np.int32))
+        if _bulk_handle_types is None:
+            values = _enum_values("handle_left_type")
+            _bulk_handle_types = all(values[kp[i].handle_left_type] == left[i] and
+                                     values[kp[i].handle_right_type] == right[i] for i in (0, n - 1))
+        if _bulk_handle_types:
+            return
+    names = {v.value: v.identifier for v in bpy.types.Keyframe.bl_rna.properties["handle_left_type"].enum_items}
+    for k, a, b in zip(kp, left.tolist(), right.tolist()):
+        k.handle_left_type = names[a]
+        k.handle_right_type = names[b]
+
+
+def write_keys(fcurve, keys):
+    """Replaces all keys of an F-curve by `keys` (arrays as read_keys gives,
+    sorted by frame; attributes left out take Blender's defaults)."""
+    kp = fcurve.keyframe_points
+    n = len(keys["co"])
+    kp.clear()
+    kp.add(n)
+    if n:
+        for name in _PAIRS:
+            if name in keys:
+                kp.foreach_set(name, np.ascontiguousarray(keys[name], np.float32).ravel())
+        for name in _ENUMS:
+            if name in keys:
+                kp.foreach_set(name, np.ascontiguousarray(keys[name], np.int32))
+        if "handle_left_type" in keys:
+            _set_handle_types(kp, keys["handle_left_type"], keys["handle_right_type"])
+        for name in _FLOATS:
+            if name in keys:
+                kp.foreach_set(name, np.ascontiguousarray(keys[name], np.float32))
+        for name in _BOOLS:
+            if name in keys:
+                kp.foreach_set(name, np.ascontiguousarray(keys[name], bool))
+    fcurve.update()
+
+
+def evaluate(fcurve, frames):
+    """Blender's own evaluation of an F-curve at each frame (float64)."""
+    ev = fcurve.evaluate
+    return np.fromiter((ev(f) for f in frames.tolist()), float, count=len(frames))

@@ -1,0 +1,185 @@
+"""Command line: convert rotation keys in a .blend file without opening the UI.
+
+    blender -b scene.blend --python path/to/slerp_keys/cli.py -- --all --output out.blend
+    blender -b rig.blend --python path/to/slerp_keys/cli.py -- --bones Armature --interpolation SQUAD --overwrite
+    python -m slerp_keys.cli --input scene.blend Cube --output out.blend      (the PyPI bpy module)
+
+Exit status: 0 converted; 1 nothing converted or writing failed (the file is
+not saved); 2 bad arguments or unknown names (one line on stderr). The input
+file is never overwritten unless --overwrite is given.
+"""
+import argparse
+import json
+import os
+import pathlib
+import sys
+
+if __package__ in (None, ""):
+    # Run as a script (blender --python .../slerp_keys/cli.py): import the
+    # package this file belongs to, without registering the add-on.
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+    import importlib
+    _pkg = importlib.import_module(pathlib.Path(__file__).resolve().parent.name)
+    api = importlib.import_module(_pkg.__name__ + ".api")
+else:
+    from . import api
+
+import bpy  # noqa: E402
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        sys.stderr.write(f"slerp_keys: error: {message} (see --help)\n")
+        sys.exit(2)
+
+
+class UsageError(Exception):
+    """Bad arguments or unknown names: exit status 2."""
+
+
+def _upper(choices):
+    def parse(text):
+        value = text.upper().replace("-", "_")
+        if value not in choices:
+            raise argparse.ArgumentTypeError(f"{text!r} is not one of {', '.join(choices)}")
+        return value
+    return parse
+
+
+def parser():
+    p = _Parser(
+        prog="blender -b FILE.blend --python slerp_keys/cli.py --",
+        description="Replace the rotation keys of objects and pose bones by keys on a true quaternion "
+                    "curve (slerp, spherical Bezier or squad), then save the result.",
+        epilog="Names are object names; bones are given as --bones ARMATURE or ARMATURE:BONE,BONE. "
+               "Frames are scene frames, angles degrees. Exit status: 0 converted, 1 nothing converted "
+               "or failed (nothing saved), 2 bad arguments or unknown names.")
+    p.add_argument("names", nargs="*", metavar="OBJECT", help="objects to convert, by name")
+    p.add_argument("--all", action="store_true", help="every object and every pose bone in the scene")
+    p.add_argument("--bones", action="append", default=[], metavar="ARMATURE[:BONE,...]",
+                   help="pose bones of an armature object: all of them, or those listed (repeatable)")
+    p.add_argument("--input", metavar="FILE.blend",
+                   help="open this file first (for the bpy module; with the blender binary give the file "
+                        "before --python instead)")
+    p.add_argument("--interpolation", type=_upper(api.INTERPOLATIONS), default="BEZIER",
+                   help="SLERP, BEZIER (default) or SQUAD")
+    p.add_argument("--frame-step", type=float, default=1.0, metavar="FRAMES",
+                   help=f"frames between written keys, at least {api.MIN_FRAME_STEP} (default 1)")
+    p.add_argument("--frame-range", type=_upper(api.FRAME_RANGES), default=None,
+                   help="KEYS (default: each target's first to last rotation key), SCENE, or CUSTOM "
+                        "(implied by --frame-start/--frame-end)")
+    p.add_argument("--frame-start", type=float, metavar="FRAME")
+    p.add_argument("--frame-end", type=float, metavar="FRAME")
+    p.add_argument("--rotation-output", type=_upper(api.OUTPUTS), default="KEEP",
+                   help="KEEP each target's rotation mode (default) or switch to QUATERNION "
+                        "(the operator's 'output' option)")
+    p.add_argument("--density", type=_upper(api.DENSITIES), default="EVERY_STEP",
+                   help="EVERY_STEP (default: a key every frame step) or ADAPTIVE (fewest keys within "
+                        "--tolerance)")
+    p.add_argument("--tolerance", type=float, default=0.1, metavar="DEGREES",
+                   help="largest deviation of ADAPTIVE keys from the curve (default 0.1)")
+    p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_false",
+                   help="let ADAPTIVE drop source key frames where the curve stays within tolerance")
+    p.add_argument("--output", metavar="FILE.blend", help="save the result here")
+    p.add_argument("--overwrite", action="store_true", help="save over the input file")
+    p.add_argument("--dry-run", action="store_true", help="convert and report, but save nothing")
+    p.add_argument("--summary-json", metavar="FILE", help="also write the summary as JSON")
+    return p
+
+
+def _argv(argv):
+    if argv is not None:
+        return list(argv)
+    if "--" in sys.argv:
+        return sys.argv[sys.argv.index("--") + 1:]
+    return [] if bpy.app.binary_path and "blender" in os.path.basename(sys.argv[0] or "") else sys.argv[1:]
+
+
+def resolve_targets(args, scene):
+    objects = scene.objects
+    targets = []
+    unknown = [n for n in args.names if n not in objects]
+    if unknown:
+        raise UsageError(f"no object named {', '.join(repr(n) for n in unknown)} in scene '{scene.name}'")
+    targets += [objects[n] for n in args.names]
+    for spec in args.bones:
+        arm_name, _, bone_list = spec.partition(":")
+        arm = objects.get(arm_name)
+        if arm is None or arm.type != "ARMATURE" or arm.pose is None:
+            raise UsageError(f"--bones {spec!r}: no armature object named {arm_name!r} in scene '{scene.name}'")
+        if bone_list:
+            names = [b for b in bone_list.split(",") if b]
+            missing = [b for b in names if b not in arm.pose.bones]
+            if missing:
+                raise UsageError(f"--bones {spec!r}: armature {arm_name!r} has no bone "
+                                 f"{', '.join(repr(b) for b in missing)}")
+            targets += [arm.pose.bones[b] for b in names]
+        else:
+            targets += list(arm.pose.bones)
+    if args.all:
+        for ob in objects:
+            targets.append(ob)
+            if ob.type == "ARMATURE" and ob.pose is not None:
+                targets += list(ob.pose.bones)
+    if not targets:
+        raise UsageError("nothing to convert: name objects, give --bones ARMATURE, or --all")
+    return targets
+
+
+def run(argv=None):
+    """Parses arguments, converts, saves. Returns the exit status."""
+    args = parser().parse_args(_argv(argv))
+    try:
+        if args.input:
+            if not os.path.isfile(args.input):
+                raise UsageError(f"--input {args.input!r}: no such file")
+            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.input))
+        source = bpy.data.filepath
+        if not (args.output or args.overwrite or args.dry_run):
+            raise UsageError("nothing would be saved: give --output FILE.blend, --overwrite or --dry-run")
+        if args.output and args.overwrite:
+            raise UsageError("give --output or --overwrite, not both")
+        if args.overwrite and not source:
+            raise UsageError("--overwrite: this session has no input file to save over")
+        if args.output and source and os.path.abspath(args.output) == os.path.abspath(source):
+            raise UsageError(f"--output {args.output!r} is the input file: pass --overwrite to save over it")
+        frame_range = args.frame_range or ("CUSTOM" if args.frame_start is not None or
+                                           args.frame_end is not None else "KEYS")
+        scene = bpy.context.scene
+        start = args.frame_start if args.frame_start is not None else float(scene.frame_start)
+        end = args.frame_end if args.frame_end is not None else float(scene.frame_end)
+        targets = resolve_targets(args, scene)
+        summary = api.convert(targets, interpolation=args.interpolation, frame_step=args.frame_step,
+                              frame_range=frame_range, frame_start=start, frame_end=end,
+                              output=args.rotation_output, density=args.density, tolerance=args.tolerance,
+                              keep_source_keys=args.keep_source_keys, progress=False)
+    except (UsageError, ValueError) as e:
+        sys.stderr.write(f"slerp_keys: error: {e}\n")
+        return 2
+    except api.ConvertError as e:
+        sys.stderr.write(f"{e}\n")
+        return 1
+    for line in summary["warnings"]:
+        print(f"Warning: {line}")
+    print(summary["message"])
+    if args.summary_json:
+        with open(args.summary_json, "w") as fh:
+            json.dump(summary, fh, indent=2, default=str)
+    if summary["status"] != "FINISHED":
+        return 1
+    if args.dry_run:
+        print("Dry run: nothing saved")
+        return 0
+    path = os.path.abspath(args.output) if args.output else source
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=bool(args.output))
+    print(f"Saved {path}")
+    return 0
+
+
+def main(argv=None):
+    sys.exit(run(argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,485 @@
+"""From the keys of one rotation to the keys to write (NumPy only, no bpy).
+
+One rotation is a set of 3 or 4 channels (Euler, axis-angle or quaternion).
+The Blender glue reads its source keys, hands them here, and writes back what
+`plan()` returns: frames, channel values and Bezier handles such that
+Blender's own per-channel evaluation follows the spherical curve.
+
+Units: frames for time, radians for angles (tolerance included), channel
+values as Blender stores them. Quaternions are (w, x, y, z).
+"""
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import rotations as rot
+
+# Keys of different channels closer than this are one key (Blender's own
+# threshold for "the same frame", BEZT_BINARYSEARCH_THRESH).
+SAME_FRAME = 0.01
+# Where a source path turns more than this between two keys, samples are
+# inserted (MATH.md, "Spins beyond 180 degrees") ...
+SPIN_LIMIT = math.pi
+# ... so that each piece turns at most this much (a safe margin below 180).
+SPIN_PIECE = math.pi / 2
+# Sub-frame spacing at which deviations are measured (issue: every 0.05 frame).
+SUBFRAME = 0.05
+
+KINDS = ("QUATERNION", "EULER", "AXIS_ANGLE")
+
+
+class SourceError(ValueError):
+    """Bad source data; the message names the channel and frame."""
+
+
+@dataclass
+class Source:
+    """One rotation as read from Blender.
+
+    kind: 'QUATERNION' | 'EULER' | 'AXIS_ANGLE'; order: Euler order or None;
+    frames: (K,) key frames (union over channels); values: (K, C) channel
+    values there; channel_names: C labels used in messages ("rotation_euler[1]");
+    spin_bounds: (K-1,) upper bounds of the turn (radians) of each segment
+    from the keyframe data, inf where unknown (quaternion sources: unused).
+    """
+    kind: str
+    order: Optional[str]
+    frames: np.ndarray
+    values: np.ndarray
+    channel_names: tuple
+    spin_bounds: Optional[np.ndarray] = None
+
+
+@dataclass
+class Options:
+    interpolation: str = "BEZIER"      # 'SLERP' | 'BEZIER' | 'SQUAD'
+    frame_step: float = 1.0
+    start: Optional[float] = None      # None: the first key (frame_range 'KEYS')
+    end: Optional[float] = None        # None: the last key
+    density: str = "EVERY_STEP"        # 'EVERY_STEP' | 'ADAPTIVE'
+    tolerance: float = math.radians(0.1)
+    keep_source_keys: bool = True
+
+
+@dataclass
+class Plan:
+    """What to write for one rotation, in its output representation."""
+    kind: str
+    order: Optional[str]
+    frames: np.ndarray                 # (M,) float32-exact frames, increasing
+    values: np.ndarray                 # (M, C)
+    slopes_left: np.ndarray            # (M, C) d(value)/d(frame) just before each key
+    slopes_right: np.ndarray           # (M, C) just after
+    is_source_key: np.ndarray          # (M,) bool: frame of a source key
+    start: float
+    end: float
+    inserted: int = 0                  # samples added for spins beyond 180 degrees
+    max_deviation: float = 0.0         # radians, measured at sub-frames
+    candidates: int = 0                # keys EVERY_STEP would write
+    extra: dict = field(default_factory=dict)
+
+    def handles(self, prev_frame=None, next_frame=None):
+        """Bezier handles (left, right), each (M, C, 2) as (frame, value).
+
+        A handle reaches a third of the way to the neighbouring key, which
+        makes Blender's Bezier exactly the cubic Hermite with these slopes.
+        prev_frame/next_frame: kept keys just outside the written block."""
+        f = self.frames
+        gaps = np.diff(f)
+        first = (f[0] - prev_frame) if prev_frame is not None else (gaps[0] if len(gaps) else 1.0)
+        last = (next_frame - f[-1]) if next_frame is not None else (gaps[-1] if len(gaps) else 1.0)
+        left_gap = np.concatenate([[first], gaps]) / 3.0
+        right_gap = np.concatenate([gaps, [last]]) / 3.0
+        v = self.values
+        left = np.stack([np.broadcast_to((f - left_gap)[:, None], v.shape),
+                         v - self.slopes_left * left_gap[:, None]], axis=-1)
+        right = np.stack([np.broadcast_to((f + right_gap)[:, None], v.shape),
+                          v + self.slopes_right * right_gap[:, None]], axis=-1)
+        return left, right
+
+    def aligned(self):
+        """(M,) bool: left and right slopes agree (the curve is C1 there)."""
+        sl, sr = self.slopes_left, self.slopes_right
+        return np.all(np.abs(sl - sr) <= 1e-7 * (1.0 + np.abs(sl) + np.abs(sr)), axis=1)
+
+
+def channels(kind):
+    return 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
+
+
+def to_quats(kind, order, values):
+    """Channel values (N, C) -> unit quaternions (N, 4)."""
+    values = np.asarray(values, dtype=float)
+    if kind == "QUATERNION":
+        return values / np.linalg.norm(values, axis=1, keepdims=True)
+    if kind == "EULER":
+        return rot.quat_from_euler(values, order)
+    return rot.quat_from_axis_angle(values)
+
+
+def from_quats(kind, order, quats, reference):
+    """Unit quaternions -> continuous channel values closest to `reference`."""
+    if kind == "QUATERNION":
+        return rot.quat_continuous(quats, reference)
+    if kind == "EULER":
+        return rot.euler_continuous(quats, order, reference)
+    return rot.axis_angle_continuous(quats, reference)
+
+
+def channel_rates(kind, order, values, omega):
+    """d(channel)/d(frame) (N, C) of `values` moving with angular velocity omega."""
+    if kind == "QUATERNION":
+        return rot.quat_rates(values, omega)
+    if kind == "EULER":
+        return rot.euler_rates(values, order, omega)
+    return rot.axis_angle_rates(values, omega)
+
+
+def check_source(src):
+    """Raises SourceError naming channel and frame for values that are not a rotation."""
+    bad = ~np.isfinite(src.values)
+    if np.any(bad):
+        k, c = np.argwhere(bad)[0]
+        raise SourceError(f"{src.channel_names[c]} is {src.values[k, c]} at frame {_frame(src.frames[k])}: "
+                          "fix or delete that key")
+    if src.kind == "QUATERNION":
+        norms = np.linalg.norm(src.values, axis=1)
+        zero = np.flatnonzero(norms < 1e-12)
+        if zero.size:
+            raise SourceError(f"the quaternion is zero-length at frame {_frame(src.frames[zero[0]])} "
+                              "(all four channels are 0): it is not an orientation")
+
+
+def _frame(f):
+    return f"{f:g}"
+
+
+# --- reading: the keys of one rotation --------------------------------------------
+
+def union_frames(channel_frames):
+    """The keys of one rotation: frames keyed in any channel, where keys of
+    different channels closer than SAME_FRAME count as one (the earliest)."""
+    allf = np.unique(np.concatenate([np.asarray(f, float) for f in channel_frames if f is not None and len(f)]))
+    if len(allf) < 2 or np.all(np.diff(allf) >= SAME_FRAME):
+        return allf
+    out = [allf[0]]            # rare: near-duplicate keys, walk them in order
+    for f in allf[1:]:
+        if f - out[-1] >= SAME_FRAME:
+            out.append(f)
+    return np.array(out)
+
+
+def spin_bounds(frames, channel_keys, extrapolation_linear):
+    """Upper bounds (radians) of how far Euler channels can turn the rotation
+    over each gap between consecutive `frames`.
+
+    |w| <= sum of |d(angle)/dt| over the three axes, so a gap turns at most the
+    channels' total variation there. A Bezier segment varies no more than its
+    control polygon, LINEAR by |dy|, CONSTANT not at all; other easings and
+    linear extrapolation are unknown (inf): those gaps get sampled.
+    channel_keys: per channel None or a dict of arrays (co, handle_left,
+    handle_right as (n, 2), interpolation as DNA ints)."""
+    total = np.zeros(max(len(frames) - 1, 0))
+    if not len(total):
+        return total
+    a, b = frames[:-1], frames[1:]
+    for keys, linear_ext in zip(channel_keys, extrapolation_linear):
+        if keys is None or len(keys["co"]) == 0:
+            continue
+        x = keys["co"][:, 0].astype(float)
+        y = keys["co"][:, 1].astype(float)
+        n = len(x)
+        outside = (a < x[0] - 1e-6) | (b > x[-1] + 1e-6)
+        if linear_ext and n > 1:
+            total = np.where(outside, np.inf, total)
+        if n < 2:
+            continue
+        ipo = keys["interpolation"][:-1]
+        hr = keys["handle_right"][:-1, 1].astype(float)
+        hl = keys["handle_left"][1:, 1].astype(float)
+        tv = np.full(n - 1, np.inf)
+        tv[ipo == 0] = 0.0                                   # CONSTANT
+        tv[ipo == 1] = np.abs(np.diff(y))[ipo == 1]          # LINEAR
+        bez = ipo == 2
+        tv[bez] = (np.abs(hr - y[:-1]) + np.abs(hl - hr) + np.abs(y[1:] - hl))[bez]
+        finite = np.where(np.isfinite(tv), tv, 0.0)
+        cum = np.concatenate([[0.0], np.cumsum(finite)])
+        cinf = np.concatenate([[0], np.cumsum(~np.isfinite(tv))])
+        lo = np.clip(np.searchsorted(x, a, side="right") - 1, 0, n - 2)
+        hi = np.clip(np.searchsorted(x, b, side="left") - 1, 0, n - 2)
+        inside = ~outside | ((b > x[0]) & (a < x[-1]))
+        part = np.where(hi >= lo, cum[hi + 1] - cum[lo], 0.0)
+        part = np.where((hi >= lo) & (cinf[hi + 1] - cinf[lo] > 0), np.inf, part)
+        total = total + np.where(inside, part, 0.0)
+    return total
+
+
+# --- spins beyond 180 degrees (MATH.md) ---------------------------------------
+
+def insert_spin_samples(src, sample: Callable[[np.ndarray], np.ndarray]):
+    """Frames and quaternions to add between source keys where the source's
+    own interpolation turns more than 180 degrees, so that every piece turns
+    at most SPIN_PIECE. `sample(frames)` evaluates the source channels (N, C).
+    Segments whose cheap bound (src.spin_bounds) is under 180 degrees are not
+    sampled at all."""
+    f = src.frames
+    if src.kind == "QUATERNION" or len(f) < 2:
+        return np.zeros(0), np.zeros((0, 4))
+    bounds = src.spin_bounds if src.spin_bounds is not None else np.full(len(f) - 1, np.inf)
+    suspects = np.flatnonzero(~(bounds <= SPIN_LIMIT))
+    new_frames, new_quats = [], []
+    for k in suspects:
+        a, b = f[k], f[k + 1]
+        n = 16
+        while True:
+            x = np.linspace(a, b, n + 1)
+            q = to_quats(src.kind, src.order, sample(x))
+            steps = rot.rotation_angle(q[:-1], q[1:])
+            # a step of more than 45 degrees could hide a longer way round
+            if np.max(steps) <= math.pi / 4 or n >= 4096:
+                break
+            n *= 4
+        turn = np.concatenate([[0.0], np.cumsum(steps)])
+        if turn[-1] <= SPIN_LIMIT:
+            continue
+        pieces = int(math.ceil(turn[-1] / SPIN_PIECE))
+        targets = turn[-1] * np.arange(1, pieces) / pieces
+        frames = np.interp(targets, turn, x)
+        frames = np.unique(np.float32(frames).astype(float))
+        frames = frames[(frames > a) & (frames < b)]
+        new_frames.append(frames)
+        new_quats.append(to_quats(src.kind, src.order, sample(frames)))
+    if not new_frames:
+        return np.zeros(0), np.zeros((0, 4))
+    return np.concatenate(new_frames), np.concatenate(new_quats)
+
+
+# --- the written frames --------------------------------------------------------
+
+def f32(x):
+    """Frames as Blender stores them (float32), back in float64."""
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+def output_frames(knots, start, end, step):
+    """Every `step` frames from start to end (end included), plus the knots
+    inside the range; a grid frame within SAME_FRAME of a knot gives way to
+    the knot, so source poses are written exactly."""
+    count = int(math.floor((end - start) / step + 1e-9))
+    grid = f32(start + step * np.arange(count + 1))
+    grid = np.unique(np.concatenate([grid, f32([end])]))
+    inside = knots[(knots >= start - 1e-6) & (knots <= end + 1e-6)]
+    if len(inside):
+        near = np.abs(grid[:, None] - inside[None, :]).min(axis=1) < SAME_FRAME
+        grid = grid[~near]
+    frames = np.unique(np.concatenate([grid, f32(inside)]))
+    if len(frames) > 1 and np.any(np.diff(frames) <= 0):  # float32 collisions
+        frames = np.unique(frames)
+    return frames
+
+
+# --- Blender's per-channel evaluation between written keys ---------------------
+
+def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
+    """Blender's Bezier F-curve value at x with handles at a third of the gaps:
+    the cubic Hermite of each channel. x within [frames[0], frames[-1]]."""
+    if seg is None:
+        seg = np.clip(np.searchsorted(frames, x, side="right") - 1, 0, len(frames) - 2)
+    x0, x1 = frames[seg], frames[seg + 1]
+    h = x1 - x0
+    s = ((x - x0) / h)[:, None]
+    y0, y1 = values[seg], values[seg + 1]
+    m0, m1 = slopes_right[seg] * h[:, None], slopes_left[seg + 1] * h[:, None]
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 +
+            (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * m1)
+
+
+def as_blender_quats(kind, order, channel_values):
+    """Channel values as Blender turns them into a rotation (quaternions are
+    normalised when the matrix is built; a zero quaternion would be refused)."""
+    return to_quats(kind, order, channel_values)
+
+
+def subframes(frames, spacing=SUBFRAME):
+    """Sample frames at most `spacing` apart strictly inside each written gap."""
+    gaps = np.diff(frames)
+    n = np.maximum(np.ceil(gaps / spacing).astype(int), 1)
+    seg = np.repeat(np.arange(len(gaps)), n - 1)
+    offs = np.arange(len(seg)) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1) + 1
+    x = frames[seg] + gaps[seg] * offs / n[seg]
+    return x, seg
+
+
+def deviation(plan, curve, spacing=SUBFRAME):
+    """Largest angle (radians) between Blender's evaluation of `plan` and the
+    curve, sampled at most `spacing` frames apart, and where it happens."""
+    if len(plan.frames) < 2:
+        return 0.0, float(plan.frames[0]) if len(plan.frames) else 0.0
+    x, seg = subframes(plan.frames, spacing)
+    if not len(x):
+        return 0.0, float(plan.frames[0])
+    got = as_blender_quats(plan.kind, plan.order,
+                           hermite(plan.frames, plan.values, plan.slopes_left, plan.slopes_right, x, seg))
+    err = rot.rotation_angle(got, curve.evaluate(x))
+    worst = int(np.argmax(err))
+    return float(err[worst]), float(x[worst])
+
+
+# --- adaptive key selection ------------------------------------------------------
+
+def _segment_errors(kind, order, frames, values, sl, sr, truth_at, starts, ends):
+    """Max angle error of one Hermite from key starts[i] to ends[i] (indices
+    into the candidate arrays), checked at every candidate and every candidate
+    midpoint in between. truth_at: (2M-1, 4) true quats at candidates and
+    midpoints (even = candidate m/2, odd = midpoint)."""
+    lengths = ends - starts
+    npts = 2 * lengths - 1
+    owner = np.repeat(np.arange(len(starts)), npts)
+    local = np.arange(owner.size) - np.repeat(np.cumsum(npts) - npts, npts) + 1  # 1 .. 2L-1
+    pos = 2 * starts[owner] + local                                             # index into truth_at
+    x = np.where(pos % 2 == 0, frames[np.minimum(pos // 2, len(frames) - 1)],
+                 0.5 * (frames[pos // 2] + frames[np.minimum(pos // 2 + 1, len(frames) - 1)]))
+    i0, i1 = starts[owner], ends[owner]
+    h = frames[i1] - frames[i0]
+    s = ((x - frames[i0]) / h)[:, None]
+    s2, s3 = s * s, s * s * s
+    y = ((2 * s3 - 3 * s2 + 1) * values[i0] + (s3 - 2 * s2 + s) * sr[i0] * h[:, None] +
+         (-2 * s3 + 3 * s2) * values[i1] + (s3 - s2) * sl[i1] * h[:, None])
+    err = rot.rotation_angle(to_quats(kind, order, y), truth_at[pos])
+    out = np.zeros(len(starts))
+    np.maximum.at(out, owner, err)
+    return out
+
+
+def select_adaptive(kind, order, frames, values, sl, sr, forced, curve, tol):
+    """Indices of the fewest candidate keys such that the Hermite between
+    consecutive chosen keys stays within tol of the curve: greedy, each key
+    reaching as far as it can (exponential then binary search), never past a
+    forced key; then verified at SUBFRAME spacing and split where needed."""
+    m = len(frames)
+    if m <= 2:
+        return np.arange(m)
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    truth_at = np.empty((2 * m - 1, 4))
+    truth_at[0::2] = curve.evaluate(frames)
+    truth_at[1::2] = curve.evaluate(mids)
+    forced_idx = np.flatnonzero(forced)
+    next_forced = np.searchsorted(forced_idx, np.arange(m), side="right")
+    limit_of = np.where(next_forced < len(forced_idx), forced_idx[np.minimum(next_forced, len(forced_idx) - 1)], m - 1)
+
+    def ok(i, j):
+        return _segment_errors(kind, order, frames, values, sl, sr, truth_at,
+                               np.array([i]), np.array([j]))[0] <= tol
+
+    chosen = [0]
+    i = 0
+    while i < m - 1:
+        limit = int(limit_of[i])
+        good, step = i + 1, 1
+        while good < limit:                  # gallop
+            j = min(i + 2 * step, limit)
+            if not ok(i, j):
+                bad = j
+                break
+            good, step = j, 2 * step
+        else:
+            bad = None
+        if bad is not None:                  # binary search in (good, bad)
+            while bad - good > 1:
+                mid = (good + bad) // 2
+                if ok(i, mid):
+                    good = mid
+                else:
+                    bad = mid
+        chosen.append(good)
+        i = good
+    chosen = np.array(chosen)
+    return _verify_and_split(kind, order, frames, values, sl, sr, chosen, curve, tol)
+
+
+def _verify_and_split(kind, order, frames, values, sl, sr, chosen, curve, tol):
+    """Checks every chosen segment at SUBFRAME spacing; a failing segment gets
+    its middle candidate as an extra key, until all pass (or are one gap long)."""
+    for _ in range(64):
+        f, v = frames[chosen], values[chosen]
+        x, seg = subframes(f)
+        if not len(x):
+            return chosen
+        got = to_quats(kind, order, hermite(f, v, sl[chosen], sr[chosen], x, seg))
+        err = rot.rotation_angle(got, curve.evaluate(x))
+        bad_seg = np.unique(seg[err > tol])
+        bad_seg = bad_seg[chosen[bad_seg + 1] - chosen[bad_seg] > 1]
+        if not len(bad_seg):
+            return chosen
+        extra = (chosen[bad_seg] + chosen[bad_seg + 1]) // 2
+        chosen = np.unique(np.concatenate([chosen, extra]))
+    return chosen
+
+
+# --- the whole plan ----------------------------------------------------------------
+
+def plan(src, options, curves, sample, reference, out_kind=None, out_order=None):
+    """Keys to write for one rotation.
+
+    src: Source; options: Options; curves: the quatbezier module (or its NumPy
+    fallback); sample(frames) -> (N, C) source channel values (Blender's
+    evaluation); reference: (C_out,) channel values the written block must be
+    continuous with (the source's value at the first written frame, in the
+    output representation). out_kind/out_order: output representation
+    (default: the source's). Raises SourceError for bad source values."""
+    check_source(src)
+    out_kind = out_kind or src.kind
+    out_order = out_order if out_kind == "EULER" else None
+    if out_kind == "EULER" and out_order is None:
+        out_order = src.order
+
+    quats = to_quats(src.kind, src.order, src.values)
+    extra_f, extra_q = insert_spin_samples(src, sample)
+    knots = src.frames
+    if len(extra_f):
+        order_idx = np.argsort(np.concatenate([src.frames, extra_f]), kind="stable")
+        knots = np.concatenate([src.frames, extra_f])[order_idx]
+        quats = np.concatenate([quats, extra_q])[order_idx]
+    curve = curves.Curve(knots, quats, options.interpolation.lower())
+
+    start = float(src.frames[0]) if options.start is None else float(options.start)
+    end = float(src.frames[-1]) if options.end is None else float(options.end)
+    if end < start:
+        raise SourceError(f"the frame range ends ({end:g}) before it starts ({start:g})")
+    # written frames: the grid, plus the source keys (their poses exactly)
+    frames = output_frames(src.frames if options.keep_source_keys else np.zeros(0), start, end,
+                           options.frame_step)
+
+    q = curve.evaluate(frames)
+    omega_right = curve.angular_velocity(frames)
+    omega_left = omega_right.copy()
+    at_knot = np.isin(frames, knots)
+    if np.any(at_knot):   # one-sided derivatives where the curve may have a corner
+        omega_left[at_knot] = curve.angular_velocity(np.nextafter(frames[at_knot], -np.inf))
+
+    values = from_quats(out_kind, out_order, q, reference)
+    slopes_right = channel_rates(out_kind, out_order, values, omega_right)
+    slopes_left = slopes_right.copy()
+    if np.any(at_knot):
+        slopes_left[at_knot] = channel_rates(out_kind, out_order, values[at_knot], omega_left[at_knot])
+
+    is_source = np.isin(frames, f32(src.frames))
+    result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source,
+                  start, end, inserted=len(extra_f), candidates=len(frames))
+
+    if options.density == "ADAPTIVE":
+        forced = np.zeros(len(frames), bool)
+        forced[[0, -1]] = True
+        if options.keep_source_keys:
+            forced |= is_source
+        keep = select_adaptive(out_kind, out_order, frames, values, slopes_left, slopes_right,
+                               forced, curve, options.tolerance)
+        result = Plan(out_kind, out_order, frames[keep], values[keep], slopes_left[keep],
+                      slopes_right[keep], is_source[keep], start, end, inserted=len(extra_f),
+                      candidates=len(frames))
+    result.max_deviation, result.extra["worst_frame"] = deviation(result, curve)
+    result.extra["curve"] = curve
+    return result

@@ -1,0 +1,189 @@
+"""Fixtures and helpers for tests that run inside real Blender.
+
+The same files run in Debian's Blender binary (run_in_blender.py) and under
+the PyPI bpy module (python -m pytest). The add-on under test is the staged
+build ($SLERP_KEYS_ADDON_DIR, default build/stage: the package with its
+compiled module), imported as a plain package.
+
+Reading F-curves and converting rotations here uses mathutils and
+bpy_extras directly, not the add-on's own glue, so the tests do not grade
+the code with itself.
+"""
+import math
+import os
+import pathlib
+import sys
+
+import bpy
+import mathutils
+import numpy as np
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+ADDON_DIR = pathlib.Path(os.environ.get("SLERP_KEYS_ADDON_DIR", REPO / "build" / "stage"))
+for p in (str(ADDON_DIR), str(REPO / "demo")):
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+import scenes  # noqa: E402
+import slerp_keys  # noqa: E402
+from slerp_keys import api  # noqa: E402
+
+SLOTTED = bpy.app.version >= (4, 4, 0)
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+DEG = math.pi / 180
+
+
+def pytest_report_header(config):
+    return (f"Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, add-on from {ADDON_DIR}, "
+            f"curves: {slerp_keys.native.describe()}")
+
+
+@pytest.fixture(autouse=True)
+def scene():
+    """Every test starts from an empty factory scene."""
+    return scenes.empty_scene()
+
+
+@pytest.fixture
+def registered():
+    slerp_keys.register()
+    yield
+    slerp_keys.unregister()
+
+
+# --- reading what Blender has ---------------------------------------------------------
+
+def fcurves(id_data):
+    adt = id_data.animation_data
+    if adt is None or adt.action is None:
+        return []
+    if SLOTTED:
+        from bpy_extras import anim_utils
+        bag = anim_utils.action_get_channelbag_for_slot(adt.action, adt.action_slot)
+        return list(bag.fcurves) if bag is not None else []
+    return list(adt.action.fcurves)
+
+
+def find(id_data, data_path, index):
+    return next((fc for fc in fcurves(id_data) if fc.data_path == data_path and fc.array_index == index), None)
+
+
+def owner_and_path(target, prop):
+    if isinstance(target, bpy.types.PoseBone):
+        return target.id_data, target.path_from_id(prop)
+    return target, prop
+
+
+def channel_values(target, prop, frames):
+    """Blender's own evaluation of each channel of `prop` (static value where
+    a channel has no curve): (len(frames), C)."""
+    owner, path = owner_and_path(target, prop)
+    static = list(getattr(target, prop))
+    out = np.empty((len(frames), len(static)))
+    for i in range(len(static)):
+        fc = find(owner, path, i)
+        out[:, i] = [fc.evaluate(f) for f in frames] if fc is not None else static[i]
+    return out
+
+
+def to_quats(values, kind, order=None):
+    """Channel rows -> quaternions with mathutils, as Blender builds the rotation."""
+    out = []
+    for v in values:
+        if kind == "QUATERNION":
+            q = mathutils.Quaternion(v).normalized()
+        elif kind == "EULER":
+            q = mathutils.Euler(v[:3], order).to_quaternion()
+        else:
+            axis = mathutils.Vector(v[1:])
+            q = mathutils.Quaternion(axis.normalized(), v[0]) if axis.length > 0 else mathutils.Quaternion()
+        out.append(tuple(q))
+    return np.array(out)
+
+
+def kind_of(prop):
+    return {"rotation_quaternion": "QUATERNION", "delta_rotation_quaternion": "QUATERNION",
+            "rotation_axis_angle": "AXIS_ANGLE"}.get(prop, "EULER")
+
+
+def rotation_at(target, prop, frames, order=None):
+    """Orientation (quaternions) Blender plays for `prop` at `frames`."""
+    order = order or (target.rotation_mode if kind_of(prop) == "EULER" else None)
+    return to_quats(channel_values(target, prop, frames), kind_of(prop), order)
+
+
+def angle_between(a, b):
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    b = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -b, b)
+    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+
+
+def assert_rotations_close(got, want, tol_rad, frames, what):
+    """Fails with the worst frame and the angle in degrees."""
+    err = angle_between(got, want)
+    worst = int(np.argmax(err))
+    if err[worst] > tol_rad:
+        pytest.fail(f"{what}: at frame {frames[worst]:g} Blender plays {err[worst] / DEG:.3g} deg away from "
+                    f"the curve (tolerance {tol_rad / DEG:.3g} deg); got {got[worst]}, want {want[worst]}")
+
+
+# --- snapshots: "nothing lost" ------------------------------------------------------------
+
+KEY_ATTRS = ("co", "handle_left", "handle_right", "interpolation", "handle_left_type", "handle_right_type",
+             "type", "easing", "back", "amplitude", "period")
+STATIC = ("rotation_mode", "rotation_quaternion", "rotation_euler", "rotation_axis_angle", "location", "scale")
+
+
+def _keys(fc):
+    return [tuple((tuple(getattr(k, a)) if a in ("co", "handle_left", "handle_right") else getattr(k, a))
+                  for a in KEY_ATTRS) for k in fc.keyframe_points]
+
+
+def snapshot():
+    """Every object's and bone's transform values and every F-curve's keys,
+    attribute by attribute (read key by key: independent of bulk access)."""
+    snap = {}
+    for ob in bpy.data.objects:
+        things = [(ob.name, ob)] + ([(f"{ob.name}:{pb.name}", pb) for pb in ob.pose.bones] if ob.pose else [])
+        for name, thing in things:
+            snap[name] = {a: (getattr(thing, a) if a == "rotation_mode" else tuple(getattr(thing, a)))
+                          for a in STATIC}
+            if not isinstance(thing, bpy.types.PoseBone):
+                snap[name]["delta"] = (tuple(ob.delta_rotation_euler), tuple(ob.delta_rotation_quaternion))
+        for fc in fcurves(ob):
+            snap[(ob.name, fc.data_path, fc.array_index)] = (
+                _keys(fc), fc.extrapolation, fc.lock, fc.mute, fc.group.name if fc.group else None)
+    return snap
+
+
+def assert_unchanged(before, after, ignore=()):
+    """Same snapshot, except for entries whose key starts with an `ignore` item."""
+    def kept(k):
+        name = k[0] if isinstance(k, tuple) else k
+        return not any(name == i or (isinstance(k, tuple) and k[:2] == i) for i in ignore)
+    b = {k: v for k, v in before.items() if kept(k)}
+    a = {k: v for k, v in after.items() if kept(k)}
+    assert set(a) == set(b), f"channels appeared or vanished: {set(a) ^ set(b)}"
+    for k in b:
+        assert a[k] == b[k], f"{k} changed"
+
+
+def reference_curve(frames, quats, interpolation):
+    """The curve the written keys must follow, built independently from the
+    source keys with the compiled module."""
+    return slerp_keys.native.curves().Curve(np.asarray(frames, float), np.asarray(quats, float),
+                                            interpolation.lower())
+
+
+def key_frames(target, prop):
+    owner, path = owner_and_path(target, prop)
+    frames = set()
+    for i in range(4):
+        fc = find(owner, path, i)
+        if fc is not None:
+            frames.update(k.co[0] for k in fc.keyframe_points)
+    return np.array(sorted(frames))

@@ -1,0 +1,73 @@
+"""The add-on's NumPy fallback against the native module: same curves within
+1e-12 rad, same angular velocity, same errors for the same bad input."""
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+import quatbezier as qb
+from conftest import random_keys, rotation_angle
+from test_api import BAD_KEYS, FUNCS, Q, T
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "addon" / "slerp_keys"))
+import curves_numpy as fb  # noqa: E402
+
+MODES = ("slerp", "bezier", "squad")
+
+
+def hostile(rng, n):
+    t, q = random_keys(rng, n, max_step=3.1)
+    q[rng.random(n) < 0.2] *= 1e6
+    rep = rng.random(n) < 0.2
+    rep[0] = False
+    q[rep] = q[np.flatnonzero(rep) - 1]  # holds: coincident control points
+    return t, q
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_fallback_matches_native(mode):
+    rng = np.random.default_rng(99)
+    worst_q = worst_w = 0.0
+    for trial in range(60):
+        t, q = hostile(rng, 1 + trial % 15)
+        s = np.concatenate([np.linspace(t[0] - 2, t[-1] + 2, 400), t, np.nextafter(t, -np.inf)])
+        a, b = qb.Curve(t, q, mode), fb.Curve(t, q, mode)
+        worst_q = max(worst_q, float(np.max(rotation_angle(a.evaluate(s), b.evaluate(s)))))
+        wa, wb = a.angular_velocity(s), b.angular_velocity(s)
+        worst_w = max(worst_w, float(np.max(np.abs(wa - wb) / (1 + np.abs(wa)))))
+        np.testing.assert_allclose(b.key_quats, a.key_quats, atol=1e-15)
+    assert worst_q <= 1e-12, f"orientation differs by {worst_q:.2e} rad"
+    assert worst_w <= 1e-9, f"angular velocity differs by {worst_w:.2e} (relative)"
+
+
+def test_fallback_helpers_match_native():
+    rng = np.random.default_rng(5)
+    t, q = random_keys(rng, 9)
+    for x, y in zip(qb.control_points(t, q), fb.control_points(t, q)):
+        np.testing.assert_allclose(y, x, atol=1e-13)
+    np.testing.assert_array_equal(fb.make_continuous(q), qb.make_continuous(q))
+    u = np.linspace(-0.5, 1.5, 33)
+    np.testing.assert_allclose(fb.slerp(q[0], -q[3], u), qb.slerp(q[0], -q[3], u), atol=1e-14)
+    assert fb.evaluate(T, Q, np.zeros((2, 3))).shape == (2, 3, 4)
+    assert fb.evaluate(T, Q, 1.0).shape == (4,)
+
+
+@pytest.mark.parametrize("t, q, message", BAD_KEYS)
+def test_fallback_raises_the_same_errors(t, q, message):
+    for func in sorted(FUNCS):
+        with pytest.raises(ValueError) as native:
+            FUNCS[func](t, q, [0.5])
+        with pytest.raises(ValueError) as numpy_:
+            fb_func = {"evaluate": fb.evaluate, "angular_velocity": fb.angular_velocity,
+                       "Curve": lambda *a: fb.Curve(*a[:2], a[3]).evaluate(a[2])}[func]
+            fb_func(t, q, [0.5], "bezier")
+        assert str(numpy_.value) == str(native.value)
+    for bad in ([0.0, np.nan], "x"):
+        with pytest.raises(ValueError) as native:
+            qb.evaluate(T, Q, bad)
+        with pytest.raises(ValueError) as numpy_:
+            fb.evaluate(T, Q, bad)
+        assert str(numpy_.value) == str(native.value)
+    with pytest.raises(ValueError, match="unknown interpolation 'cubic'"):
+        fb.Curve(T, Q, "cubic")
