@@ -28,9 +28,11 @@ def add_empty(name, mode="QUATERNION", location=(0.0, 0.0, 0.0)):
 
 
 def key(target, prop, frame, value):
-    """Sets `prop` to `value` and keys all its channels at `frame`."""
+    """Sets `prop` to `value` and keys all its channels at `frame`, in the
+    group the UI would use ("Object Transforms", or the bone's name)."""
     setattr(target, prop, value)
-    target.keyframe_insert(prop, frame=frame)
+    group = target.name if isinstance(target, bpy.types.PoseBone) else "Object Transforms"
+    target.keyframe_insert(prop, frame=frame, group=group)
 
 
 def tumbler(name="Tumbler", location=(0.0, 0.0, 0.0)):

@@ -100,9 +100,10 @@ class ActionSpot:
         out = []
         for ob in bpy.data.objects:
             adt = ob.animation_data
-            if ob is id_data or adt is None or adt.action is not self.action:
+            # == compares the Blender data; RNA wrappers are new objects on each access
+            if ob == id_data or adt is None or adt.action != self.action:
                 continue
-            if SLOTTED and adt.action_slot is not self.slot:
+            if SLOTTED and adt.action_slot != self.slot:
                 continue
             out.append(ob.name)
         return out

@@ -455,6 +455,12 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
                 except resample.SourceError as e:
                     skipped.append((f"{target.name} {job.prop}", str(e)))
                     continue
+                merged = job.plan.extra.get("merged_frames", 0)
+                if merged:
+                    spacing = float(np.spacing(np.float32(max(abs(start), abs(end)))))
+                    notes.append(f"{target.name} {job.prop}: frame_step {frame_step:g} is finer than Blender can "
+                                 f"store near frame {end:g} (its frames are {spacing:g} apart there): "
+                                 f"{merged} steps fell on the same frame and were written once")
                 others = spot.users_besides(target.owner)
                 if others:
                     notes.append(f"{target.name}: {spot.describe()} is also played by {', '.join(others)}, "

@@ -266,18 +266,17 @@ def f32(x):
 def output_frames(knots, start, end, step):
     """Every `step` frames from start to end (end included), plus the knots
     inside the range; a grid frame within SAME_FRAME of a knot gives way to
-    the knot, so source poses are written exactly."""
+    the knot, so source poses are written exactly. Returns (frames, merged):
+    merged counts grid frames that float32 could not tell apart."""
     count = int(math.floor((end - start) / step + 1e-9))
-    grid = f32(start + step * np.arange(count + 1))
-    grid = np.unique(np.concatenate([grid, f32([end])]))
+    raw = f32(start + step * np.arange(count + 1))
+    grid = np.unique(np.concatenate([raw, f32([end])]))
+    merged = len(raw) - len(np.unique(raw))
     inside = knots[(knots >= start - 1e-6) & (knots <= end + 1e-6)]
     if len(inside):
         near = np.abs(grid[:, None] - inside[None, :]).min(axis=1) < SAME_FRAME
         grid = grid[~near]
-    frames = np.unique(np.concatenate([grid, f32(inside)]))
-    if len(frames) > 1 and np.any(np.diff(frames) <= 0):  # float32 collisions
-        frames = np.unique(frames)
-    return frames
+    return np.unique(np.concatenate([grid, f32(inside)])), merged
 
 
 # --- Blender's per-channel evaluation between written keys ---------------------
@@ -450,8 +449,8 @@ def plan(src, options, curves, sample, reference, out_kind=None, out_order=None)
     if end < start:
         raise SourceError(f"the frame range ends ({end:g}) before it starts ({start:g})")
     # written frames: the grid, plus the source keys (their poses exactly)
-    frames = output_frames(src.frames if options.keep_source_keys else np.zeros(0), start, end,
-                           options.frame_step)
+    frames, merged = output_frames(src.frames if options.keep_source_keys else np.zeros(0), start, end,
+                                   options.frame_step)
 
     q = curve.evaluate(frames)
     omega_right = curve.angular_velocity(frames)
@@ -469,6 +468,7 @@ def plan(src, options, curves, sample, reference, out_kind=None, out_order=None)
     is_source = np.isin(frames, f32(src.frames))
     result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source,
                   start, end, inserted=len(extra_f), candidates=len(frames))
+    result.extra["merged_frames"] = merged
 
     if options.density == "ADAPTIVE":
         forced = np.zeros(len(frames), bool)
@@ -479,7 +479,7 @@ def plan(src, options, curves, sample, reference, out_kind=None, out_order=None)
                                forced, curve, options.tolerance)
         result = Plan(out_kind, out_order, frames[keep], values[keep], slopes_left[keep],
                       slopes_right[keep], is_source[keep], start, end, inserted=len(extra_f),
-                      candidates=len(frames))
+                      candidates=len(frames), extra=result.extra)
     result.max_deviation, result.extra["worst_frame"] = deviation(result, curve)
     result.extra["curve"] = curve
     return result

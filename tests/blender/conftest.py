@@ -160,6 +160,17 @@ def snapshot():
     return snap
 
 
+def _same(a, b):
+    """Equality that counts NaN as equal to NaN (a NaN key must survive as NaN)."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return a == b
+
+
 def assert_unchanged(before, after, ignore=()):
     """Same snapshot, except for entries whose key starts with an `ignore` item."""
     def kept(k):
@@ -169,7 +180,7 @@ def assert_unchanged(before, after, ignore=()):
     a = {k: v for k, v in after.items() if kept(k)}
     assert set(a) == set(b), f"channels appeared or vanished: {set(a) ^ set(b)}"
     for k in b:
-        assert a[k] == b[k], f"{k} changed"
+        assert _same(a[k], b[k]), f"{k} changed:\n  before {b[k]}\n  after  {a[k]}"
 
 
 def reference_curve(frames, quats, interpolation):

@@ -1,0 +1,308 @@
+"""Bad and odd input: clear messages naming target, channel and frame, and
+nothing lost: skipped targets and failed runs leave the scene as it was."""
+import math
+import os
+import tempfile
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import (api, assert_rotations_close, assert_unchanged, find, key_frames, reference_curve,
+                      rotation_at, scenes, snapshot, to_quats)
+from slerp_keys import animdata
+
+QKEYS = [(1, (1, 0, 0, 0)), (10, (0.8, 0.2, -0.5, 0.1)), (20, (0.1, -0.3, 0.2, 0.9))]
+
+
+def quat_object(name="Q", keys=QKEYS):
+    ob = scenes.add_empty(name, "QUATERNION")
+    for f, q in keys:
+        scenes.key(ob, "rotation_quaternion", f, q)
+    return ob
+
+
+def euler_object(name="E", order="XYZ"):
+    ob = scenes.add_empty(name, order)
+    for f, e in ((1, (0, 0, 0)), (12, (0.3, 0.5, 0.9)), (30, (-0.2, 0.1, 1.5))):
+        scenes.key(ob, "rotation_euler", f, e)
+    return ob
+
+
+def skipped_reasons(summary):
+    return {t: r for t, r in summary["skipped"]}
+
+
+def test_no_rotation_keys_cancels_and_creates_nothing():
+    ob = scenes.add_empty("Mover", "XYZ")
+    scenes.key(ob, "location", 1, (0, 0, 0))
+    scenes.key(ob, "location", 10, (1, 0, 0))
+    still = scenes.add_empty("Still", "XYZ")
+    before = snapshot()
+    summary = api.convert([ob, still])
+    assert summary["status"] == "CANCELLED"
+    assert summary["message"] == "Slerp Keys: nothing converted: the selection has no rotation keys"
+    assert summary["keys_written"] == 0
+    assert_unchanged(before, snapshot())
+    assert still.animation_data is None
+
+
+def test_one_key_gives_a_constant():
+    ob = quat_object(keys=[(7, (0.5, 0.5, 0.5, 0.5))])
+    summary = api.convert([ob])
+    assert summary["status"] == "FINISHED" and summary["keys_written"] == 1
+    np.testing.assert_array_equal(key_frames(ob, "rotation_quaternion"), [7])
+    vals = rotation_at(ob, "rotation_quaternion", [0, 7, 100])
+    assert_rotations_close(vals, np.tile([0.5, 0.5, 0.5, 0.5], (3, 1)), 1e-6, [0, 7, 100], "one key")
+
+
+def test_channels_keyed_at_different_and_nearly_equal_frames():
+    ob = scenes.add_empty("Odd", "XYZ")
+    ob.rotation_euler = (0, 0, 0)
+    ob.keyframe_insert("rotation_euler", index=0, frame=1)
+    ob.keyframe_insert("rotation_euler", index=2, frame=1.004)   # the same key in Blender's eyes
+    ob.rotation_euler = (0.5, 0.3, 0.9)
+    ob.keyframe_insert("rotation_euler", index=1, frame=8)       # only Y keyed here
+    ob.keyframe_insert("rotation_euler", index=0, frame=15)
+    ob.keyframe_insert("rotation_euler", index=2, frame=15)
+    frames = np.array([1.0, 8.0, 15.0])
+    source = rotation_at(ob, "rotation_euler", frames)             # Blender's values there, all channels
+    summary = api.convert([ob])
+    assert summary["status"] == "FINISHED"
+    assert summary["keys_read"] == 3, "1 and 1.004 are one key; 8 is a key of the rotation"
+    written = key_frames(ob, "rotation_euler")
+    curve = reference_curve(frames, source, "BEZIER")
+    assert_rotations_close(rotation_at(ob, "rotation_euler", written), curve.evaluate(written), 1e-5, written, "")
+    # every channel now has keys at the same frames
+    assert all(len(find(ob, "rotation_euler", i).keyframe_points) == len(written) for i in range(3))
+
+
+def test_nan_value_is_named_and_nothing_else_is_lost():
+    bad, good = quat_object("Bad"), euler_object("Good")
+    find(bad, "rotation_quaternion", 2).keyframe_points[1].co = (10, float("nan"))
+    before = snapshot()
+    summary = api.convert([bad, good])
+    assert summary["status"] == "FINISHED" and summary["rotations"] == 1
+    reason = skipped_reasons(summary)["Bad rotation_quaternion"]
+    assert reason == "rotation_quaternion[2] (Y): the key at frame 10 is nan: fix or delete that key"
+    assert any("Bad rotation_quaternion skipped" in w for w in summary["warnings"])
+    assert_unchanged(before, snapshot(), ignore=[("Good", "rotation_euler")])
+
+
+def test_nan_frame_is_named():
+    ob = quat_object()
+    find(ob, "rotation_quaternion", 0).keyframe_points[2].co = (float("nan"), 1.0)
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    assert "rotation_quaternion[0] (W): a key's frame is nan" in summary["message"]
+    assert_unchanged(before, snapshot())
+
+
+def test_zero_quaternion_is_refused_with_its_frame():
+    ob = quat_object(keys=[(1, (1, 0, 0, 0)), (10, (0, 0, 0, 0)), (20, (0, 1, 0, 0))])
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    assert skipped_reasons(summary)["Q rotation_quaternion"] == (
+        "the quaternion is zero-length at frame 10 (all four channels are 0): it is not an orientation")
+    assert_unchanged(before, snapshot())
+
+
+def test_huge_frame_numbers():
+    keys = [(1_000_000, (1, 0, 0, 0)), (1_000_040, (0.6, 0.8, 0, 0)), (1_000_100, (0, 0, 1, 0))]
+    ob = quat_object(keys=keys)
+    summary = api.convert([ob])
+    assert summary["status"] == "FINISHED"
+    written = key_frames(ob, "rotation_quaternion")
+    np.testing.assert_array_equal(written, np.arange(1_000_000, 1_000_101))
+    curve = reference_curve([f for f, _ in keys], [q for _, q in keys], "BEZIER")
+    assert_rotations_close(rotation_at(ob, "rotation_quaternion", written), curve.evaluate(written), 1e-5,
+                           written, "frames near a million")
+
+
+def test_step_finer_than_float32_frames_is_reported():
+    ob = quat_object(keys=[(1_000_000, (1, 0, 0, 0)), (1_000_002, (0.6, 0.8, 0, 0))])
+    summary = api.convert([ob], frame_step=0.01)
+    assert summary["status"] == "FINISHED"
+    frames = key_frames(ob, "rotation_quaternion")
+    assert np.all(np.diff(frames) > 0) and len(frames) == 33   # float32 resolves 1/16 frame there
+    assert any("finer than Blender can store" in w for w in summary["warnings"]), summary["warnings"]
+
+
+def test_locked_muted_driven_and_modified_curves_are_skipped_with_reasons():
+    locked, muted, driven, noisy, grouped = (quat_object(n) for n in ("Locked", "Muted", "Driven", "Noisy", "Grouped"))
+    find(locked, "rotation_quaternion", 1).lock = True
+    find(muted, "rotation_quaternion", 3).mute = True
+    drv = driven.driver_add("rotation_quaternion", 2)
+    drv.driver.expression = "0.1"
+    find(noisy, "rotation_quaternion", 0).modifiers.new("NOISE")
+    find(grouped, "rotation_quaternion", 0).group.lock = True
+    before = snapshot()
+    summary = api.convert([locked, muted, driven, noisy, grouped])
+    assert summary["status"] == "CANCELLED"
+    reasons = skipped_reasons(summary)
+    assert reasons["Locked rotation_quaternion"] == "F-curve rotation_quaternion[1] (X) is locked"
+    assert reasons["Muted rotation_quaternion"] == "F-curve rotation_quaternion[3] (Z) is muted"
+    assert reasons["Driven rotation_quaternion"] == "rotation_quaternion[2] (Y) is driven by a driver"
+    assert reasons["Noisy rotation_quaternion"].startswith(
+        "F-curve rotation_quaternion[0] (W) has a Noise modifier: the keys alone are not what plays")
+    assert reasons["Grouped rotation_quaternion"] == "F-curve rotation_quaternion[0] (W) is locked"
+    assert_unchanged(before, snapshot())
+
+
+def test_a_muted_modifier_is_kept_on_the_converted_curve():
+    ob = quat_object()
+    mod = find(ob, "rotation_quaternion", 0).modifiers.new("NOISE")
+    mod.mute = True
+    summary = api.convert([ob])
+    assert summary["status"] == "FINISHED"
+    mods = find(ob, "rotation_quaternion", 0).modifiers
+    assert len(mods) == 1 and mods[0].type == "NOISE" and mods[0].mute
+
+
+def test_linked_data_is_skipped():
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = os.path.join(tmp, "lib.blend")
+        quat_object("Linked")
+        bpy.ops.wm.save_as_mainfile(filepath=lib)
+        scenes.empty_scene()
+        with bpy.data.libraries.load(lib, link=True) as (src, dst):
+            dst.objects = ["Linked"]
+            dst.actions = list(src.actions)
+        linked = bpy.data.objects["Linked"]
+        bpy.context.scene.collection.objects.link(linked)
+        local = scenes.add_empty("Local", "QUATERNION")
+        local.animation_data_create().action = bpy.data.actions[0]     # a linked action on a local object
+        if animdata.SLOTTED:
+            local.animation_data.action_slot = bpy.data.actions[0].slots[0]
+        before = snapshot()
+        summary = api.convert([linked, local])
+        assert summary["status"] == "CANCELLED"
+        reasons = skipped_reasons(summary)
+        assert reasons["Linked"].startswith("it is linked from library")
+        assert "is linked from library" in reasons["Local"] and "cannot be edited" in reasons["Local"]
+        assert_unchanged(before, snapshot())
+
+
+def test_a_failure_while_writing_restores_everything(monkeypatch):
+    a, b, c = quat_object("A"), euler_object("B", "ZXY"), euler_object("C", "YXZ")
+    scenes.key(b, "delta_rotation_euler", 3, (0.1, 0.2, 0.3))
+    scenes.key(b, "delta_rotation_euler", 9, (0.3, 0.2, 0.1))
+    before = snapshot()
+    real = animdata.write_keys
+    calls = []
+
+    def failing(fcurve, keys):
+        calls.append(fcurve.data_path)
+        if len(calls) == 9:        # somewhere in the middle of the second target
+            raise RuntimeError("disk on fire")
+        real(fcurve, keys)
+
+    monkeypatch.setattr(animdata, "write_keys", failing)
+    with pytest.raises(api.ConvertError, match=r"writing failed \(RuntimeError: disk on fire\); every curve was restored"):
+        api.convert([a, b, c], output="QUATERNION")
+    monkeypatch.setattr(animdata, "write_keys", real)
+    assert len(calls) > 9, "the rollback rewrote the curves written before the failure"
+    assert_unchanged(before, snapshot())
+    assert b.rotation_mode == "ZXY" and c.rotation_mode == "YXZ"
+    assert all(find(b, "rotation_quaternion", i) is None for i in range(4))
+
+
+def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
+    ob = euler_object("E", "XZY")
+    find(ob, "rotation_euler", 1).color_mode = "CUSTOM"
+    before = snapshot()
+    real = animdata.ActionSpot.remove
+    count = []
+
+    def failing(self, fcurve):
+        count.append(1)
+        if len(count) == 3:
+            raise RuntimeError("cannot remove")
+        real(self, fcurve)
+
+    monkeypatch.setattr(animdata.ActionSpot, "remove", failing)
+    with pytest.raises(api.ConvertError):
+        api.convert([ob], output="QUATERNION")
+    monkeypatch.setattr(animdata.ActionSpot, "remove", real)
+    assert_unchanged(before, snapshot())
+    assert find(ob, "rotation_euler", 1).color_mode == "CUSTOM"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"interpolation": "CUBIC"}, r"interpolation must be one of 'SLERP', 'BEZIER', 'SQUAD', got 'CUBIC'"),
+    ({"frame_step": 0.001}, r"frame_step must be a number of frames of at least 0.01, got 0.001"),
+    ({"frame_step": float("nan")}, r"frame_step must be"),
+    ({"frame_range": "CUSTOM"}, r"frame_range 'CUSTOM' needs a finite frame_start, got None"),
+    ({"frame_range": "CUSTOM", "frame_start": 10, "frame_end": 5}, r"frame_end \(5\) is before frame_start \(10\)"),
+    ({"output": "EULER"}, r"output must be one of 'KEEP', 'QUATERNION', got 'EULER'"),
+    ({"density": "SPARSE"}, r"density must be one of"),
+    ({"tolerance": -1}, r"tolerance must be a positive angle in degrees, got -1"),
+])
+def test_bad_options_name_the_option(kwargs, message):
+    ob = quat_object()
+    before = snapshot()
+    with pytest.raises(ValueError, match=message):
+        api.convert([ob], **kwargs)
+    assert_unchanged(before, snapshot())
+
+
+def test_targets_must_be_objects_or_bones():
+    with pytest.raises(TypeError, match="targets must be objects or pose bones, not Mesh"):
+        api.convert([bpy.data.meshes.new("M")])
+
+
+def test_quaternion_output_refuses_to_drop_keys_outside_the_range():
+    ob = euler_object()
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION", frame_range="CUSTOM", frame_start=5, frame_end=20)
+    assert summary["status"] == "CANCELLED"
+    assert "keys outside the range 5-20 would be lost" in skipped_reasons(summary)["E rotation_euler"]
+    assert_unchanged(before, snapshot())
+
+
+def test_curves_of_an_inactive_rotation_mode_are_left_alone_and_named():
+    ob = euler_object()
+    for f, q in QKEYS:
+        scenes.key(ob, "rotation_quaternion", f, q)
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "FINISHED" and summary["rotations"] == 1
+    assert any("rotation_quaternion curves left as they are: the rotation mode is Xyz" in w
+               for w in summary["warnings"]), summary["warnings"]
+    assert_unchanged(before, snapshot(), ignore=[("E", "rotation_euler")])
+
+
+def test_a_shared_action_is_named():
+    a = quat_object("A")
+    b = scenes.add_empty("B", "QUATERNION")
+    b.animation_data_create().action = a.animation_data.action
+    if animdata.SLOTTED:
+        b.animation_data.action_slot = a.animation_data.action_slot
+    summary = api.convert([a])
+    assert summary["status"] == "FINISHED"
+    assert any("is also played by B, which changes too" in w for w in summary["warnings"]), summary["warnings"]
+
+
+def test_the_same_target_twice_is_converted_once():
+    ob = quat_object()
+    summary = api.convert([ob, ob, bpy.data.objects["Q"]])
+    assert summary["rotations"] == 1 and summary["targets"] == 1
+
+
+def test_spins_beyond_180_degrees_in_euler_keys_are_kept():
+    ob = scenes.add_empty("Spin", "XYZ")
+    for f, z in ((1, 0.0), (11, 720.0), (21, 730.0)):
+        scenes.key(ob, "rotation_euler", f, (0.0, 0.0, math.radians(z)))
+    for fc in (find(ob, "rotation_euler", i) for i in range(3)):
+        for k in fc.keyframe_points:
+            k.interpolation = "LINEAR"
+    summary = api.convert([ob], interpolation="SLERP")
+    assert summary["converted"][0]["spin_samples"] >= 7      # 720 degrees in pieces of at most 90
+    z = find(ob, "rotation_euler", 2)
+    zs = np.array([z.evaluate(f) for f in np.arange(1, 21.01, 0.5)])
+    np.testing.assert_allclose(zs[[0, 20, 40]], np.radians([0, 720, 730]), atol=1e-5)
+    assert np.all(np.diff(zs) > 0), "the spin keeps turning one way"
+    # the 10 degrees after frame 11 were not inflated into anything bigger
+    assert summary["converted"][0]["spin_samples"] <= 8
