@@ -133,10 +133,14 @@ def _channelbag(action, slot):
 
 
 def _tweaked_strip(adt):
-    for track in adt.nla_tracks:
-        for strip in track.strips:
-            if strip.active:
-                return strip
+    """The strip being tweaked: the active strip, else (tweak mode entered on a
+    selection) a selected strip playing the tweaked action, else any such strip."""
+    strips = [s for t in adt.nla_tracks for s in t.strips]
+    for test in (lambda s: s.active, lambda s: s.select and s.action == adt.action,
+                 lambda s: s.action == adt.action):
+        found = next((s for s in strips if test(s)), None)
+        if found is not None:
+            return found
     return None
 
 

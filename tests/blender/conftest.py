@@ -145,15 +145,21 @@ def _keys(fc):
 
 def snapshot():
     """Every object's and bone's transform values and every F-curve's keys,
-    attribute by attribute (read key by key: independent of bulk access)."""
+    attribute by attribute (read key by key: independent of bulk access).
+    Static values of animated channels are left out: Blender overwrites them
+    from the animation whenever it evaluates, so they are not user data."""
     snap = {}
     for ob in bpy.data.objects:
-        things = [(ob.name, ob)] + ([(f"{ob.name}:{pb.name}", pb) for pb in ob.pose.bones] if ob.pose else [])
-        for name, thing in things:
+        animated = {fc.data_path for fc in fcurves(ob)}
+        things = [(ob.name, ob, "")] + ([(f"{ob.name}:{pb.name}", pb, pb.path_from_id() + ".")
+                                        for pb in ob.pose.bones] if ob.pose else [])
+        for name, thing, base in things:
             snap[name] = {a: (getattr(thing, a) if a == "rotation_mode" else tuple(getattr(thing, a)))
-                          for a in STATIC}
+                          for a in STATIC if base + a not in animated}
             if not isinstance(thing, bpy.types.PoseBone):
-                snap[name]["delta"] = (tuple(ob.delta_rotation_euler), tuple(ob.delta_rotation_quaternion))
+                snap[name]["delta"] = tuple(tuple(getattr(ob, p)) for p in ("delta_rotation_euler",
+                                                                          "delta_rotation_quaternion")
+                                            if p not in animated)
         for fc in fcurves(ob):
             snap[(ob.name, fc.data_path, fc.array_index)] = (
                 _keys(fc), fc.extrapolation, fc.lock, fc.mute, fc.group.name if fc.group else None)
