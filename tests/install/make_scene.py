@@ -1,0 +1,31 @@
+"""Saves a small scene for the command-line tests: two keyed objects and an
+armature with two keyed bones.
+
+    blender -b --factory-startup --python make_scene.py -- OUT.blend
+    python make_scene.py OUT.blend        (bpy module)
+"""
+import pathlib
+import sys
+
+import bpy
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "demo"))
+import scenes  # noqa: E402
+
+out = (sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:])[0]
+scenes.empty_scene()
+scenes.tumbler()
+scenes.spinner()
+arm = bpy.data.objects.new("Rig", bpy.data.armatures.new("Rig"))
+bpy.context.scene.collection.objects.link(arm)
+bpy.context.view_layer.objects.active = arm
+bpy.ops.object.mode_set(mode="EDIT")
+for i, name in enumerate(("Hip", "Knee")):
+    b = arm.data.edit_bones.new(name)
+    b.head, b.tail = (i, 0, 0), (i, 0, 1)
+bpy.ops.object.mode_set(mode="OBJECT")
+for pb in arm.pose.bones:
+    pb.rotation_mode = "QUATERNION"
+    for f, q in ((1, (1, 0, 0, 0)), (15, (0.8, 0.6, 0, 0)), (30, (0.6, 0, 0.8, 0))):
+        scenes.key(pb, "rotation_quaternion", f, q)
+bpy.ops.wm.save_as_mainfile(filepath=out)

@@ -1,0 +1,136 @@
+"""The command line in every Blender: exit status, one-line errors, the
+input never overwritten unless asked, and the result saved."""
+import hashlib
+import subprocess
+
+import pytest
+
+from conftest import ROOT, blenders, require, run_in, user_env
+
+HERE = ROOT / "tests" / "install"
+CLI = ROOT / "build" / "stage" / "slerp_keys" / "cli.py"
+
+
+def cli(kind, exe, blend, args, tmp_path):
+    """Runs the CLI on `blend` the documented way for this kind of Blender."""
+    if kind == "binary":
+        cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(CLI), "--", *args]
+    else:
+        cmd = [exe, str(CLI), "--input", str(blend), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path, timeout=300)
+
+
+def counts(kind, exe, blend, tmp_path):
+    args = [] if kind == "binary" else [str(blend)]
+    if kind == "binary":
+        cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(HERE / "inspect_keys.py")]
+        res = subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path)
+        report = next(__import__("json").loads(l.split(" ", 1)[1]) for l in res.stdout.splitlines()
+                      if l.startswith("SLERPKEYS_REPORT "))
+    else:
+        res, report = run_in(kind, exe, HERE / "inspect_keys.py", args, tmp_path)
+    assert report is not None, res.stdout + res.stderr
+    return report
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def errors(res):
+    """stderr lines that are ours (Blender may print its own banner lines)."""
+    return [l for l in res.stderr.splitlines() if l.startswith("slerp_keys:")]
+
+
+@pytest.fixture(params=blenders(), ids=[k for k, _ in blenders()])
+def blender(request, tmp_path):
+    kind, exe = request.param
+    exe = require(exe, kind)
+    blend = tmp_path / "scene.blend"
+    res, _ = run_in(kind, exe, HERE / "make_scene.py", [str(blend)], tmp_path)
+    assert blend.is_file(), res.stdout + res.stderr
+    return kind, exe, blend
+
+
+def test_help(blender, tmp_path):
+    kind, exe, blend = blender
+    res = cli(kind, exe, blend, ["--help"], tmp_path)
+    assert res.returncode == 0
+    for opt in ("--all", "--bones", "--interpolation", "--frame-step", "--frame-range", "--frame-start",
+                "--frame-end", "--rotation-output", "--density", "--tolerance", "--no-keep-source-keys",
+                "--output", "--overwrite", "--dry-run", "--input", "--summary-json"):
+        assert opt in res.stdout, opt
+
+
+@pytest.mark.parametrize("args, message", [
+    (["Nope", "--output", "out.blend"], "slerp_keys: error: no object named 'Nope' in scene 'Scene'"),
+    (["--bones", "Rig:Elbow", "--output", "out.blend"],
+     "slerp_keys: error: --bones 'Rig:Elbow': armature 'Rig' has no bone 'Elbow'"),
+    (["--bones", "Tumbler", "--output", "out.blend"],
+     "slerp_keys: error: --bones 'Tumbler': no armature object named 'Tumbler' in scene 'Scene'"),
+    (["--all"], "slerp_keys: error: nothing would be saved: give --output FILE.blend, --overwrite or --dry-run"),
+    (["--all", "--interpolation", "cubic", "--output", "o.blend"],
+     "slerp_keys: error: argument --interpolation: 'cubic' is not one of SLERP, BEZIER, SQUAD (see --help)"),
+    (["--all", "--frame-step", "0", "--output", "o.blend"],
+     "slerp_keys: error: frame_step must be a number of frames of at least 0.01, got 0.0"),
+    (["--all", "--bogus"], "slerp_keys: error: unrecognized arguments: --bogus (see --help)"),
+    (["--output", "o.blend"], "slerp_keys: error: nothing to convert: name objects, give --bones ARMATURE, or --all"),
+])
+def test_bad_arguments_exit_2_with_one_line(blender, tmp_path, args, message):
+    kind, exe, blend = blender
+    before = digest(blend)
+    res = cli(kind, exe, blend, args, tmp_path)
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    assert errors(res) == [message]
+    assert digest(blend) == before and not (tmp_path / "out.blend").exists() and not (tmp_path / "o.blend").exists()
+
+
+def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
+    kind, exe, blend = blender
+    before = digest(blend)
+    out = tmp_path / "out" / "converted.blend"
+    res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--output", str(out)], tmp_path)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert "Slerp Keys (Squad): 4 targets, 4 rotations" in res.stdout and f"Saved {out}" in res.stdout
+    assert digest(blend) == before
+    c = counts(kind, exe, out, tmp_path)["counts"]
+    assert c["Tumbler|rotation_quaternion|0"] == 140 and c["Spinner|rotation_euler|2"] == 80
+    assert c['Rig|pose.bones["Hip"].rotation_quaternion|1'] == 30
+
+
+def test_bones_options_and_quaternion_output(blender, tmp_path):
+    kind, exe, blend = blender
+    out = tmp_path / "bones.blend"
+    res = cli(kind, exe, blend, ["Spinner", "--bones", "Rig:Knee", "--rotation-output", "quaternion",
+                                 "--frame-step", "2", "--output", str(out)], tmp_path)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    report = counts(kind, exe, out, tmp_path)
+    c, modes = report["counts"], report["modes"]
+    assert modes["Spinner"] == "QUATERNION" and "Spinner|rotation_euler|0" not in c
+    assert c["Spinner|rotation_quaternion|3"] == 42    # frames 1, 3, ..., 79, the source key 40, and 80
+    assert c['Rig|pose.bones["Knee"].rotation_quaternion|0'] == 16
+    assert c['Rig|pose.bones["Hip"].rotation_quaternion|0'] == 3   # not asked for: untouched
+    assert c["Tumbler|rotation_quaternion|0"] == 5
+
+
+def test_input_is_overwritten_only_when_asked(blender, tmp_path):
+    kind, exe, blend = blender
+    before = digest(blend)
+    res = cli(kind, exe, blend, ["Tumbler", "--output", str(blend)], tmp_path)
+    assert res.returncode == 2 and errors(res) == [
+        f"slerp_keys: error: --output '{blend}' is the input file: pass --overwrite to save over it"]
+    assert digest(blend) == before
+    res = cli(kind, exe, blend, ["Tumbler", "--dry-run"], tmp_path)
+    assert res.returncode == 0 and "Dry run: nothing saved" in res.stdout and digest(blend) == before
+    res = cli(kind, exe, blend, ["Tumbler", "--overwrite"], tmp_path)
+    assert res.returncode == 0 and digest(blend) != before
+    assert counts(kind, exe, blend, tmp_path)["counts"]["Tumbler|rotation_quaternion|0"] == 140
+
+
+def test_nothing_converted_exits_1_and_saves_nothing(blender, tmp_path):
+    kind, exe, blend = blender
+    out = tmp_path / "never.blend"
+    res = cli(kind, exe, blend, ["Rig", "--output", str(out)], tmp_path)   # the armature object has no rotation keys
+    assert res.returncode == 1
+    assert "Slerp Keys: nothing converted: the selection has no rotation keys" in res.stdout
+    assert not out.exists()
