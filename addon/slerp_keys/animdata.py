@@ -150,32 +150,68 @@ def is_linked(id_data):
 
 # --- bulk keyframe I/O ------------------------------------------------------------
 
-def read_keys(fcurve, full=True):
-    """All keys of an F-curve as arrays: frames/values (float64) and, with
-    full, every attribute needed to write them back exactly."""
+#: what the reading side needs: values, handles (spin bounds), interpolation, key types
+SOURCE_ATTRS = ("co", "handle_left", "handle_right", "interpolation", "type")
+
+
+def read_keys(fcurve, attrs=None):
+    """Keys of an F-curve as arrays: `attrs` (default: every attribute needed
+    to write them back exactly). Handle types are read with add_handle_types:
+    on 3.4 that can only be done key by key."""
     kp = fcurve.keyframe_points
     n = len(kp)
     keys = {}
-    for name in _PAIRS if full else ("co",):
-        buf = np.empty(2 * n, np.float32)
+    for name in attrs or _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES:
+        if name in _HANDLE_TYPES:
+            add_handle_types(fcurve, keys)
+            continue
+        pair = name in _PAIRS
+        dtype = np.float32 if (pair or name in _FLOATS) else (bool if name in _BOOLS else np.int32)
+        buf = np.empty(2 * n if pair else n, dtype)
         kp.foreach_get(name, buf)
-        keys[name] = buf.reshape(n, 2)
-    if full:
-        for name in _ENUMS:
-            buf = np.empty(n, np.int32)
-            kp.foreach_get(name, buf)
-            keys[name] = buf
-        for name in _HANDLE_TYPES:
-            keys[name] = _get_handle_types(kp, name, n)
-        for name in _FLOATS:
-            buf = np.empty(n, np.float32)
-            kp.foreach_get(name, buf)
-            keys[name] = buf
-        for name in _BOOLS:
-            buf = np.empty(n, bool)
-            kp.foreach_get(name, buf)
-            keys[name] = buf
+        keys[name] = buf.reshape(n, 2) if pair else buf
     return keys
+
+
+def complete_keys(fcurve, keys):
+    """Reads whatever `keys` lacks to write the keys back exactly."""
+    missing = [a for a in _PAIRS + _ENUMS + _FLOATS + _BOOLS if a not in keys]
+    if missing:
+        keys.update(read_keys(fcurve, missing))
+    return add_handle_types(fcurve, keys)
+
+
+def add_handle_types(fcurve, keys):
+    """Adds the handle types to keys read without them."""
+    if "handle_left_type" not in keys:
+        kp = fcurve.keyframe_points
+        for name in _HANDLE_TYPES:
+            keys[name] = _get_handle_types(kp, name, len(kp))
+    return keys
+
+
+class Backup:
+    """A copy of an action taken before anything is written to it: what a
+    failed run restores its curves from. One C-level copy instead of reading
+    every key (on 3.4 handle types can only be read key by key)."""
+
+    def __init__(self, spot):
+        self.spot = spot
+        self.copy = spot.action.copy()
+        self._bag = None
+        if SLOTTED and spot.slot is not None:
+            slot = next(s for s in self.copy.slots if s.identifier == spot.slot.identifier)
+            self._bag = _channelbag(self.copy, slot)
+
+    def find(self, data_path, index):
+        fcs = self._bag.fcurves if SLOTTED else self.copy.fcurves
+        return fcs.find(data_path, index=index)
+
+    def discard(self):
+        bpy.data.actions.remove(self.copy)
+
+
+FCURVE_SETTINGS = ("extrapolation", "color_mode", "color", "lock", "mute", "hide", "select", "auto_smoothing")
 
 
 _bulk_handle_types = None  # None: not probed yet; then True/False for this session

@@ -147,7 +147,7 @@ def _read_source(job):
     kind, rna = job.kind, job.target.rna
     width = 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
     static = np.array(getattr(rna, job.prop), dtype=float)
-    keys = [animdata.read_keys(fc, full=True) if fc is not None else None for fc in job.fcurves]
+    keys = [animdata.read_keys(fc, animdata.SOURCE_ATTRS) if fc is not None else None for fc in job.fcurves]
     names = tuple(_label(kind, job.prop, i) for i in range(width))
     for i, k in enumerate(keys):
         if k is None:
@@ -229,16 +229,31 @@ def _jobs_for_target(target, output, skipped, notes):
 # --- phase 2: write ------------------------------------------------------------------
 
 class _Transaction:
-    """Everything the write phase changed, to put back if it fails."""
+    """Everything the write phase changes, to put back if it fails: the
+    actions written to are copied first (animdata.Backup) and restored from."""
 
     def __init__(self):
-        self.saved = []      # (fcurve, keys)
+        self.backups = {}    # action pointer -> Backup
+        self.touched = []    # (spot, data_path, index): curves whose keys were replaced
         self.created = []    # (spot, fcurve)
-        self.removed = []    # (spot, description to recreate)
+        self.removed = []    # (spot, data_path, index, group name)
         self.modes = []      # (rna, {prop: value})
 
-    def save(self, fcurve):
-        self.saved.append((fcurve, animdata.read_keys(fcurve, full=True)))
+    def _backup(self, spot):
+        key = spot.action.as_pointer()
+        if key not in self.backups:
+            self.backups[key] = animdata.Backup(spot)
+        return self.backups[key]
+
+    def touch(self, spot, fcurve):
+        self._backup(spot)
+        self.touched.append((spot, fcurve.data_path, fcurve.array_index))
+
+    def remove(self, spot, fcurve):
+        self._backup(spot)
+        record = (spot, fcurve.data_path, fcurve.array_index, fcurve.group.name if fcurve.group is not None else "")
+        spot.remove(fcurve)
+        self.removed.append(record)      # only once it is really gone
 
     def save_rotation_state(self, rna, is_bone):
         props = ["rotation_mode", "rotation_quaternion", "rotation_euler", "rotation_axis_angle"]
@@ -253,15 +268,22 @@ class _Transaction:
             for p, v in values.items():
                 if p != "rotation_mode":
                     setattr(rna, p, v)
-        for spot, desc in reversed(self.removed):
-            fc = spot.new(desc["data_path"], desc["index"], desc["group"])
-            for attr in ("extrapolation", "color_mode", "color", "lock", "mute", "hide", "select", "auto_smoothing"):
-                setattr(fc, attr, desc[attr])
-            animdata.write_keys(fc, desc["keys"])
         for spot, fc in reversed(self.created):
             spot.remove(fc)
-        for fc, keys in reversed(self.saved):
-            animdata.write_keys(fc, keys)
+        for spot, path, index, group in reversed(self.removed):
+            old = self.backups[spot.action.as_pointer()].find(path, index)
+            fc = spot.new(path, index, group)
+            for attr in animdata.FCURVE_SETTINGS:
+                setattr(fc, attr, getattr(old, attr))
+            animdata.write_keys(fc, animdata.read_keys(old))
+        for spot, path, index in reversed(self.touched):
+            old = self.backups[spot.action.as_pointer()].find(path, index)
+            animdata.write_keys(spot.find(path, index), animdata.read_keys(old))
+
+    def close(self):
+        for backup in self.backups.values():
+            backup.discard()
+        self.backups.clear()
 
 
 def _merge(keys_old, plan, channel, start, end, key_types, selected):
@@ -326,10 +348,9 @@ def _key_types(job):
     return types
 
 
-def _write_job(job, tx, output):
+def _write_job(job, tx):
     plan = job.plan
     width = plan.values.shape[1]
-    replace = job.out_prop != job.prop
     out_path = job.target.base + job.out_prop
     key_types = _key_types(job)
     selected = np.ones(len(plan.frames), bool)
@@ -340,24 +361,20 @@ def _write_job(job, tx, output):
             tx.created.append((job.spot, fc))
             keys_old = None
         else:
-            tx.save(fc)
-            keys_old = tx.saved[-1][1]
+            source = job.fcurves[i] if job.out_prop == job.prop else None
+            keys_old = job.keys[i] if source is not None and source == fc else \
+                animdata.read_keys(fc, animdata.SOURCE_ATTRS)
+            f = keys_old["co"][:, 0]
+            if np.any((f < plan.start - _RANGE_SLACK) | (f > plan.end + _RANGE_SLACK)):
+                animdata.complete_keys(fc, keys_old)      # kept keys are written back as they were
+            tx.touch(job.spot, fc)
         animdata.write_keys(fc, _merge(keys_old, plan, i, plan.start, plan.end, key_types, selected))
-    return replace
 
 
 def _remove_replaced(job, tx):
-    for i, fc in enumerate(job.fcurves):
-        if fc is None:
-            continue
-        desc = {"data_path": fc.data_path, "index": fc.array_index,
-                "group": fc.group.name if fc.group is not None else "",
-                "keys": animdata.read_keys(fc, full=True)}
-        for attr in ("extrapolation", "color_mode", "color", "lock", "mute", "hide", "select", "auto_smoothing"):
-            v = getattr(fc, attr)
-            desc[attr] = tuple(v) if attr == "color" else v
-        job.spot.remove(fc)
-        tx.removed.append((job.spot, desc))
+    for fc in job.fcurves:
+        if fc is not None:
+            tx.remove(job.spot, fc)
 
 
 # --- the whole run ---------------------------------------------------------------------
@@ -393,7 +410,8 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
         if key not in seen:
             seen.add(key)
             targets_.append(t)
-    curves = native.curves()
+    curves = native.Timed(native.curves())
+    clock = {"read": 0.0, "compute": 0.0, "write": 0.0}
     scene = context.scene
     skipped, notes = [], []
     no_keys = []
@@ -412,10 +430,12 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
             for job in jobs:
                 reason = _skip_reason_for_curves(job, output)
                 if reason is None:
+                    t_read = time.perf_counter()
                     try:
                         _read_source(job)
                     except resample.SourceError as e:
                         reason = str(e)
+                    clock["read"] += time.perf_counter() - t_read
                 if reason is not None:
                     skipped.append((f"{target.name} {job.prop}", reason))
                 else:
@@ -441,6 +461,7 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
                                     f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
                                     f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range"))
                     continue
+                t_compute = time.perf_counter()
                 opts = resample.Options(interpolation, step, start, end, density, math.radians(tolerance),
                                         keep_source_keys)
                 sample = _sampler(job)
@@ -451,10 +472,13 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
                     reference = resample.to_quats(job.kind, job.order, first[None])[0]
                     reference = reference if reference[0] >= 0 else -reference
                 try:
-                    job.plan = resample.plan(job.source, opts, curves, sample, reference, out_kind, job.order)
+                    job.plan = resample.candidates(job.source, opts, curves, sample, reference, out_kind,
+                                                   job.order)
                 except resample.SourceError as e:
                     skipped.append((f"{target.name} {job.prop}", str(e)))
                     continue
+                finally:
+                    clock["compute"] += time.perf_counter() - t_compute
                 merged = job.plan.extra.get("merged_frames", 0)
                 if merged:
                     spacing = float(np.spacing(np.float32(max(abs(start), abs(end)))))
@@ -469,6 +493,13 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
             if wm is not None:
                 wm.progress_update(n + 1)
 
+        t_compute = time.perf_counter()
+        if density == "ADAPTIVE":
+            resample.adapt([job.plan for job in planned])     # every rotation checked in lockstep
+        else:
+            for job in planned:
+                resample.measure(job.plan)
+        clock["compute"] += time.perf_counter() - t_compute
         if no_keys:
             notes.append(f"{len(no_keys)} target{'s' if len(no_keys) > 1 else ''} without rotation keys: "
                          + ", ".join(no_keys))
@@ -476,8 +507,9 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
             message = "Slerp Keys: nothing converted: " + (
                 "the selection has no rotation keys" if not skipped else
                 "; ".join(f"{t} skipped: {r}" for t, r in skipped))
-            return _summary("CANCELLED", message, [], skipped, notes, 0, t0, interpolation, curves)
+            return _summary("CANCELLED", message, [], skipped, notes, 0, t0, interpolation, clock, curves)
 
+        t_write = time.perf_counter()
         tx = _Transaction()
         try:
             for n, job in enumerate(planned):
@@ -490,7 +522,7 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
                             rna.delta_rotation_quaternion = resample.to_quats(
                                 job.kind, job.order, np.array([tuple(rna.delta_rotation_euler)]))[0] \
                                 if job.kind == "EULER" else rna.delta_rotation_quaternion
-                _write_job(job, tx, output)
+                _write_job(job, tx)
                 if wm is not None:
                     wm.progress_update(len(targets_) + n * len(targets_) // max(1, len(planned)))
             for job in planned:
@@ -500,6 +532,9 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
             tx.rollback()
             raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
                                "every curve was restored") from e
+        finally:
+            tx.close()
+            clock["write"] = time.perf_counter() - t_write
     finally:
         if wm is not None:
             wm.progress_end()
@@ -508,10 +543,10 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
         job.target.owner.update_tag()
     message = None
     return _summary("FINISHED", message, planned, skipped, notes, sum(len(j.source.frames) for j in planned),
-                    t0, interpolation, curves)
+                    t0, interpolation, clock, curves)
 
 
-def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolation, curves):
+def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolation, clock, curves):
     seconds = time.perf_counter() - t0
     written = sum(len(j.plan.frames) for j in planned)
     targets = len({(j.target.owner.name, j.target.base) for j in planned})
@@ -535,6 +570,9 @@ def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolat
         "keys_read": int(keys_read),
         "keys_written": int(written),
         "seconds": seconds,
+        # where the time went: Blender -> arrays, quatbezier, NumPy around it, arrays -> Blender
+        "timing": {"read": clock["read"], "native": curves.seconds,
+                   "arrays": clock["compute"] - curves.seconds, "write": clock["write"]},
         "max_deviation_deg": math.degrees(deviation),
         "skipped": skipped,
         "warnings": warnings,

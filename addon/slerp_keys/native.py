@@ -7,6 +7,7 @@ compiler and the source revision. No bpy here.
 """
 import importlib
 import json
+import time
 import pathlib
 import platform
 import sys
@@ -86,3 +87,35 @@ def notice():
     """The fallback notice (None when native), for the preferences panel."""
     curves()
     return _state["notice"]
+
+
+class Timed:
+    """The curve module with every call timed: `seconds` adds up the time
+    spent in quatbezier (construction, evaluate, angular_velocity)."""
+
+    def __init__(self, module):
+        self._module = module
+        self.seconds = 0.0
+
+    def Curve(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        curve = self._module.Curve(*args, **kwargs)
+        self.seconds += time.perf_counter() - t0
+        return _TimedCurve(curve, self)
+
+
+class _TimedCurve:
+    def __init__(self, curve, timer):
+        self._curve, self._timer = curve, timer
+
+    def _timed(self, name, times):
+        t0 = time.perf_counter()
+        out = getattr(self._curve, name)(times)
+        self._timer.seconds += time.perf_counter() - t0
+        return out
+
+    def evaluate(self, times):
+        return self._timed("evaluate", times)
+
+    def angular_velocity(self, times):
+        return self._timed("angular_velocity", times)

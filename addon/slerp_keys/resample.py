@@ -75,10 +75,18 @@ class Plan:
     is_source_key: np.ndarray          # (M,) bool: frame of a source key
     start: float
     end: float
+    curve: object = None               # the quatbezier curve the keys follow
+    forced: Optional[np.ndarray] = None  # (M,) bool: keys ADAPTIVE must keep
+    tolerance: float = 0.0             # radians, for ADAPTIVE
     inserted: int = 0                  # samples added for spins beyond 180 degrees
     max_deviation: float = 0.0         # radians, measured at sub-frames
     candidates: int = 0                # keys EVERY_STEP would write
     extra: dict = field(default_factory=dict)
+
+    def keep(self, idx):
+        """Keeps only the keys at indices idx (ADAPTIVE)."""
+        for name in ("frames", "values", "slopes_left", "slopes_right", "is_source_key", "forced"):
+            setattr(self, name, getattr(self, name)[idx])
 
     def handles(self, prev_frame=None, next_frame=None):
         """Bezier handles (left, right), each (M, C, 2) as (frame, value).
@@ -272,11 +280,14 @@ def output_frames(knots, start, end, step):
     raw = f32(start + step * np.arange(count + 1))
     grid = np.unique(np.concatenate([raw, f32([end])]))
     merged = len(raw) - len(np.unique(raw))
-    inside = knots[(knots >= start - 1e-6) & (knots <= end + 1e-6)]
+    inside = f32(knots[(knots >= start - 1e-6) & (knots <= end + 1e-6)])
     if len(inside):
-        near = np.abs(grid[:, None] - inside[None, :]).min(axis=1) < SAME_FRAME
-        grid = grid[~near]
-    return np.unique(np.concatenate([grid, f32(inside)])), merged
+        # distance from each grid frame to its nearest knot (knots are sorted)
+        pos = np.searchsorted(inside, grid)
+        lo = np.abs(grid - inside[np.maximum(pos - 1, 0)])
+        hi = np.abs(inside[np.minimum(pos, len(inside) - 1)] - grid)
+        grid = grid[np.minimum(lo, hi) >= SAME_FRAME]
+    return np.unique(np.concatenate([grid, inside])), merged
 
 
 # --- Blender's per-channel evaluation between written keys ---------------------
@@ -314,10 +325,15 @@ def subframes(frames, spacing=SUBFRAME):
 
 def deviation(plan, curve, spacing=SUBFRAME):
     """Largest angle (radians) between Blender's evaluation of `plan` and the
-    curve, sampled at most `spacing` frames apart, and where it happens."""
+    curve, sampled at most `spacing` frames apart (None: at the middle of each
+    gap, where a cubic's error peaks), and where it happens."""
     if len(plan.frames) < 2:
         return 0.0, float(plan.frames[0]) if len(plan.frames) else 0.0
-    x, seg = subframes(plan.frames, spacing)
+    if spacing is None:
+        x = 0.5 * (plan.frames[:-1] + plan.frames[1:])
+        seg = np.arange(len(x))
+    else:
+        x, seg = subframes(plan.frames, spacing)
     if not len(x):
         return 0.0, float(plan.frames[0])
     got = as_blender_quats(plan.kind, plan.order,
@@ -328,100 +344,179 @@ def deviation(plan, curve, spacing=SUBFRAME):
 
 
 # --- adaptive key selection ------------------------------------------------------
+#
+# The fewest keys (from the EVERY_STEP candidates, the same frames on every
+# channel) such that Blender's Hermite between consecutive keys stays within
+# the tolerance of the curve. Greedy: from each chosen key, reach as far as
+# possible, never past a forced key. Every rotation of a run walks in
+# lockstep so one NumPy pass checks a segment of each; a step asks at most two
+# questions (every power-of-two reach at once, then every end between the
+# last pass and the first fail). Checks look at candidates and midpoints (at
+# most CHECK_POINTS of them); the result is then verified at SUBFRAME spacing
+# and split where it fails, which is what guarantees the tolerance.
 
-def _segment_errors(kind, order, frames, values, sl, sr, truth_at, starts, ends):
-    """Max angle error of one Hermite from key starts[i] to ends[i] (indices
-    into the candidate arrays), checked at every candidate and every candidate
-    midpoint in between. truth_at: (2M-1, 4) true quats at candidates and
-    midpoints (even = candidate m/2, odd = midpoint)."""
-    lengths = ends - starts
-    npts = 2 * lengths - 1
-    owner = np.repeat(np.arange(len(starts)), npts)
-    local = np.arange(owner.size) - np.repeat(np.cumsum(npts) - npts, npts) + 1  # 1 .. 2L-1
-    pos = 2 * starts[owner] + local                                             # index into truth_at
-    x = np.where(pos % 2 == 0, frames[np.minimum(pos // 2, len(frames) - 1)],
-                 0.5 * (frames[pos // 2] + frames[np.minimum(pos // 2 + 1, len(frames) - 1)]))
-    i0, i1 = starts[owner], ends[owner]
-    h = frames[i1] - frames[i0]
-    s = ((x - frames[i0]) / h)[:, None]
+CHECK_POINTS = 64
+
+
+def _segment_errors(kind, order, F, V, SL, SR, T, gi, gj, t0):
+    """Max angle error of the Hermite from candidate gi[q] to gj[q] (global
+    indices into the concatenated candidates F, V, SL, SR) against the truth
+    T, where T[t0[q] + 2c] is the curve at candidate gi[q] + c and odd offsets
+    are midpoints. Returns one value per query."""
+    full = 2 * (gj - gi) - 1                     # interior candidates + midpoints
+    n = np.minimum(full, CHECK_POINTS)
+    owner = np.repeat(np.arange(len(gi)), n)
+    first = np.cumsum(n) - n
+    k = np.arange(owner.size) - first[owner]
+    nn, ff = n[owner], full[owner]
+    local = np.where(nn == ff, k + 1, 1 + (k * (ff - 1)) // np.maximum(nn - 1, 1))
+    c = gi[owner] + local // 2
+    x = np.where(local % 2 == 0, F[c], 0.5 * (F[c] + F[np.minimum(c + 1, len(F) - 1)]))
+    i0, i1 = gi[owner], gj[owner]
+    h = F[i1] - F[i0]
+    s = ((x - F[i0]) / h)[:, None]
     s2, s3 = s * s, s * s * s
-    y = ((2 * s3 - 3 * s2 + 1) * values[i0] + (s3 - 2 * s2 + s) * sr[i0] * h[:, None] +
-         (-2 * s3 + 3 * s2) * values[i1] + (s3 - s2) * sl[i1] * h[:, None])
-    err = rot.rotation_angle(to_quats(kind, order, y), truth_at[pos])
-    out = np.zeros(len(starts))
-    np.maximum.at(out, owner, err)
-    return out
+    y = ((2 * s3 - 3 * s2 + 1) * V[i0] + (s3 - 2 * s2 + s) * SR[i0] * h[:, None] +
+         (-2 * s3 + 3 * s2) * V[i1] + (s3 - s2) * SL[i1] * h[:, None])
+    err = rot.rotation_angle(to_quats(kind, order, y), T[t0[owner] + local])
+    return np.maximum.reduceat(err, first) if len(err) else np.zeros(0)
 
 
-def select_adaptive(kind, order, frames, values, sl, sr, forced, curve, tol):
-    """Indices of the fewest candidate keys such that the Hermite between
-    consecutive chosen keys stays within tol of the curve: greedy, each key
-    reaching as far as it can (exponential then binary search), never past a
-    forced key; then verified at SUBFRAME spacing and split where needed."""
-    m = len(frames)
-    if m <= 2:
-        return np.arange(m)
-    mids = 0.5 * (frames[:-1] + frames[1:])
-    truth_at = np.empty((2 * m - 1, 4))
-    truth_at[0::2] = curve.evaluate(frames)
-    truth_at[1::2] = curve.evaluate(mids)
-    forced_idx = np.flatnonzero(forced)
-    next_forced = np.searchsorted(forced_idx, np.arange(m), side="right")
-    limit_of = np.where(next_forced < len(forced_idx), forced_idx[np.minimum(next_forced, len(forced_idx) - 1)], m - 1)
+class _Group:
+    """Candidate plans of one representation, concatenated for batched checks."""
 
-    def ok(i, j):
-        return _segment_errors(kind, order, frames, values, sl, sr, truth_at,
-                               np.array([i]), np.array([j]))[0] <= tol
+    def __init__(self, plans):
+        self.plans = plans
+        self.kind, self.order = plans[0].kind, plans[0].order
+        sizes = np.array([len(p.frames) for p in plans])
+        self.off = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self.toff = np.concatenate([[0], np.cumsum(2 * sizes - 1)[:-1]])
+        self.F = np.concatenate([p.frames for p in plans])
+        self.V = np.concatenate([p.values for p in plans])
+        self.SL = np.concatenate([p.slopes_left for p in plans])
+        self.SR = np.concatenate([p.slopes_right for p in plans])
+        truth = []
+        for p in plans:
+            t = np.empty((2 * len(p.frames) - 1, 4))
+            t[0::2] = p.curve.evaluate(p.frames)
+            t[1::2] = p.curve.evaluate(0.5 * (p.frames[:-1] + p.frames[1:]))
+            truth.append(t)
+        self.T = np.concatenate(truth)
 
-    chosen = [0]
-    i = 0
+    def check(self, queries):
+        """queries: [(plan index, start, ends array)] -> [bool array per query]."""
+        p = np.concatenate([np.full(len(e), k) for k, _, e in queries])
+        i = np.concatenate([np.full(len(e), st) for _, st, e in queries])
+        j = np.concatenate([e for _, _, e in queries])
+        gi, gj = self.off[p] + i, self.off[p] + j
+        t0 = self.toff[p] + 2 * i
+        err = _segment_errors(self.kind, self.order, self.F, self.V, self.SL, self.SR, self.T, gi, gj, t0)
+        ok = err <= np.array([self.plans[k].tolerance for k in p])
+        return np.split(ok, np.cumsum([len(e) for _, _, e in queries])[:-1])
+
+
+def _walk(limit):
+    """Greedy walk over candidates 0..m-1 (limit[i]: farthest allowed end from
+    i). Yields (start, ends) questions, receives which ends pass; returns the
+    chosen indices."""
+    m = len(limit) + 1
+    chosen, i = [0], 0
     while i < m - 1:
-        limit = int(limit_of[i])
-        good, step = i + 1, 1
-        while good < limit:                  # gallop
-            j = min(i + 2 * step, limit)
-            if not ok(i, j):
-                bad = j
-                break
-            good, step = j, 2 * step
-        else:
-            bad = None
-        if bad is not None:                  # binary search in (good, bad)
-            while bad - good > 1:
-                mid = (good + bad) // 2
-                if ok(i, mid):
-                    good = mid
-                else:
-                    bad = mid
+        lim = int(limit[i])
+        good = i + 1                                   # a single gap: nothing shorter exists
+        if lim > good:
+            reach = sorted({min(i + (1 << b), lim) for b in range(1, (lim - i - 1).bit_length() + 1)})
+            ok = yield i, np.array(reach)
+            fails = np.flatnonzero(~ok)
+            if not len(fails):
+                good = reach[-1]
+            else:
+                good = reach[fails[0] - 1] if fails[0] > 0 else good
+                bad = reach[fails[0]]
+                if bad - good > 1:
+                    between = np.arange(good + 1, bad)
+                    ok = yield i, between
+                    fails = np.flatnonzero(~ok)
+                    last = fails[0] - 1 if len(fails) else len(between) - 1
+                    good = int(between[last]) if last >= 0 else good
         chosen.append(good)
         i = good
-    chosen = np.array(chosen)
-    return _verify_and_split(kind, order, frames, values, sl, sr, chosen, curve, tol)
+    return np.array(chosen)
 
 
-def _verify_and_split(kind, order, frames, values, sl, sr, chosen, curve, tol):
-    """Checks every chosen segment at SUBFRAME spacing; a failing segment gets
-    its middle candidate as an extra key, until all pass (or are one gap long)."""
+def _limits(forced):
+    """For each candidate, the next forced candidate after it (or the last)."""
+    m = len(forced)
+    idx = np.flatnonzero(forced)
+    nxt = np.searchsorted(idx, np.arange(m - 1), side="right")
+    return np.where(nxt < len(idx), idx[np.minimum(nxt, len(idx) - 1)], m - 1)
+
+
+def _verify_and_split(group, chosen):
+    """Checks every chosen segment of every plan at SUBFRAME spacing; a failing
+    segment gets its middle candidate as an extra key, until all pass (or are
+    a single gap). Returns the final choice and the largest error of each plan."""
+    worst = [0.0] * len(chosen)
     for _ in range(64):
-        f, v = frames[chosen], values[chosen]
-        x, seg = subframes(f)
-        if not len(x):
-            return chosen
-        got = to_quats(kind, order, hermite(f, v, sl[chosen], sr[chosen], x, seg))
-        err = rot.rotation_angle(got, curve.evaluate(x))
-        bad_seg = np.unique(seg[err > tol])
-        bad_seg = bad_seg[chosen[bad_seg + 1] - chosen[bad_seg] > 1]
-        if not len(bad_seg):
-            return chosen
-        extra = (chosen[bad_seg] + chosen[bad_seg + 1]) // 2
-        chosen = np.unique(np.concatenate([chosen, extra]))
-    return chosen
+        again = False
+        for k, (p, c) in enumerate(zip(group.plans, chosen)):
+            f = p.frames[c]
+            x, seg = subframes(f)
+            if not len(x):
+                continue
+            got = to_quats(p.kind, p.order, hermite(f, p.values[c], p.slopes_left[c], p.slopes_right[c], x, seg))
+            err = rot.rotation_angle(got, p.curve.evaluate(x))
+            worst[k] = float(err.max())
+            bad = np.unique(seg[err > p.tolerance])
+            bad = bad[c[bad + 1] - c[bad] > 1]
+            if len(bad):
+                chosen[k] = np.unique(np.concatenate([c, (c[bad] + c[bad + 1]) // 2]))
+                again = True
+        if not again:
+            break
+    return chosen, worst
+
+
+def adapt(plans):
+    """Reduces EVERY_STEP candidate plans to the fewest keys within each plan's
+    tolerance (in place), all rotations checked together."""
+    groups = {}
+    for p in plans:
+        if len(p.frames) > 2:
+            groups.setdefault((p.kind, p.order), []).append(p)
+    for members in groups.values():
+        group = _Group(members)
+        walkers = [_walk(_limits(p.forced)) for p in members]
+        chosen = [None] * len(members)
+        pending = {}
+        for k, w in enumerate(walkers):
+            try:
+                pending[k] = next(w)
+            except StopIteration as done:
+                chosen[k] = done.value
+        while pending:
+            keys = list(pending)
+            answers = group.check([(k, *pending[k]) for k in keys])
+            for k, ok in zip(keys, answers):
+                try:
+                    pending[k] = walkers[k].send(ok)
+                except StopIteration as done:
+                    chosen[k] = done.value
+                    del pending[k]
+        chosen, worst = _verify_and_split(group, chosen)
+        for p, c, w in zip(members, chosen, worst):
+            p.keep(c)
+            p.max_deviation = w
+    for p in plans:
+        if len(p.frames) <= 2:
+            p.max_deviation = deviation(p, p.curve)[0]
+    return plans
 
 
 # --- the whole plan ----------------------------------------------------------------
 
-def plan(src, options, curves, sample, reference, out_kind=None, out_order=None):
-    """Keys to write for one rotation.
+def candidates(src, options, curves, sample, reference, out_kind=None, out_order=None):
+    """The EVERY_STEP keys of one rotation, before any ADAPTIVE reduction.
 
     src: Source; options: Options; curves: the quatbezier module (or its NumPy
     fallback); sample(frames) -> (N, C) source channel values (Blender's
@@ -448,38 +543,40 @@ def plan(src, options, curves, sample, reference, out_kind=None, out_order=None)
     end = float(src.frames[-1]) if options.end is None else float(options.end)
     if end < start:
         raise SourceError(f"the frame range ends ({end:g}) before it starts ({start:g})")
-    # written frames: the grid, plus the source keys (their poses exactly)
-    frames, merged = output_frames(src.frames if options.keep_source_keys else np.zeros(0), start, end,
-                                   options.frame_step)
+    # written frames: the grid, the source keys (their poses exactly) and the
+    # samples inserted for spins (knots where slerp and squad have corners)
+    forced_frames = np.union1d(src.frames, extra_f) if options.keep_source_keys else extra_f
+    frames, merged = output_frames(forced_frames, start, end, options.frame_step)
 
     q = curve.evaluate(frames)
     omega_right = curve.angular_velocity(frames)
-    omega_left = omega_right.copy()
     at_knot = np.isin(frames, knots)
-    if np.any(at_knot):   # one-sided derivatives where the curve may have a corner
-        omega_left[at_knot] = curve.angular_velocity(np.nextafter(frames[at_knot], -np.inf))
-
     values = from_quats(out_kind, out_order, q, reference)
     slopes_right = channel_rates(out_kind, out_order, values, omega_right)
     slopes_left = slopes_right.copy()
-    if np.any(at_knot):
-        slopes_left[at_knot] = channel_rates(out_kind, out_order, values[at_knot], omega_left[at_knot])
+    if np.any(at_knot):   # one-sided derivatives where the curve may have a corner
+        omega_left = curve.angular_velocity(np.nextafter(frames[at_knot], -np.inf))
+        slopes_left[at_knot] = channel_rates(out_kind, out_order, values[at_knot], omega_left)
 
     is_source = np.isin(frames, f32(src.frames))
-    result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source,
-                  start, end, inserted=len(extra_f), candidates=len(frames))
+    forced = np.isin(frames, f32(forced_frames))
+    forced[[0, -1]] = True
+    result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source, start, end,
+                  curve=curve, forced=forced, tolerance=options.tolerance, inserted=len(extra_f),
+                  candidates=len(frames))
     result.extra["merged_frames"] = merged
-
-    if options.density == "ADAPTIVE":
-        forced = np.zeros(len(frames), bool)
-        forced[[0, -1]] = True
-        if options.keep_source_keys:
-            forced |= is_source
-        keep = select_adaptive(out_kind, out_order, frames, values, slopes_left, slopes_right,
-                               forced, curve, options.tolerance)
-        result = Plan(out_kind, out_order, frames[keep], values[keep], slopes_left[keep],
-                      slopes_right[keep], is_source[keep], start, end, inserted=len(extra_f),
-                      candidates=len(frames), extra=result.extra)
-    result.max_deviation, result.extra["worst_frame"] = deviation(result, curve)
-    result.extra["curve"] = curve
     return result
+
+
+def measure(plan):
+    """EVERY_STEP: the largest deviation, at the middle of each gap."""
+    plan.max_deviation = deviation(plan, plan.curve, spacing=None)[0]
+    return plan
+
+
+def plan(src, options, curves, sample, reference, out_kind=None, out_order=None):
+    """Keys to write for one rotation (candidates, then ADAPTIVE or measured):
+    arguments as candidates(). For many rotations, call candidates() for each
+    and adapt() once: the ADAPTIVE checks then run in lockstep."""
+    result = candidates(src, options, curves, sample, reference, out_kind, out_order)
+    return adapt([result])[0] if options.density == "ADAPTIVE" else measure(result)

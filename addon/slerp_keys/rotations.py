@@ -35,12 +35,18 @@ def qconj(q):
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
+def _norm(v):
+    # einsum: several times faster than np.linalg.norm on (N, 4) rows
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
 def rotation_angle(a, b):
-    """Rotation angle (radians, sign-blind) between orientations (..., 4)."""
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    b = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -b, b)
-    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    """Rotation angle (radians, sign-blind) between orientations (..., 4):
+    2 * (the 3-sphere angle), from 2 atan2(|a - b|, |a + b|) (no acos)."""
+    a = a / _norm(a)[..., None]
+    b = b / _norm(b)[..., None]
+    b = np.where(np.einsum("...i,...i->...", a, b)[..., None] < 0, -b, b)
+    return 4.0 * np.arctan2(_norm(a - b), _norm(a + b))
 
 
 def _order(order):
