@@ -20,28 +20,41 @@ bl_info = {
     "category": "Animation",
 }
 
-if "bpy" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
-    import importlib
-    for _name in ("rotations", "curves_numpy", "native", "resample", "animdata", "api", "operators", "ui"):
-        if _name in locals():
-            importlib.reload(locals()[_name])
+try:
+    import bpy
+except ImportError:   # imported outside Blender (plain pytest): the array logic only
+    bpy = None
 
-import bpy  # noqa: E402
+if bpy is not None:
+    if "api" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
+        import importlib
+        for _mod in (rotations, curves_numpy, native, resample, animdata, api, operators, ui):  # noqa: F821
+            importlib.reload(_mod)
 
-from . import animdata, api, curves_numpy, native, operators, resample, rotations, ui  # noqa: E402,F401
+    from . import animdata, api, curves_numpy, native, operators, resample, rotations, ui  # noqa: F401
 
+    class SLERPKEYS_preferences(bpy.types.AddonPreferences):
+        bl_idname = __package__
 
-class SLERPKEYS_preferences(bpy.types.AddonPreferences):
-    bl_idname = __package__
+        def draw(self, context):
+            layout = self.layout
+            layout.label(text=f"Curves computed by: {native.describe()}",
+                         icon='CHECKMARK' if native.is_native() else 'INFO')
+            if native.notice():
+                col = layout.column()
+                for line in _wrap(native.notice(), 90):
+                    col.label(text=line)
 
-    def draw(self, context):
-        layout = self.layout
-        layout.label(text=f"Curves computed by: {native.describe()}",
-                     icon='CHECKMARK' if native.is_native() else 'INFO')
-        if native.notice():
-            col = layout.column()
-            for line in _wrap(native.notice(), 90):
-                col.label(text=line)
+    _classes = (operators.ANIM_OT_slerp_keys, SLERPKEYS_preferences)
+    _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
+
+    def register():
+        _register_classes()
+        ui.register()
+
+    def unregister():
+        ui.unregister()
+        _unregister_classes()
 
 
 def _wrap(text, width):
@@ -53,17 +66,3 @@ def _wrap(text, width):
         else:
             line = f"{line} {w}".strip()
     return out + [line]
-
-
-_classes = (operators.ANIM_OT_slerp_keys, SLERPKEYS_preferences)
-_register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
-
-
-def register():
-    _register_classes()
-    ui.register()
-
-
-def unregister():
-    ui.unregister()
-    _unregister_classes()

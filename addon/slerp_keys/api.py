@@ -479,6 +479,11 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
                     continue
                 finally:
                     clock["compute"] += time.perf_counter() - t_compute
+                refined = job.plan.extra.get("refined", 0)
+                if refined:
+                    notes.append(f"{target.name} {job.prop}: {refined} key{'s' if refined > 1 else ''} added "
+                                 f"between steps where Blender's per-channel interpolation could not follow "
+                                 f"the curve (Euler near gimbal lock, or axis-angle near the identity)")
                 merged = job.plan.extra.get("merged_frames", 0)
                 if merged:
                     spacing = float(np.spacing(np.float32(max(abs(start), abs(end)))))
@@ -582,6 +587,7 @@ def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolat
             "action": j.spot.describe(), "kind": j.plan.kind, "order": j.plan.order,
             "keys_read": len(j.source.frames), "keys_written": len(j.plan.frames),
             "frame_start": j.plan.start, "frame_end": j.plan.end, "spin_samples": j.plan.inserted,
+            "refined_keys": j.plan.extra.get("refined", 0),
             "max_deviation_deg": math.degrees(j.plan.max_deviation),
         } for j in planned],
     }

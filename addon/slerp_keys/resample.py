@@ -26,6 +26,12 @@ SPIN_LIMIT = math.pi
 SPIN_PIECE = math.pi / 2
 # Sub-frame spacing at which deviations are measured (issue: every 0.05 frame).
 SUBFRAME = 0.05
+# Where Blender's per-channel interpolation strays more than this from the
+# curve in the middle of a gap (an axis-angle rotation passing near identity,
+# Euler angles near gimbal lock), a key is added there; at most REFINE_DEPTH
+# halvings of a gap.
+REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree the tests hold us to
+REFINE_DEPTH = 6
 
 KINDS = ("QUATERNION", "EULER", "AXIS_ANGLE")
 
@@ -548,29 +554,50 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
     forced_frames = np.union1d(src.frames, extra_f) if options.keep_source_keys else extra_f
     frames, merged = output_frames(forced_frames, start, end, options.frame_step)
 
-    q = curve.evaluate(frames)
-    omega_right = curve.angular_velocity(frames)
-    at_knot = np.isin(frames, knots)
-    values = from_quats(out_kind, out_order, q, reference)
-    slopes_right = channel_rates(out_kind, out_order, values, omega_right)
-    slopes_left = slopes_right.copy()
-    if np.any(at_knot):   # one-sided derivatives where the curve may have a corner
-        omega_left = curve.angular_velocity(np.nextafter(frames[at_knot], -np.inf))
-        slopes_left[at_knot] = channel_rates(out_kind, out_order, values[at_knot], omega_left)
+    corners = knots if options.interpolation != "BEZIER" else knots[[0, -1]]   # bezier is C1 inside
+    refined = 0
+    for depth in range(REFINE_DEPTH + 1):
+        values, slopes_left, slopes_right = _keys_at(curve, frames, corners, out_kind, out_order, reference)
+        mids = 0.5 * (frames[:-1] + frames[1:])
+        err = rot.rotation_angle(to_quats(out_kind, out_order, hermite(
+            frames, values, slopes_left, slopes_right, mids, np.arange(len(mids)))), curve.evaluate(mids)) \
+            if len(mids) else np.zeros(0)
+        bad = err > REFINE_ABOVE
+        new = f32(mids[bad])
+        new = new[(new > frames[:-1][bad]) & (new < frames[1:][bad])]   # float32 may not split it
+        if depth == REFINE_DEPTH or not len(new):
+            break
+        frames = np.union1d(frames, new)
+        refined += len(new)
 
     is_source = np.isin(frames, f32(src.frames))
     forced = np.isin(frames, f32(forced_frames))
     forced[[0, -1]] = True
     result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source, start, end,
                   curve=curve, forced=forced, tolerance=options.tolerance, inserted=len(extra_f),
-                  candidates=len(frames))
+                  candidates=len(frames), max_deviation=float(err.max()) if len(err) else 0.0)
     result.extra["merged_frames"] = merged
+    result.extra["refined"] = refined
     return result
 
 
+def _keys_at(curve, frames, corners, kind, order, reference):
+    """Channel values and one-sided slopes of the curve at `frames`, in the
+    output representation, continuous from `reference`. Left slopes differ
+    from right ones only at `corners` (knots where the curve may not be C1)."""
+    values = from_quats(kind, order, curve.evaluate(frames), reference)
+    slopes_right = channel_rates(kind, order, values, curve.angular_velocity(frames))
+    slopes_left = slopes_right.copy()
+    at = np.isin(frames, corners)
+    if np.any(at):
+        omega_left = curve.angular_velocity(np.nextafter(frames[at], -np.inf))
+        slopes_left[at] = channel_rates(kind, order, values[at], omega_left)
+    return values, slopes_left, slopes_right
+
+
 def measure(plan):
-    """EVERY_STEP: the largest deviation, at the middle of each gap."""
-    plan.max_deviation = deviation(plan, plan.curve, spacing=None)[0]
+    """EVERY_STEP: the largest deviation, in the middle of each gap (already
+    measured by candidates(), where it decided on extra keys)."""
     return plan
 
 

@@ -203,10 +203,17 @@ def axis_angle_continuous(q, reference):
     ref = np.asarray(reference, dtype=float)
     ref_axis = ref[1:] / np.linalg.norm(ref[1:]) if np.linalg.norm(ref[1:]) > 0 else np.array([0.0, 1.0, 0.0])
     axis = np.where(defined[:, None], v / np.where(defined, s, 1.0)[:, None], np.nan)
-    # forward-fill undefined axes (the first falls back to the reference axis)
-    idx = np.where(defined, np.arange(len(q)), -1)
-    last = np.maximum.accumulate(idx)
-    axis = np.where(last[:, None] >= 0, axis[np.maximum(last, 0)], ref_axis)
+    # An identity rotation has no axis: take the previous sample's, and before
+    # the first defined one the next one's (so a motion starting at rest heads
+    # off along its own axis); only a rotation that never moves keeps the
+    # reference axis.
+    if np.any(defined):
+        idx = np.where(defined, np.arange(len(q)), -1)
+        last = np.maximum.accumulate(idx)
+        first = int(np.argmax(defined))
+        axis = np.where(last[:, None] >= 0, axis[np.maximum(last, first)], axis[first])
+    else:
+        axis = np.broadcast_to(ref_axis, axis.shape).copy()
     # keep each axis on the side of the previous one; (-angle, -axis) is the same rotation
     prev = np.concatenate([ref_axis[None], axis[:-1]])
     same = np.sum(axis * prev, axis=1) >= 0

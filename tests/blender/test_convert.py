@@ -60,10 +60,12 @@ def test_every_source_type_and_mode_on_objects(mode, kind, order):
     assert summary["rotations"] == 1 and summary["keys_read"] == len(keys)
     assert summary["converted"][0]["spin_samples"] == 0  # ordinary keys: the curve through them
     frames, curve = check_follows_curve(ob, prop, kind, keys, mode, order)
-    # a key every frame from the first to the last key, plus the fractional source key
+    # a key every frame from the first to the last key, plus the fractional source key,
+    # plus any key added where per-channel interpolation could not follow the curve
     expected = np.union1d(np.arange(1, keys[-1][0] + 1e-9, 1.0), [f for f, _ in keys])
-    np.testing.assert_array_equal(frames, expected)
-    assert summary["keys_written"] == len(expected)
+    refined = summary["converted"][0]["refined_keys"]
+    assert set(expected) <= set(frames) and len(frames) == len(expected) + refined
+    assert summary["keys_written"] == len(frames)
     assert ob.rotation_mode == (order or kind)
     # the rotation's own curves changed, nothing else did
     assert_unchanged(before, snapshot(), ignore=[(ob.name, prop)])
@@ -154,11 +156,13 @@ def test_output_quaternion_switches_mode_and_replaces_curves():
 @pytest.mark.parametrize("step", [0.25, 1.0, 2.5])
 def test_frame_step_and_sub_frames(step):
     ob, prop, keys = keyed_object("QUATERNION")
-    api.convert([ob], frame_step=step)
+    summary = api.convert([ob], frame_step=step)
     frames = key_frames(ob, prop)
     grid = np.arange(1, keys[-1][0] + 1e-9, step)
-    extra = [f for f, _ in keys if np.min(np.abs(grid - f)) >= 0.01] + ([keys[-1][0]] if grid[-1] != keys[-1][0] else [])
-    np.testing.assert_allclose(frames, np.union1d(grid, extra), atol=1e-6)
+    grid = grid[[np.min(np.abs(g - np.array([f for f, _ in keys]))) >= 0.01 for g in grid]]
+    expected = np.union1d(grid, [f for f, _ in keys])
+    assert set(expected) <= set(frames)
+    assert len(frames) == len(expected) + summary["converted"][0]["refined_keys"]
     check_follows_curve(ob, prop, "QUATERNION", keys, "BEZIER")
 
 

@@ -1,0 +1,196 @@
+"""Issue 6: keys Blender plays exactly between frames (EVERY_STEP with exact
+handles) and the fewest keys within a tolerance (ADAPTIVE), measured with
+Blender's own evaluation every 0.05 frame."""
+import math
+
+import bpy
+import mathutils
+import numpy as np
+import pytest
+
+from conftest import (DEG, EULER_ORDERS, api, angle_between, find, key_frames, reference_curve, rotation_at,
+                      scenes, to_quats)
+
+MODES = ("SLERP", "BEZIER", "SQUAD")
+SUB = 0.05
+
+
+def subframes(frames):
+    return np.arange(frames[0], frames[-1] + 1e-9, SUB)
+
+
+def max_deviation(target, prop, curve, order=None):
+    """Largest angle (degrees) between what Blender plays and the curve, every 0.05 frame."""
+    x = subframes(key_frames(target, prop))
+    err = angle_between(rotation_at(target, prop, x, order), curve.evaluate(x))
+    return float(np.degrees(err.max())), float(x[np.argmax(err)])
+
+
+def angular_speed_jumps(target, prop, frames, order=None, h=1e-3):
+    """|w_left - w_right| (radians per frame) of Blender's evaluation at each frame."""
+    def omega(a, b):
+        qa, qb = rotation_at(target, prop, a, order), rotation_at(target, prop, b, order)
+        return angle_between(qa, qb) / h
+    left = omega(frames - h, frames)
+    right = omega(frames, frames + h)
+    return np.abs(left - right), np.maximum(left, right)
+
+
+def keyed(kind, order="XYZ", keys=None, bone=False):
+    """An object or pose bone with modest keys of the given kind."""
+    rng = np.random.default_rng(11)
+    frames = np.array([1, 9, 16, 31, 38, 52])
+    if kind == "QUATERNION":
+        vals, prop, mode = [tuple(rng.normal(size=4)) for _ in frames], "rotation_quaternion", "QUATERNION"
+    elif kind == "EULER":
+        vals, prop, mode = [tuple(rng.uniform(-1.2, 1.2, 3)) for _ in frames], "rotation_euler", order
+    else:
+        vals = [(rng.uniform(-1.5, 1.5), *rng.normal(size=3)) for _ in frames]
+        prop, mode = "rotation_axis_angle", "AXIS_ANGLE"
+    if bone:
+        arm = bpy.data.objects.new("Rig", bpy.data.armatures.new("Rig"))
+        bpy.context.scene.collection.objects.link(arm)
+        bpy.context.view_layer.objects.active = arm
+        bpy.ops.object.mode_set(mode="EDIT")
+        b = arm.data.edit_bones.new("Bone")
+        b.tail = (0, 0, 1)
+        bpy.ops.object.mode_set(mode="OBJECT")
+        target = arm.pose.bones["Bone"]
+        target.rotation_mode = mode
+    else:
+        target = scenes.add_empty("T", mode)
+    for f, v in zip(frames, vals):
+        scenes.key(target, prop, f, v)
+    source = rotation_at(target, prop, frames.astype(float), order if kind == "EULER" else None)
+    return target, prop, frames, source
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("kind, order", [("QUATERNION", None), ("AXIS_ANGLE", None)] +
+                         [("EULER", o) for o in EULER_ORDERS])
+@pytest.mark.parametrize("bone", [False, True], ids=["object", "bone"])
+def test_every_step_follows_the_curve_between_frames(mode, kind, order, bone):
+    target, prop, frames, source = keyed(kind, order or "XYZ", bone=bone)
+    summary = api.convert([target], interpolation=mode)
+    assert summary["converted"][0]["spin_samples"] == 0
+    curve = reference_curve(frames, source, mode)
+    dev, at = max_deviation(target, prop, curve, order)
+    assert dev < 0.01, f"{mode} {kind} {order}: {dev:.4f} deg off at frame {at:.2f}"
+    # the reported figure (mid-gap) is a measurement of the same thing
+    assert summary["max_deviation_deg"] <= dev + 1e-4
+
+
+@pytest.mark.parametrize("mode", ["BEZIER", "SQUAD"])
+def test_angular_velocity_is_continuous_across_written_keys(mode):
+    target, prop, frames, source = keyed("QUATERNION")
+    if mode == "SQUAD":   # squad is C1 only for evenly spaced keys: key it so
+        bpy.data.objects.remove(target)
+        target, prop, frames, source = keyed("QUATERNION")
+    api.convert([target], interpolation=mode)
+    written = key_frames(target, prop)[1:-1]
+    jumps, speed = angular_speed_jumps(target, prop, written)
+    if mode == "BEZIER":
+        assert np.max(jumps / (speed + 1e-9)) < 0.01, "the angular speed jumps at a written key"
+    else:   # away from the uneven source keys squad is smooth too
+        between = ~np.isin(written, frames)
+        assert np.max((jumps / (speed + 1e-9))[between]) < 0.01
+
+
+def test_slerp_has_corners_only_at_source_keys():
+    target, prop, frames, source = keyed("QUATERNION")
+    api.convert([target], interpolation="SLERP")
+    written = key_frames(target, prop)[1:-1]
+    jumps, speed = angular_speed_jumps(target, prop, written)
+    at_source = np.isin(written, frames)
+    assert np.max((jumps / (speed + 1e-9))[~at_source]) < 0.01
+    assert np.all((jumps / (speed + 1e-9))[at_source] > 0.01), "slerp's speed changes at keys"
+
+
+def test_demo_tumbler_and_mocap_rig_stay_under_a_hundredth_of_a_degree():
+    tumbler = scenes.tumbler()
+    f = key_frames(tumbler, "rotation_quaternion")
+    q = rotation_at(tumbler, "rotation_quaternion", f)
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    bones = list(arm.pose.bones)
+    src = {pb.name: (key_frames(pb, "rotation_quaternion"),
+                     rotation_at(pb, "rotation_quaternion", key_frames(pb, "rotation_quaternion"))) for pb in bones}
+    api.convert([tumbler])
+    api.convert(bones)
+    dev, at = max_deviation(tumbler, "rotation_quaternion", reference_curve(f, q, "BEZIER"))
+    assert dev < 0.01, f"tumbler: {dev:.4f} deg at frame {at}"
+    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER"))[0] for pb in bones)
+    assert worst < 0.01, f"mocap rig: {worst:.4f} deg"
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_demo_spinner_keeps_its_720_degrees_between_frames(mode):
+    spinner = scenes.spinner(order="XYZ")
+    for i in range(3):
+        for k in find(spinner, "rotation_euler", i).keyframe_points:
+            k.interpolation = "LINEAR"       # the source path is then known exactly here
+    keys = [(1, (0.0, 0.0, 0.0)), (40, (0.4, 0.2, math.radians(360))), (80, (0.0, 0.5, math.radians(720)))]
+    summary = api.convert([spinner], interpolation=mode)
+    written = key_frames(spinner, "rotation_euler")
+    spins = written[np.abs(written - np.round(written)) > 1e-4]     # the samples added off the frame grid
+    assert summary["converted"][0]["spin_samples"] == len(spins) >= 6
+    knots = np.union1d([f for f, _ in keys], spins)
+    path = np.stack([np.interp(knots, [f for f, _ in keys], [e[c] for _, e in keys]) for c in range(3)], axis=1)
+    curve = reference_curve(knots, to_quats(path, "EULER", "XYZ"), mode)
+    dev, at = max_deviation(spinner, "rotation_euler", curve, "XYZ")
+    assert dev < 0.01, f"{mode}: {dev:.4f} deg at frame {at:.2f}"
+    z = np.array([find(spinner, "rotation_euler", 2).evaluate(f) for f in (1, 40, 80)])
+    np.testing.assert_allclose(z, np.radians([0, 360, 720]), atol=1e-5)
+
+
+# --- ADAPTIVE -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("kind, order", [("QUATERNION", None), ("AXIS_ANGLE", None), ("EULER", "ZXY"),
+                                         ("EULER", "XZY")])
+@pytest.mark.parametrize("bone", [False, True], ids=["object", "bone"])
+def test_adaptive_stays_within_tolerance_with_fewer_keys(mode, kind, order, bone):
+    twin, _, _, _ = keyed(kind, order or "XYZ", bone=bone)       # the same keys, for EVERY_STEP
+    target, prop, frames, source = keyed(kind, order or "XYZ", bone=bone)
+    every = api.convert([twin], interpolation=mode)["keys_written"]
+    summary = api.convert([target], interpolation=mode, density="ADAPTIVE", tolerance=0.1)
+    written = key_frames(target, prop)
+    assert len(written) * 2 <= every, f"{len(written)} keys, EVERY_STEP writes {every}"
+    assert set(frames) <= set(written), "keep_source_keys: every source key frame stays a key"
+    dev, at = max_deviation(target, prop, reference_curve(frames, source, mode), order)
+    assert dev <= 0.1, f"{dev:.4f} deg at frame {at:.2f}"
+    assert summary["max_deviation_deg"] <= 0.1 and abs(summary["max_deviation_deg"] - dev) < 0.01
+
+
+def test_no_written_key_moves_a_source_key():
+    target, prop, frames, source = keyed("EULER", "YZX")
+    api.convert([target], density="ADAPTIVE", tolerance=0.5)
+    got = rotation_at(target, prop, frames.astype(float), "YZX")
+    assert np.max(angle_between(got, source)) < 1e-5
+    types = {k.co[0]: k.type for k in find(target, prop, 0).keyframe_points}
+    assert all(types[f] == "KEYFRAME" for f in frames)
+
+
+def test_adaptive_on_the_sparse_demo_scene_writes_a_quarter_of_the_keys():
+    every = scenes.tumbler("Every")
+    few = scenes.tumbler("Few", location=(2, 0, 0))
+    f = key_frames(few, "rotation_quaternion")
+    q = rotation_at(few, "rotation_quaternion", f)
+    n_every = api.convert([every])["keys_written"]
+    summary = api.convert([few], density="ADAPTIVE", tolerance=0.1)
+    assert summary["keys_written"] * 4 <= n_every, (summary["keys_written"], n_every)
+    dev, _ = max_deviation(few, "rotation_quaternion", reference_curve(f, q, "BEZIER"))
+    assert dev <= 0.1
+
+
+def test_adaptive_key_reduction_on_mocap():
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    bones = list(arm.pose.bones)
+    src = {pb.name: (key_frames(pb, "rotation_quaternion"),
+                     rotation_at(pb, "rotation_quaternion", key_frames(pb, "rotation_quaternion"))) for pb in bones}
+    summary = api.convert(bones, density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
+    assert summary["keys_read"] == 19 * 455
+    assert summary["keys_written"] <= 0.30 * summary["keys_read"], summary["keys_written"]
+    assert summary["max_deviation_deg"] <= 0.5
+    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER"))[0]
+                for pb in bones)
+    assert worst <= 0.5, f"{worst:.4f} deg"
