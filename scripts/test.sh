@@ -36,8 +36,8 @@ for v in $BPY_VERSIONS; do BPY_PYTHONS="$BPY_PYTHONS${BPY_PYTHONS:+:}$CACHE/bpy-
 export SLERP_KEYS_BPY_PYTHONS="$BPY_PYTHONS"
 export SLERP_KEYS_REQUIRE_ALL_BLENDERS=1
 
-step "quatbezier module and tools (pytest, system Python)"
-/usr/bin/python3 -m pytest -p no:cacheprovider tests/native tests/tools
+step "quatbezier module, the add-on's array logic and build tools (pytest, system Python, no Blender)"
+/usr/bin/python3 -m pytest -p no:cacheprovider tests/native tests/addon tests/tools
 
 step "Blender tests in Debian's Blender $(blender --version 2>/dev/null | head -1 | cut -d' ' -f2)"
 blender -b --factory-startup --python-exit-code 1 --python tests/blender/run_in_blender.py -- tests/blender

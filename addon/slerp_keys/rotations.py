@@ -96,7 +96,9 @@ def euler_candidates(q, order):
     a = np.arctan2(s * R[..., k, j], R[..., k, k])
     b = np.arctan2(-s * R[..., k, i], cy)
     c = np.arctan2(s * R[..., j, i], R[..., i, i])
-    locked = cy < 16 * np.finfo(float).eps
+    # Near gimbal lock a and c lose precision like eps/cy while the locked
+    # solution (c = 0) errs by ~cy: switch where both are sqrt(eps), ~1.5e-8 rad.
+    locked = cy < np.sqrt(np.finfo(float).eps)
     if np.any(locked):
         a = np.where(locked, np.arctan2(-s * R[..., j, k], R[..., j, j]), a)
         c = np.where(locked, 0.0, c)
