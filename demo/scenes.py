@@ -89,3 +89,60 @@ def import_mocap(name="mocapbank.bvh", target="ARMATURE", rotate_mode="QUATERNIO
     if target == "ARMATURE":
         return next(ob for ob in new if ob.type == "ARMATURE")
     return new
+
+
+def armature(name, bone_names):
+    """An armature object with one bone per name, in a row; returns it."""
+    arm = bpy.data.objects.new(name, bpy.data.armatures.new(name))
+    bpy.context.scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    for i, n in enumerate(bone_names):
+        b = arm.data.edit_bones.new(n)
+        b.head, b.tail = (0.3 * i, 0.0, 0.0), (0.3 * i, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return arm
+
+
+def synthetic_rig(bones=50, frames=10_000, every=10, seed=0):
+    """An armature of `bones` quaternion bones keyed every `every` frames over
+    `frames` frames with smooth random motion (up to ~30 degrees between keys),
+    built in bulk: keyframe_insert once per channel puts each F-curve where
+    this Blender keeps them, then keyframe_points.add + foreach_set fill it."""
+    import numpy as np
+    rng = np.random.default_rng(seed)
+    arm = armature("SyntheticRig", [f"Bone{i:03d}" for i in range(bones)])
+    key_frames = np.arange(1, frames + 1, every, dtype=float)
+    n = len(key_frames)
+    for pb in arm.pose.bones:
+        pb.rotation_mode = "QUATERNION"
+        steps = rng.normal(size=(n, 3)) * 0.25
+        q = np.empty((n, 4))
+        cur = np.array([1.0, 0.0, 0.0, 0.0])
+        for k in range(n):
+            ang = np.linalg.norm(steps[k])
+            axis = steps[k] / ang
+            step = np.concatenate([[np.cos(ang / 2)], np.sin(ang / 2) * axis])
+            w1, x1, y1, z1 = cur
+            w2, x2, y2, z2 = step
+            cur = np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+            q[k] = cur
+        key(pb, "rotation_quaternion", 1, tuple(q[0]))
+        path = pb.path_from_id("rotation_quaternion")
+        adt = arm.animation_data
+        if bpy.app.version >= (4, 4, 0):
+            from bpy_extras import anim_utils
+            fcurves = anim_utils.action_get_channelbag_for_slot(adt.action, adt.action_slot).fcurves
+        else:
+            fcurves = adt.action.fcurves
+        for c in range(4):
+            fc = fcurves.find(path, index=c)
+            kp = fc.keyframe_points
+            kp.add(n - 1)
+            co = np.empty((n, 2), np.float32)
+            co[:, 0], co[:, 1] = key_frames, q[:, c]
+            kp.foreach_set("co", co.ravel())
+            kp.foreach_set("interpolation", np.full(n, 1, np.int32))   # LINEAR, as mocap importers write
+            fc.update()
+    return arm

@@ -150,8 +150,10 @@ def is_linked(id_data):
 
 # --- bulk keyframe I/O ------------------------------------------------------------
 
-#: what the reading side needs: values, handles (spin bounds), interpolation, key types
-SOURCE_ATTRS = ("co", "handle_left", "handle_right", "interpolation", "type")
+#: what the reading side needs: values and key types, and for Euler sources the
+#: handles and interpolation too (the bounds of how far a segment can turn)
+SOURCE_ATTRS = ("co", "type")
+SOURCE_ATTRS_EULER = SOURCE_ATTRS + ("handle_left", "handle_right", "interpolation")
 
 
 def read_keys(fcurve, attrs=None):
@@ -255,9 +257,27 @@ def _set_handle_types(kp, left, right):
         k.handle_right_type = names[b]
 
 
+_add_defaults = None   # what keyframe_points.add() gives a new key, read once per session
+
+
+def _defaults(kp):
+    """Attribute values of a key fresh from keyframe_points.add() (read from
+    Blender, not assumed): arrays equal to them need not be written."""
+    global _add_defaults
+    if _add_defaults is None:
+        k = kp[0]
+        props = bpy.types.Keyframe.bl_rna.properties
+        _add_defaults = {name: props[name].enum_items[getattr(k, name)].value for name in _ENUMS}
+        _add_defaults.update({name: np.float32(getattr(k, name)) for name in _FLOATS})
+        _add_defaults.update({name: bool(getattr(k, name)) for name in _BOOLS})
+    return _add_defaults
+
+
 def write_keys(fcurve, keys):
     """Replaces all keys of an F-curve by `keys` (arrays as read_keys gives,
-    sorted by frame; attributes left out take Blender's defaults)."""
+    sorted by frame; attributes left out take Blender's defaults). Each
+    foreach_set costs ~70 ns a key on 5.0, so attributes that already hold
+    add()'s value are not written."""
     kp = fcurve.keyframe_points
     n = len(keys["co"])
     kp.clear()
@@ -266,17 +286,13 @@ def write_keys(fcurve, keys):
         for name in _PAIRS:
             if name in keys:
                 kp.foreach_set(name, np.ascontiguousarray(keys[name], np.float32).ravel())
-        for name in _ENUMS:
-            if name in keys:
-                kp.foreach_set(name, np.ascontiguousarray(keys[name], np.int32))
         if "handle_left_type" in keys:
             _set_handle_types(kp, keys["handle_left_type"], keys["handle_right_type"])
-        for name in _FLOATS:
-            if name in keys:
-                kp.foreach_set(name, np.ascontiguousarray(keys[name], np.float32))
-        for name in _BOOLS:
-            if name in keys:
-                kp.foreach_set(name, np.ascontiguousarray(keys[name], bool))
+        defaults = _defaults(kp)
+        for names, dtype in ((_ENUMS, np.int32), (_FLOATS, np.float32), (_BOOLS, bool)):
+            for name in names:
+                if name in keys and not np.all(keys[name] == defaults[name]):
+                    kp.foreach_set(name, np.ascontiguousarray(keys[name], dtype))
     fcurve.update()
 
 

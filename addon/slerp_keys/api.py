@@ -43,6 +43,10 @@ _CHANNEL_LABELS = {"QUATERNION": "WXYZ", "EULER": "XYZ", "AXIS_ANGLE": ("angle",
 _RANGE_SLACK = 1e-3
 
 
+#: The summary of the latest run (also after the operator, which cannot return it).
+last_summary = None
+
+
 class ConvertError(RuntimeError):
     """The run failed; the scene was restored to how it was."""
 
@@ -147,7 +151,8 @@ def _read_source(job):
     kind, rna = job.kind, job.target.rna
     width = 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
     static = np.array(getattr(rna, job.prop), dtype=float)
-    keys = [animdata.read_keys(fc, animdata.SOURCE_ATTRS) if fc is not None else None for fc in job.fcurves]
+    attrs = animdata.SOURCE_ATTRS_EULER if kind == "EULER" else animdata.SOURCE_ATTRS
+    keys = [animdata.read_keys(fc, attrs) if fc is not None else None for fc in job.fcurves]
     names = tuple(_label(kind, job.prop, i) for i in range(width))
     for i, k in enumerate(keys):
         if k is None:
@@ -286,39 +291,40 @@ class _Transaction:
         self.backups.clear()
 
 
-def _merge(keys_old, plan, channel, start, end, key_types, selected):
-    """Old keys outside [start, end] plus the plan's block, sorted, as arrays."""
-    n_new = len(plan.frames)
-    left, right = plan.handles(*_neighbours(keys_old, start, end))
-    aligned = plan.aligned()
-    handle_type = np.where(aligned, animdata.HANDLE_ALIGNED, animdata.HANDLE_FREE).astype(np.int32)
-    block = {
-        "co": np.stack([plan.frames, plan.values[:, channel]], axis=1),
-        "handle_left": left[:, channel, :],
-        "handle_right": right[:, channel, :],
-        "interpolation": np.full(n_new, animdata.IPO_BEZIER, np.int32),
-        "handle_left_type": handle_type,
-        "handle_right_type": handle_type,
-        "type": key_types,
-        "select_control_point": selected,
-    }
+def _merge(keys_old, block, start, end):
+    """Old keys outside [start, end] plus the written block, sorted, as arrays."""
     if keys_old is None or len(keys_old["co"]) == 0:
         return block
     f = keys_old["co"][:, 0]
     keep = (f < start - _RANGE_SLACK) | (f > end + _RANGE_SLACK)
     if not np.any(keep):
         return block
-    merged = {}
+    n_new = len(block["co"])
     before = keep & (f < start)
     after = keep & (f > end)
     full = dict(block)
-    for name in ("easing", "back", "amplitude", "period", "select_left_handle", "select_right_handle"):
-        default = {"easing": 0, "back": 1.70158, "amplitude": 0.8, "period": 4.1}.get(name, False)
-        full[name] = np.full(n_new, default, keys_old[name].dtype)
-    for name, new in full.items():
-        old = keys_old[name]
-        merged[name] = np.concatenate([old[before], np.asarray(new, old.dtype), old[after]])
-    return merged
+    for name in ("easing", "back", "amplitude", "period", "select_control_point", "select_left_handle",
+                 "select_right_handle"):
+        # what keyframe_points.add() gives new keys (selected, default easing)
+        default = {"easing": 0, "back": 1.70158, "amplitude": 0.8, "period": 4.1}.get(name, True)
+        full.setdefault(name, np.full(n_new, default, keys_old[name].dtype))
+    return {name: np.concatenate([keys_old[name][before], np.asarray(new, keys_old[name].dtype),
+                                  keys_old[name][after]]) for name, new in full.items()}
+
+
+def _block(plan, channel, handles, handle_type, key_types):
+    """The written keys of one channel, as arrays for animdata.write_keys.
+    New keys are selected, as keyframe_points.add() makes them."""
+    left, right = handles
+    return {
+        "co": np.stack([plan.frames, plan.values[:, channel]], axis=1),
+        "handle_left": left[:, channel, :],
+        "handle_right": right[:, channel, :],
+        "interpolation": np.full(len(plan.frames), animdata.IPO_BEZIER, np.int32),
+        "handle_left_type": handle_type,
+        "handle_right_type": handle_type,
+        "type": key_types,
+    }
 
 
 def _neighbours(keys_old, start, end):
@@ -353,7 +359,8 @@ def _write_job(job, tx):
     width = plan.values.shape[1]
     out_path = job.target.base + job.out_prop
     key_types = _key_types(job)
-    selected = np.ones(len(plan.frames), bool)
+    handle_type = np.where(plan.aligned(), animdata.HANDLE_ALIGNED, animdata.HANDLE_FREE).astype(np.int32)
+    handles = {}          # by the kept neighbours' frames: usually the same for every channel
     for i in range(width):
         fc = job.spot.find(out_path, i)
         if fc is None:
@@ -368,7 +375,11 @@ def _write_job(job, tx):
             if np.any((f < plan.start - _RANGE_SLACK) | (f > plan.end + _RANGE_SLACK)):
                 animdata.complete_keys(fc, keys_old)      # kept keys are written back as they were
             tx.touch(job.spot, fc)
-        animdata.write_keys(fc, _merge(keys_old, plan, i, plan.start, plan.end, key_types, selected))
+        around = _neighbours(keys_old, plan.start, plan.end)
+        if around not in handles:
+            handles[around] = plan.handles(*around)
+        block = _block(plan, i, handles[around], handle_type, key_types)
+        animdata.write_keys(fc, _merge(keys_old, block, plan.start, plan.end))
 
 
 def _remove_replaced(job, tx):
@@ -567,7 +578,8 @@ def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolat
     native_note = native.take_notice()
     if native_note:
         warnings.append(native_note)
-    return {
+    global last_summary
+    last_summary = {
         "status": status,
         "message": message,
         "targets": targets,
@@ -591,3 +603,4 @@ def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolat
             "max_deviation_deg": math.degrees(j.plan.max_deviation),
         } for j in planned],
     }
+    return last_summary

@@ -313,6 +313,12 @@ def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
             (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * m1)
 
 
+def hermite_midpoints(frames, values, slopes_left, slopes_right):
+    """hermite() at the middle of every gap, in closed form: (y0 + y1)/2 + h (m0 - m1)/8."""
+    h = np.diff(frames)[:, None]
+    return 0.5 * (values[:-1] + values[1:]) + h * (slopes_right[:-1] - slopes_left[1:]) / 8.0
+
+
 def as_blender_quats(kind, order, channel_values):
     """Channel values as Blender turns them into a rotation (quaternions are
     normalised when the matrix is built; a zero quaternion would be refused)."""
@@ -559,9 +565,8 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
     for depth in range(REFINE_DEPTH + 1):
         values, slopes_left, slopes_right = _keys_at(curve, frames, corners, out_kind, out_order, reference)
         mids = 0.5 * (frames[:-1] + frames[1:])
-        err = rot.rotation_angle(to_quats(out_kind, out_order, hermite(
-            frames, values, slopes_left, slopes_right, mids, np.arange(len(mids)))), curve.evaluate(mids)) \
-            if len(mids) else np.zeros(0)
+        err = rot.rotation_angle(to_quats(out_kind, out_order, hermite_midpoints(
+            frames, values, slopes_left, slopes_right)), curve.evaluate(mids)) if len(mids) else np.zeros(0)
         bad = err > REFINE_ABOVE
         new = f32(mids[bad])
         new = new[(new > frames[:-1][bad]) & (new < frames[1:][bad])]   # float32 may not split it

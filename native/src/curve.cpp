@@ -13,9 +13,10 @@ namespace quatbezier {
 
 namespace {
 
-// Samples per thread below which starting a thread costs more than it saves
-// (a thread start is ~20 us, a Bezier sample ~0.2 us).
-constexpr std::size_t kSamplesPerThread = 16384;
+// Samples per thread below which starting a thread costs more than it saves:
+// a thread start is ~20-50 us, 2048 Bezier samples ~0.5 ms (a rig of 10,000
+// frames per bone was running single-threaded at the former 16384).
+constexpr std::size_t kSamplesPerThread = 2048;
 // Keys per thread for the construction (a key costs ~1 us).
 constexpr std::size_t kKeysPerThread = 4096;
 // Forward steps tried before the cursor falls back to a binary search.

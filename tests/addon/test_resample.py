@@ -51,6 +51,15 @@ def test_output_frames():
     assert merged > 0 and np.all(np.diff(frames) > 0) and frames.dtype == np.float64
 
 
+def test_hermite_midpoints_closed_form():
+    rng = np.random.default_rng(3)
+    f = np.cumsum(rng.uniform(0.5, 2, 9))
+    y, sl, sr = rng.normal(size=(9, 3)), rng.normal(size=(9, 3)), rng.normal(size=(9, 3))
+    mids = 0.5 * (f[:-1] + f[1:])
+    np.testing.assert_allclose(resample.hermite_midpoints(f, y, sl, sr),
+                               resample.hermite(f, y, sl, sr, mids, np.arange(8)), atol=1e-13)
+
+
 def test_hermite_is_blenders_bezier_with_third_handles():
     f = np.array([0.0, 3.0])
     y = np.array([[1.0], [2.0]])
