@@ -241,3 +241,10 @@ def main():
 
 
 main()
+if not bpy.app.binary_path or "blender" not in os.path.basename(bpy.app.binary_path):
+    # The PyPI bpy module (4.5.15 seen here) can deadlock in its own static
+    # destructors at exit (GlobalState::~GlobalState waiting on its
+    # delayed-close thread): all is written, so leave without running them.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)

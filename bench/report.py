@@ -1,0 +1,122 @@
+"""Turns the benchmark JSON files into bench/results/RESULTS.md and bench.png.
+
+    python3 bench/report.py bench/results        (scripts/bench.sh runs it)
+"""
+import json
+import pathlib
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+GOALS = {"mocap": 25.0, "synthetic": 3.0, "over_floor": 0.30, "scaling": 11.0}
+
+
+def load(folder):
+    kernel = json.loads((folder / "kernel.json").read_text())
+    e2e = [json.loads(p.read_text()) for p in sorted(folder.glob("end_to_end-*.json"))]
+    return kernel, e2e
+
+
+def fmt_s(x):
+    return f"{x * 1000:.0f} ms" if x < 1 else f"{x:.2f} s"
+
+
+def markdown(kernel, e2e, kernel_md):
+    lines = ["# Benchmark results", "",
+             "Measured by `scripts/bench.sh` on one machine, best of several runs; the tests never assert "
+             "speed. Ratios compare runs side by side in one process.", "", "## Kernel (quatbezier)", "",
+             kernel_md, "", "## End to end, in real headless Blender", ""]
+    lines += ["| Blender | mocap rig: slerp_keys | nla.bake | ratio (goal 25×) | synthetic rig: slerp_keys | "
+              "pure Python | ratio (goal 3×) | key-writing floor | over the floor (goal ≤ 30%) |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        m, s = r["mocap"], r["synthetic"]
+        lines.append(f"| {r['blender']} | {fmt_s(m['ours_s'])} | {fmt_s(m['bake_s'])} | {m['ratio']:.1f}× | "
+                     f"{fmt_s(s['ours_s'])} | {fmt_s(s['pure_python_s'])} | {s['ratio']:.2f}× | "
+                     f"{fmt_s(s['floor_s'])} | {100 * s['over_floor']:.0f}% |")
+    r0 = e2e[0]
+    lines += ["", f"Mocap rig: {r0['mocap']['bones']} bones × {r0['mocap']['frames']} frames, "
+              f"{r0['mocap']['keys_written']:,} rotation keys written (×4 channels). Synthetic rig: "
+              f"{r0['synthetic']['bones']} bones × {r0['synthetic']['frames']:,} frames keyed every 10 frames, "
+              f"{r0['synthetic']['keys_written']:,} keys written. nla.bake bakes rotation only on 4.x/5.x; "
+              "Blender 3.4's bake cannot be limited to rotation and bakes location, rotation and scale.", "",
+              "Where the time goes (seconds):", "",
+              "| Blender | case | read curves | quatbezier | NumPy around it | write keys |",
+              "| --- | --- | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        for case in ("mocap", "synthetic"):
+            t = r[case]["timing"]
+            lines.append(f"| {r['blender']} | {case} | {t['read']:.3f} | {t['native']:.3f} | {t['arrays']:.3f} | "
+                         f"{t['write']:.3f} |")
+    lines += ["", "Scaling (synthetic rig; each step is 10× the work):", "",
+              "| Blender | base | 10× frames | 100× frames | 10× bones | 100× bones | worst 10× step (goal ≤ 11×) |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        sc = {(x["kind"], x["factor"]): x for x in r["scaling"]}
+        steps = [sc[("frames", 10)]["ours_s"] / sc[("base", 1)]["ours_s"],
+                 sc[("frames", 100)]["ours_s"] / sc[("frames", 10)]["ours_s"],
+                 sc[("bones", 10)]["ours_s"] / sc[("base", 1)]["ours_s"],
+                 sc[("bones", 100)]["ours_s"] / sc[("bones", 10)]["ours_s"]]
+        b = sc[("base", 1)]
+        lines.append(f"| {r['blender']} | {fmt_s(b['ours_s'])} ({b['bones']} bones × {b['frames']:,}) | "
+                     f"{fmt_s(sc[('frames', 10)]['ours_s'])} | {fmt_s(sc[('frames', 100)]['ours_s'])} | "
+                     f"{fmt_s(sc[('bones', 10)]['ours_s'])} | {fmt_s(sc[('bones', 100)]['ours_s'])} | "
+                     f"{max(steps):.1f}× |")
+    lines += ["", f"Machine: {e2e[0]['machine']}; {kernel['machine']}."]
+    return "\n".join(lines) + "\n"
+
+
+def plot(kernel, e2e, path):
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    ns = kernel["ns_per_sample"]
+    names = ["scipy RotationSpline", "scipy Slerp", "quatbezier bezier", "quatbezier squad", "quatbezier slerp",
+             "quatbezier bezier (1 thread)", "quatbezier slerp (1 thread)"]
+    ax = axes[0]
+    ax.barh(names[::-1], [ns[n] for n in names[::-1]], color=["#888" if "scipy" in n else "#3a7" for n in names[::-1]])
+    ax.set_xlabel("ns per sample (1,000 keys, 1,000,000 samples)")
+    ax.set_title("Kernel: quatbezier vs scipy")
+    ax = axes[1]
+    labels, ours, others, colors = [], [], [], []
+    for r in e2e:
+        v = r["blender"].split()[0]
+        labels += [f"mocap\n{v}", f"synthetic\n{v}"]
+        ours += [r["mocap"]["ours_s"], r["synthetic"]["ours_s"]]
+        others += [r["mocap"]["bake_s"], r["synthetic"]["pure_python_s"]]
+    x = range(len(labels))
+    ax.bar([i - 0.2 for i in x], ours, 0.4, label="anim.slerp_keys", color="#3a7")
+    ax.bar([i + 0.2 for i in x], others, 0.4, label="nla.bake (mocap) / pure Python (synthetic)", color="#888")
+    ax.set_xticks(list(x), labels, fontsize=8)
+    ax.set_yscale("log")
+    ax.set_ylabel("seconds (log)")
+    ax.set_title("End to end in Blender")
+    ax.legend(fontsize=7, loc="lower right", framealpha=0.9)
+    ax = axes[2]
+    for r in e2e:
+        for kind, style in (("frames", "-o"), ("bones", "--s")):
+            rows = [x for x in r["scaling"] if x["kind"] in ("base", kind)]
+            ax.loglog([x["factor"] for x in rows], [x["ours_s"] for x in rows], style,
+                      label=f"{r['blender'].split()[0]}: ×{kind}")
+    ax.loglog([1, 100], [e2e[0]["scaling"][0]["ours_s"], 100 * e2e[0]["scaling"][0]["ours_s"]], ":", color="k",
+              label="linear")
+    ax.set_xlabel("work (× base)")
+    ax.set_ylabel("seconds")
+    ax.set_title("Scaling")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(folder):
+    folder = pathlib.Path(folder)
+    kernel, e2e = load(folder)
+    kernel_md = (folder / "kernel.md").read_text().strip()
+    (folder / "RESULTS.md").write_text(markdown(kernel, e2e, kernel_md))
+    plot(kernel, e2e, folder / "bench.png")
+    print(f"wrote {folder / 'RESULTS.md'} and {folder / 'bench.png'}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else pathlib.Path(__file__).parent / "results")
