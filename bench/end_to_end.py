@@ -195,6 +195,24 @@ def mocap():
             "keys_written": summary["keys_written"], "timing": summary["timing"]}
 
 
+def adaptive():
+    """Issue 6's goals: ADAPTIVE on the demo's sparse-key tumbler (0.1 degree) and
+    on the mocap rig without keep_source_keys (0.5 degree)."""
+    def sparse(density):
+        scenes.empty_scene()
+        return slerp_keys.api.convert([scenes.tumbler()], density=density, tolerance=0.1)
+    every, few = sparse("EVERY_STEP"), sparse("ADAPTIVE")
+    fresh = lambda: (scenes.empty_scene(), scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION"))[1]
+    run = lambda arm: slerp_keys.api.convert(list(arm.pose.bones), density="ADAPTIVE", tolerance=0.5,
+                                             keep_source_keys=False)
+    t, summary = best(run, fresh)
+    return {"sparse_every_step_keys": every["keys_written"], "sparse_adaptive_keys": few["keys_written"],
+            "sparse_deviation_deg": few["max_deviation_deg"],
+            "mocap_source_keys": summary["keys_read"], "mocap_adaptive_keys": summary["keys_written"],
+            "mocap_deviation_deg": summary["max_deviation_deg"], "mocap_adaptive_s": t,
+            "timing": summary["timing"]}
+
+
 def synthetic(bones, frames, competitor=True, floor=True):
     fresh = lambda: (scenes.empty_scene(), scenes.synthetic_rig(bones, frames, 10))[1]
     ours, summary = best(run_operator, fresh)
@@ -232,6 +250,7 @@ def main():
                "machine": f"{os.cpu_count()} cores, {platform.machine()}", "backend": slerp_keys.native.describe(),
                "quick": QUICK}
     results["mocap"] = mocap()
+    results["adaptive"] = adaptive()
     results["synthetic"] = synthetic(*((10, 2000) if QUICK else (50, 10_000)))
     results["scaling"] = scaling()
     text = json.dumps(results, indent=2)

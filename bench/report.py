@@ -51,6 +51,21 @@ def markdown(kernel, e2e, kernel_md):
             t = r[case]["timing"]
             lines.append(f"| {r['blender']} | {case} | {t['read']:.3f} | {t['native']:.3f} | {t['arrays']:.3f} | "
                          f"{t['write']:.3f} |")
+    lines += ["", "ADAPTIVE (issue 6's goals):", "",
+              "| Blender | sparse tumbler at 0.1°: keys (EVERY_STEP → ADAPTIVE) | share (goal ≤ 25%) | deviation | "
+              "mocap at 0.5°, source keys free: keys | share (goal ≤ 30%) | deviation (goal ≤ 0.5°) | time | "
+              "vs nla.bake |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        a = r.get("adaptive")
+        if not a:
+            continue
+        lines.append(f"| {r['blender']} | {a['sparse_every_step_keys']} → {a['sparse_adaptive_keys']} | "
+                     f"{100 * a['sparse_adaptive_keys'] / a['sparse_every_step_keys']:.0f}% | "
+                     f"{a['sparse_deviation_deg']:.3f}° | {a['mocap_source_keys']:,} → {a['mocap_adaptive_keys']:,} | "
+                     f"{100 * a['mocap_adaptive_keys'] / a['mocap_source_keys']:.0f}% | "
+                     f"{a['mocap_deviation_deg']:.3f}° | {fmt_s(a['mocap_adaptive_s'])} | "
+                     f"{r['mocap']['bake_s'] / a['mocap_adaptive_s']:.2f}× |")
     lines += ["", "Scaling (synthetic rig; each step is 10× the work):", "",
               "| Blender | base | 10× frames | 100× frames | 10× bones | 100× bones | worst 10× step (goal ≤ 11×) |",
               "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]

@@ -368,6 +368,7 @@ def deviation(plan, curve, spacing=SUBFRAME):
 # and split where it fails, which is what guarantees the tolerance.
 
 CHECK_POINTS = 64
+NEAR_ENDS = 24      # ends asked one by one before they are spaced out
 
 
 def _segment_errors(kind, order, F, V, SL, SR, T, gi, gj, t0):
@@ -430,27 +431,42 @@ class _Group:
 def _walk(limit):
     """Greedy walk over candidates 0..m-1 (limit[i]: farthest allowed end from
     i). Yields (start, ends) questions, receives which ends pass; returns the
-    chosen indices."""
+    chosen indices. Each step asks once for every end up to a reach predicted
+    from the previous step (spaced out geometrically past NEAR_ENDS), and
+    again only to search a gap between a passing and a failing end."""
     m = len(limit) + 1
-    chosen, i = [0], 0
+    chosen, i, reach = [0], 0, 4
     while i < m - 1:
         lim = int(limit[i])
         good = i + 1                                   # a single gap: nothing shorter exists
-        if lim > good:
-            reach = sorted({min(i + (1 << b), lim) for b in range(1, (lim - i - 1).bit_length() + 1)})
-            ok = yield i, np.array(reach)
+        while good < lim:
+            far = min(i + 2 * reach + 2, lim)
+            last_near = min(far, good + NEAR_ENDS)
+            ends = list(range(good + 1, last_near + 1))
+            step = NEAR_ENDS
+            while ends[-1] < far:                      # past NEAR_ENDS: spaced out geometrically
+                step *= 2
+                ends.append(min(good + step, far))
+            ends = np.array(ends)
+            ok = yield i, ends
             fails = np.flatnonzero(~ok)
             if not len(fails):
-                good = reach[-1]
-            else:
-                good = reach[fails[0] - 1] if fails[0] > 0 else good
-                bad = reach[fails[0]]
-                if bad - good > 1:
-                    between = np.arange(good + 1, bad)
-                    ok = yield i, between
-                    fails = np.flatnonzero(~ok)
-                    last = fails[0] - 1 if len(fails) else len(between) - 1
-                    good = int(between[last]) if last >= 0 else good
+                good = int(ends[-1])
+                if good == lim:
+                    break
+                reach *= 2                             # everything passed: look farther
+                continue
+            last_ok = int(ends[fails[0] - 1]) if fails[0] > 0 else good
+            bad = int(ends[fails[0]])
+            good = last_ok
+            if bad - good > 1:                         # search between the two
+                between = np.arange(good + 1, bad)
+                ok = yield i, between
+                fails = np.flatnonzero(~ok)
+                last = fails[0] - 1 if len(fails) else len(between) - 1
+                good = int(between[last]) if last >= 0 else good
+            break
+        reach = max(good - i, 1)
         chosen.append(good)
         i = good
     return np.array(chosen)
@@ -466,26 +482,42 @@ def _limits(forced):
 
 def _verify_and_split(group, chosen):
     """Checks every chosen segment of every plan at SUBFRAME spacing; a failing
-    segment gets its middle candidate as an extra key, until all pass (or are
-    a single gap). Returns the final choice and the largest error of each plan."""
+    segment gets its middle candidate as an extra key, and only the two new
+    halves are checked again, until all pass (or are a single gap). Returns
+    the final choice and the largest error of each plan."""
     worst = [0.0] * len(chosen)
-    for _ in range(64):
-        again = False
-        for k, (p, c) in enumerate(zip(group.plans, chosen)):
+    for k, p in enumerate(group.plans):
+        c = chosen[k]
+        todo = np.arange(len(c) - 1)                   # segments (c[s], c[s+1]) still to check
+        for _ in range(64):
+            if not len(todo):
+                break
             f = p.frames[c]
             x, seg = subframes(f)
+            keep = np.isin(seg, todo)
+            x, seg = x[keep], seg[keep]
             if not len(x):
-                continue
+                break
             got = to_quats(p.kind, p.order, hermite(f, p.values[c], p.slopes_left[c], p.slopes_right[c], x, seg))
             err = rot.rotation_angle(got, p.curve.evaluate(x))
-            worst[k] = float(err.max())
             bad = np.unique(seg[err > p.tolerance])
             bad = bad[c[bad + 1] - c[bad] > 1]
-            if len(bad):
-                chosen[k] = np.unique(np.concatenate([c, (c[bad] + c[bad + 1]) // 2]))
-                again = True
-        if not again:
-            break
+            ok = err <= p.tolerance
+            if np.any(ok):
+                passed = np.setdiff1d(np.unique(seg[ok]), bad)
+                in_passed = np.isin(seg, passed)
+                if np.any(in_passed):
+                    worst[k] = max(worst[k], float(err[in_passed].max()))
+            single = np.setdiff1d(np.unique(seg[~ok]), bad)    # single gaps that fail: kept, reported
+            if len(single):
+                worst[k] = max(worst[k], float(err[np.isin(seg, single)].max()))
+            if not len(bad):
+                break
+            mids = (c[bad] + c[bad + 1]) // 2
+            c = np.unique(np.concatenate([c, mids]))
+            # the new segments are the two halves of each split one
+            todo = np.flatnonzero(np.isin(c[:-1], mids) | np.isin(c[1:], mids))
+        chosen[k] = c
     return chosen, worst
 
 
