@@ -94,7 +94,7 @@ def plot(kernel, e2e, path):
     ax.set_xlabel("ns per sample (1,000 keys, 1,000,000 samples)")
     ax.set_title("Kernel: quatbezier vs scipy")
     ax = axes[1]
-    labels, ours, others, colors = [], [], [], []
+    labels, ours, others = [], [], []
     for r in e2e:
         v = r["blender"].split()[0]
         labels += [f"mocap\n{v}", f"synthetic\n{v}"]

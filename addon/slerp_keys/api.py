@@ -390,6 +390,155 @@ def _remove_replaced(job, tx):
 
 # --- the whole run ---------------------------------------------------------------------
 
+@dataclass
+class _Run:
+    """The options of one run and what it collects on the way."""
+    interpolation: str
+    frame_step: float
+    frame_range: str
+    frame_start: float
+    frame_end: float
+    output: str
+    density: str
+    tolerance: float
+    keep_source_keys: bool
+    scene: object
+    curves: object
+    clock: dict = field(default_factory=lambda: {"read": 0.0, "compute": 0.0, "write": 0.0})
+    skipped: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    no_keys: list = field(default_factory=list)
+
+    def skip(self, job, reason):
+        self.skipped.append((f"{job.target.name} {job.prop}", reason))
+
+
+def _unique_targets(things):
+    targets, seen = [], set()
+    for thing in things:
+        t = Target.of(thing)
+        key = (getattr(t.owner, "name_full", t.owner.name), t.base)
+        if key not in seen:
+            seen.add(key)
+            targets.append(t)
+    return targets
+
+
+def _plan_target(run, target):
+    """Reads and plans every rotation of one target; returns the planned jobs."""
+    jobs, spot = _jobs_for_target(target, run.output, run.skipped, run.notes)
+    if not jobs:
+        if not any(name == target.name for name, _ in run.skipped):
+            run.no_keys.append(target.name)
+        return []
+    good = []
+    for job in jobs:
+        reason = _skip_reason_for_curves(job, run.output)
+        if reason is None:
+            t0 = time.perf_counter()
+            try:
+                _read_source(job)
+            except resample.SourceError as e:
+                reason = str(e)
+            run.clock["read"] += time.perf_counter() - t0
+        if reason is None:
+            good.append(job)
+        else:
+            run.skip(job, reason)
+    if not good:
+        return []
+    # the frame range, in the action's own frames
+    if run.frame_range == "KEYS":
+        start = min(j.source.frames[0] for j in good)
+        end = max(j.source.frames[-1] for j in good)
+    else:
+        s, e = ((run.scene.frame_start, run.scene.frame_end) if run.frame_range == "SCENE"
+                else (run.frame_start, run.frame_end))
+        start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
+    planned = [job for job in good if _plan_job(run, job, spot, start, end)]
+    others = spot.users_besides(target.owner) if planned else []
+    if others:
+        run.notes.append(f"{target.name}: {spot.describe()} is also played by {', '.join(others)}, "
+                         "which changes too")
+    return planned
+
+
+def _plan_job(run, job, spot, start, end):
+    """The EVERY_STEP keys of one rotation (job.plan); False if it is skipped."""
+    target = job.target
+    out_kind = "QUATERNION" if run.output == "QUATERNION" else job.kind
+    job.out_prop = _QUATERNION_TWIN[job.prop] if run.output == "QUATERNION" else job.prop
+    job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
+                     target.rna.name if target.is_bone else "Object Transforms")
+    f = job.source.frames
+    if job.out_prop != job.prop and (f[0] < start - _RANGE_SLACK or f[-1] > end + _RANGE_SLACK):
+        run.skip(job, f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
+                      f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
+        return False
+    t0 = time.perf_counter()
+    try:
+        opts = resample.Options(run.interpolation, run.frame_step / spot.scale(), start, end, run.density,
+                                math.radians(run.tolerance), run.keep_source_keys)
+        sample = _sampler(job)
+        reference = sample(np.array([start]))[0]         # continuous with what plays there now
+        if out_kind != job.kind:
+            reference = resample.to_quats(job.kind, job.order, reference[None])[0]
+            reference = reference if reference[0] >= 0 else -reference
+        job.plan = resample.candidates(job.source, opts, run.curves, sample, reference, out_kind, job.order)
+    except resample.SourceError as e:
+        run.skip(job, str(e))
+        return False
+    finally:
+        run.clock["compute"] += time.perf_counter() - t0
+    refined = job.plan.extra.get("refined", 0)
+    if refined:
+        run.notes.append(f"{target.name} {job.prop}: {refined} key{'s' if refined > 1 else ''} added between "
+                         f"steps where Blender's per-channel interpolation could not follow the curve "
+                         f"(Euler near gimbal lock, or axis-angle near the identity)")
+    merged = job.plan.extra.get("merged_frames", 0)
+    if merged:
+        spacing = float(np.spacing(np.float32(max(abs(start), abs(end)))))
+        run.notes.append(f"{target.name} {job.prop}: frame_step {run.frame_step:g} is finer than Blender can "
+                         f"store near frame {end:g} (its frames are {spacing:g} apart there): "
+                         f"{merged} steps fell on the same frame and were written once")
+    return True
+
+
+def _switch_to_quaternion(job, tx):
+    """output QUATERNION: the target's rotation mode becomes QUATERNION (once),
+    its static rotations converted so that it keeps its pose."""
+    rna = job.target.rna
+    if rna.rotation_mode == "QUATERNION":
+        return
+    tx.save_rotation_state(rna, job.target.is_bone)
+    delta = None
+    if not job.target.is_bone and job.kind == "EULER":
+        delta = resample.to_quats("EULER", job.order, np.array([tuple(rna.delta_rotation_euler)]))[0]
+    rna.rotation_mode = "QUATERNION"        # Blender converts the static rotation itself
+    if delta is not None:
+        rna.delta_rotation_quaternion = delta
+
+
+def _write_all(planned, progress):
+    """Writes every plan in one transaction: on any failure, everything is put back."""
+    tx = _Transaction()
+    try:
+        for n, job in enumerate(planned):
+            if job.out_prop != job.prop:
+                _switch_to_quaternion(job, tx)
+            _write_job(job, tx)
+            progress(n)
+        for job in planned:
+            if job.out_prop != job.prop:
+                _remove_replaced(job, tx)
+    except Exception as e:
+        tx.rollback()
+        raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
+                           "every curve was restored") from e
+    finally:
+        tx.close()
+
+
 def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="KEYS", frame_start=None,
             frame_end=None, output="KEEP", density="EVERY_STEP", tolerance=0.1, keep_source_keys=True,
             context=None, progress=True):
@@ -402,179 +551,71 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
     'CUSTOM' with frame_start/frame_end (scene frames). output: 'KEEP' (the
     target's own rotation mode) or 'QUATERNION'. density: 'EVERY_STEP' or
     'ADAPTIVE' (fewest keys within `tolerance` degrees); keep_source_keys:
-    every source key frame stays a key.
+    every source key frame stays a key. progress: report progress through
+    the window manager (Blender's progress cursor).
 
     Returns a summary dict: status ('FINISHED' or 'CANCELLED'), message (one
-    line), targets, rotations, keys_read, keys_written, seconds, skipped
-    [(target, reason)], warnings [str], converted [per rotation], backend.
-    Raises ValueError for bad options and ConvertError (after restoring the
-    scene) if writing fails."""
+    line), targets, rotations, keys_read, keys_written, seconds, timing,
+    skipped [(target, reason)], warnings [str], converted [per rotation],
+    backend. Raises ValueError for bad options and ConvertError (after
+    restoring the scene) if writing fails."""
     t0 = time.perf_counter()
     _check_options(interpolation, frame_step, frame_range, frame_start, frame_end, output, density, tolerance)
     context = context or bpy.context
-    things = targets_from_context(context) if targets is None else list(targets)
-    targets_ = []
-    seen = set()
-    for thing in things:
-        t = Target.of(thing)
-        key = (t.owner.name_full if hasattr(t.owner, "name_full") else t.owner.name, t.base)
-        if key not in seen:
-            seen.add(key)
-            targets_.append(t)
-    curves = native.Timed(native.curves())
-    clock = {"read": 0.0, "compute": 0.0, "write": 0.0}
-    scene = context.scene
-    skipped, notes = [], []
-    no_keys = []
-    planned = []
+    targets_ = _unique_targets(targets_from_context(context) if targets is None else list(targets))
+    run = _Run(interpolation, frame_step, frame_range, frame_start, frame_end, output, density, tolerance,
+               keep_source_keys, context.scene, native.Timed(native.curves()))
     wm = getattr(context, "window_manager", None) if progress else None
+    total = max(1, 2 * len(targets_))
+    tick = (lambda n: wm.progress_update(n)) if wm is not None else (lambda n: None)
     if wm is not None:
-        wm.progress_begin(0, max(1, 2 * len(targets_)))
+        wm.progress_begin(0, total)
     try:
+        planned = []
         for n, target in enumerate(targets_):
-            jobs, spot = _jobs_for_target(target, output, skipped, notes)
-            if not jobs:
-                if not any(name == target.name for name, _ in skipped):
-                    no_keys.append(target.name)
-                continue
-            good = []
-            for job in jobs:
-                reason = _skip_reason_for_curves(job, output)
-                if reason is None:
-                    t_read = time.perf_counter()
-                    try:
-                        _read_source(job)
-                    except resample.SourceError as e:
-                        reason = str(e)
-                    clock["read"] += time.perf_counter() - t_read
-                if reason is not None:
-                    skipped.append((f"{target.name} {job.prop}", reason))
-                else:
-                    good.append(job)
-            if not good:
-                continue
-            # the frame range, in the action's own frames
-            if frame_range == "KEYS":
-                start = min(j.source.frames[0] for j in good)
-                end = max(j.source.frames[-1] for j in good)
-            else:
-                s, e = ((scene.frame_start, scene.frame_end) if frame_range == "SCENE" else (frame_start, frame_end))
-                start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
-            step = frame_step / spot.scale()
-            for job in good:
-                out_kind = "QUATERNION" if output == "QUATERNION" else job.kind
-                job.out_prop = _QUATERNION_TWIN[job.prop] if output == "QUATERNION" else job.prop
-                job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
-                                 target.rna.name if target.is_bone else "Object Transforms")
-                f = job.source.frames
-                if job.out_prop != job.prop and (f[0] < start - _RANGE_SLACK or f[-1] > end + _RANGE_SLACK):
-                    skipped.append((f"{target.name} {job.prop}",
-                                    f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
-                                    f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range"))
-                    continue
-                t_compute = time.perf_counter()
-                opts = resample.Options(interpolation, step, start, end, density, math.radians(tolerance),
-                                        keep_source_keys)
-                sample = _sampler(job)
-                first = sample(np.array([start]))[0]
-                if out_kind == job.kind:
-                    reference = first
-                else:
-                    reference = resample.to_quats(job.kind, job.order, first[None])[0]
-                    reference = reference if reference[0] >= 0 else -reference
-                try:
-                    job.plan = resample.candidates(job.source, opts, curves, sample, reference, out_kind,
-                                                   job.order)
-                except resample.SourceError as e:
-                    skipped.append((f"{target.name} {job.prop}", str(e)))
-                    continue
-                finally:
-                    clock["compute"] += time.perf_counter() - t_compute
-                refined = job.plan.extra.get("refined", 0)
-                if refined:
-                    notes.append(f"{target.name} {job.prop}: {refined} key{'s' if refined > 1 else ''} added "
-                                 f"between steps where Blender's per-channel interpolation could not follow "
-                                 f"the curve (Euler near gimbal lock, or axis-angle near the identity)")
-                merged = job.plan.extra.get("merged_frames", 0)
-                if merged:
-                    spacing = float(np.spacing(np.float32(max(abs(start), abs(end)))))
-                    notes.append(f"{target.name} {job.prop}: frame_step {frame_step:g} is finer than Blender can "
-                                 f"store near frame {end:g} (its frames are {spacing:g} apart there): "
-                                 f"{merged} steps fell on the same frame and were written once")
-                others = spot.users_besides(target.owner)
-                if others:
-                    notes.append(f"{target.name}: {spot.describe()} is also played by {', '.join(others)}, "
-                                 "which changes too")
-                planned.append(job)
-            if wm is not None:
-                wm.progress_update(n + 1)
-
+            planned += _plan_target(run, target)
+            tick(n + 1)
         t_compute = time.perf_counter()
         if density == "ADAPTIVE":
             resample.adapt([job.plan for job in planned])     # every rotation checked in lockstep
         else:
             for job in planned:
                 resample.measure(job.plan)
-        clock["compute"] += time.perf_counter() - t_compute
-        if no_keys:
-            notes.append(f"{len(no_keys)} target{'s' if len(no_keys) > 1 else ''} without rotation keys: "
-                         + ", ".join(no_keys))
+        run.clock["compute"] += time.perf_counter() - t_compute
+        if run.no_keys:
+            run.notes.append(f"{len(run.no_keys)} target{'s' if len(run.no_keys) > 1 else ''} without rotation "
+                             "keys: " + ", ".join(run.no_keys))
         if not planned:
             message = "Slerp Keys: nothing converted: " + (
-                "the selection has no rotation keys" if not skipped else
-                "; ".join(f"{t} skipped: {r}" for t, r in skipped))
-            return _summary("CANCELLED", message, [], skipped, notes, 0, t0, interpolation, clock, curves)
-
+                "the selection has no rotation keys" if not run.skipped else
+                "; ".join(f"{t} skipped: {r}" for t, r in run.skipped))
+            return _summary("CANCELLED", message, [], run, 0, t0)
         t_write = time.perf_counter()
-        tx = _Transaction()
         try:
-            for n, job in enumerate(planned):
-                if job.out_prop != job.prop:
-                    rna = job.target.rna
-                    if rna.rotation_mode != "QUATERNION":
-                        tx.save_rotation_state(rna, job.target.is_bone)
-                        rna.rotation_mode = "QUATERNION"   # converts the static rotation too
-                        if not job.target.is_bone:
-                            rna.delta_rotation_quaternion = resample.to_quats(
-                                job.kind, job.order, np.array([tuple(rna.delta_rotation_euler)]))[0] \
-                                if job.kind == "EULER" else rna.delta_rotation_quaternion
-                _write_job(job, tx)
-                if wm is not None:
-                    wm.progress_update(len(targets_) + n * len(targets_) // max(1, len(planned)))
-            for job in planned:
-                if job.out_prop != job.prop:
-                    _remove_replaced(job, tx)
-        except Exception as e:
-            tx.rollback()
-            raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
-                               "every curve was restored") from e
+            _write_all(planned, lambda n: tick(len(targets_) + (n + 1) * len(targets_) // len(planned)))
         finally:
-            tx.close()
-            clock["write"] = time.perf_counter() - t_write
+            run.clock["write"] = time.perf_counter() - t_write
     finally:
         if wm is not None:
             wm.progress_end()
-
     for job in planned:
         job.target.owner.update_tag()
-    message = None
-    return _summary("FINISHED", message, planned, skipped, notes, sum(len(j.source.frames) for j in planned),
-                    t0, interpolation, clock, curves)
+    return _summary("FINISHED", None, planned, run, sum(len(j.source.frames) for j in planned), t0)
 
 
-def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolation, clock, curves):
+def _summary(status, message, planned, run, keys_read, t0):
     seconds = time.perf_counter() - t0
     written = sum(len(j.plan.frames) for j in planned)
     targets = len({(j.target.owner.name, j.target.base) for j in planned})
     deviation = max((j.plan.max_deviation for j in planned), default=0.0)
     backend = native.describe()
     if message is None:
-        message = (f"Slerp Keys ({interpolation.title()}): {targets} target{'s' if targets != 1 else ''}, "
+        message = (f"Slerp Keys ({run.interpolation.title()}): {targets} target{'s' if targets != 1 else ''}, "
                    f"{len(planned)} rotation{'s' if len(planned) != 1 else ''}, {keys_read:,} keys read, "
                    f"{written:,} keys written in {seconds:.3f} s"
                    f" (largest deviation {math.degrees(deviation):.2g} deg)"
                    + ("" if native.is_native() else "; slow NumPy fallback"))
-    warnings = [f"{t} skipped: {r}" for t, r in skipped] + list(notes)
+    warnings = [f"{t} skipped: {r}" for t, r in run.skipped] + list(run.notes)
     native_note = native.take_notice()
     if native_note:
         warnings.append(native_note)
@@ -588,10 +629,10 @@ def _summary(status, message, planned, skipped, notes, keys_read, t0, interpolat
         "keys_written": int(written),
         "seconds": seconds,
         # where the time went: Blender -> arrays, quatbezier, NumPy around it, arrays -> Blender
-        "timing": {"read": clock["read"], "native": curves.seconds,
-                   "arrays": clock["compute"] - curves.seconds, "write": clock["write"]},
+        "timing": {"read": run.clock["read"], "native": run.curves.seconds,
+                   "arrays": run.clock["compute"] - run.curves.seconds, "write": run.clock["write"]},
         "max_deviation_deg": math.degrees(deviation),
-        "skipped": skipped,
+        "skipped": run.skipped,
         "warnings": warnings,
         "backend": backend,
         "converted": [{

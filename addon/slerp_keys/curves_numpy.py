@@ -130,7 +130,8 @@ def _dot(a, b):
     return np.sum(a * b, axis=-1)
 
 
-def _mul(a, b):
+def qmul(a, b):
+    """Hamilton product of (..., 4) rows (w, x, y, z)."""
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     return np.stack([aw * bw - ax * bx - ay * by - az * bz,
@@ -139,7 +140,8 @@ def _mul(a, b):
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
-def _conj(q):
+def qconj(q):
+    """Conjugate of (..., 4) rows (w, x, y, z): the inverse of a unit quaternion."""
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
@@ -272,30 +274,30 @@ def _bezier_controls(t, q):
         return q.copy(), q.copy()
     prev, nxt, dm, dp = _neighbours(t, q)
     h = (dm + dp) / 2
-    lm = _log(_mul(_conj(prev), q))
-    lp = _log(_mul(_conj(q), nxt))
-    q_minus = _mul(q, _exp(lm * (-h / dm)[:, None]))
-    q_plus = _mul(q, _exp(lp * (h / dp)[:, None]))
+    lm = _log(qmul(qconj(prev), q))
+    lp = _log(qmul(qconj(q), nxt))
+    q_minus = qmul(q, _exp(lm * (-h / dm)[:, None]))
+    q_plus = qmul(q, _exp(lp * (h / dp)[:, None]))
     s = _double(q_minus, q) + q_plus
     sn = np.linalg.norm(s, axis=-1)
     ok = sn > _BISECT_MIN
     with np.errstate(divide="ignore", invalid="ignore"):
         a_prime = s / sn[:, None]
-    tangent = np.where(ok[:, None], _log(_mul(_conj(q), np.where(ok[:, None], a_prime, q))),
+    tangent = np.where(ok[:, None], _log(qmul(qconj(q), np.where(ok[:, None], a_prime, q))),
                        (lm * (h / dm)[:, None] + lp * (h / dp)[:, None]) * 0.5)
-    a = _mul(q, _exp(tangent * (dp / (3 * h))[:, None]))
-    b = _mul(q, _exp(tangent * (-dm / (3 * h))[:, None]))
+    a = qmul(q, _exp(tangent * (dp / (3 * h))[:, None]))
+    b = qmul(q, _exp(tangent * (-dm / (3 * h))[:, None]))
     return a, b
 
 
 def _squad_points(t, q):
     prev, nxt, _, _ = _neighbours(t, q)
-    inv = _conj(q)
-    return _mul(q, _exp((_log(_mul(inv, nxt)) + _log(_mul(inv, prev))) * -0.25))
+    inv = qconj(q)
+    return qmul(q, _exp((_log(qmul(inv, nxt)) + _log(qmul(inv, prev))) * -0.25))
 
 
 def _body_angular_velocity(q, dq):
-    return 2.0 * _mul(_conj(q), dq)[..., 1:]
+    return 2.0 * qmul(qconj(q), dq)[..., 1:]
 
 
 _MODES = ("slerp", "bezier", "squad")
@@ -321,7 +323,7 @@ class Curve:
         self._inv_dt = 1.0 / np.diff(t)
         if self._mode == "slerp":
             self._keys_arc = _Arc(q[:-1], q[1:])
-            self._omega = _log(_mul(_conj(q[:-1]), q[1:])) * self._inv_dt[:, None]
+            self._omega = _log(qmul(qconj(q[:-1]), q[1:])) * self._inv_dt[:, None]
         elif self._mode == "bezier":
             a, b = _bezier_controls(t, q)
             c0, c1, c2, c3 = q[:-1], a[:-1], b[1:], q[1:]

@@ -17,22 +17,11 @@ import math
 
 import numpy as np
 
+from .curves_numpy import qconj, qmul  # noqa: F401  (the one quaternion product of the add-on)
+
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _TWO_PI = 2.0 * math.pi
-
-
-def qmul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def qconj(q):
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def _norm(v):

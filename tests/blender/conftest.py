@@ -27,7 +27,7 @@ for p in (str(ADDON_DIR), str(REPO / "demo")):
 
 import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
-from slerp_keys import api  # noqa: E402
+from slerp_keys import api  # noqa: E402,F401  (re-exported to the tests)
 
 SLOTTED = bpy.app.version >= (4, 4, 0)
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")

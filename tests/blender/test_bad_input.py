@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import (api, assert_rotations_close, assert_unchanged, find, key_frames, reference_curve,
-                      rotation_at, scenes, snapshot, to_quats)
+                      rotation_at, scenes, snapshot)
 from slerp_keys import animdata
 
 QKEYS = [(1, (1, 0, 0, 0)), (10, (0.8, 0.2, -0.5, 0.1)), (20, (0.1, -0.3, 0.2, 0.9))]

@@ -7,7 +7,7 @@ import mathutils
 import numpy as np
 import pytest
 
-from conftest import (DEG, EULER_ORDERS, api, assert_rotations_close, assert_unchanged, channel_values,
+from conftest import (EULER_ORDERS, api, assert_rotations_close, assert_unchanged, channel_values,
                       find, key_frames, reference_curve, rotation_at, scenes, snapshot, to_quats)
 
 MODES = ("SLERP", "BEZIER", "SQUAD")

@@ -70,7 +70,8 @@ def test_properties_and_defaults(registered):
 
 
 def test_only_the_selected_objects_are_converted(registered, capfd):
-    a, b = quat_object("A"), quat_object("B")
+    a = quat_object("A")
+    quat_object("B")          # unselected: must stay as it is
     select_only(a)
     before = snapshot()
     assert bpy.ops.anim.slerp_keys() == {"FINISHED"}

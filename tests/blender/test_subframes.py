@@ -4,11 +4,10 @@ Blender's own evaluation every 0.05 frame."""
 import math
 
 import bpy
-import mathutils
 import numpy as np
 import pytest
 
-from conftest import (DEG, EULER_ORDERS, api, angle_between, find, key_frames, reference_curve, rotation_at,
+from conftest import (EULER_ORDERS, api, angle_between, find, key_frames, reference_curve, rotation_at,
                       scenes, to_quats)
 
 MODES = ("SLERP", "BEZIER", "SQUAD")

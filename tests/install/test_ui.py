@@ -6,7 +6,6 @@ import shutil
 import struct
 import subprocess
 
-import pytest
 
 from conftest import ROOT, require, user_env
 

@@ -5,7 +5,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 import quatbezier as qb
 import reference
-from conftest import assert_same_rotation, random_keys, rotation_angle
+from qbtest import assert_same_rotation, random_keys
 
 MODES = ("slerp", "bezier", "squad")
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import quatbezier as qb
-from conftest import random_keys, rotation_angle
+from qbtest import random_keys, rotation_angle
 from test_api import BAD_KEYS, FUNCS, Q, T
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "addon" / "slerp_keys"))
