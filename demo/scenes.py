@@ -10,7 +10,7 @@ import pathlib
 import bpy
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-MOCAP = REPO.parent / "shared" / "data" / "mocap"
+MOCAP = REPO / "data" / "mocap"     # the two BVH files of bvh-python (MIT), see data/mocap/README.md
 
 
 def empty_scene():

@@ -122,9 +122,12 @@ def test_the_build_is_reproducible(tmp_path):
     """Two builds in fresh build directories give the same zip, byte for byte."""
     zips = []
     for name in ("a", "b"):
+        # two interpreters of one ABI: one module (build_addon keys modules by their ABI suffix)
         subprocess.run([sys.executable, str(ROOT / "build_addon.py"), "--python", "/usr/bin/python3",
+                        "--python", "/usr/bin/python3.11",
                         "--build-dir", str(tmp_path / name / "build"), "--stage", str(tmp_path / name / "stage"),
                         "--dist", str(tmp_path / name / "dist")], check=True, capture_output=True)
-        zips.append(next((tmp_path / name / "dist").glob("*.zip")).read_bytes())
-    assert zips[0] == zips[1]
+        zips.append(next((tmp_path / name / "dist").glob("*.zip")))
+    assert zips[0].read_bytes() == zips[1].read_bytes()
+    assert len([n for n in zipfile.ZipFile(zips[0]).namelist() if n.endswith(".so")]) == 1
     shutil.rmtree(tmp_path)
