@@ -1,6 +1,7 @@
 """The command line in every Blender: exit status, one-line errors, the
 input never overwritten unless asked, and the result saved."""
 import hashlib
+import json
 import subprocess
 
 import pytest
@@ -25,12 +26,17 @@ def counts(kind, exe, blend, tmp_path):
     if kind == "binary":
         cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(HERE / "inspect_keys.py")]
         res = subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path)
-        report = next(__import__("json").loads(l.split(" ", 1)[1]) for l in res.stdout.splitlines()
-                      if l.startswith("SLERPKEYS_REPORT "))
+        report = next(json.loads(line.split(" ", 1)[1]) for line in res.stdout.splitlines()
+                      if line.startswith("SLERPKEYS_REPORT "))
     else:
         res, report = run_in(kind, exe, HERE / "inspect_keys.py", args, tmp_path)
     assert report is not None, res.stdout + res.stderr
     return report
+
+
+def spin_samples(summary_json, target):
+    summary = json.loads(summary_json.read_text())
+    return next(c["spin_samples"] for c in summary["converted"] if c["target"] == target)
 
 
 def digest(path):
@@ -89,12 +95,15 @@ def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
     kind, exe, blend = blender
     before = digest(blend)
     out = tmp_path / "out" / "converted.blend"
-    res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--output", str(out)], tmp_path)
+    res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--output", str(out),
+                                 "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert "Slerp Keys (Squad): 4 targets, 4 rotations" in res.stdout and f"Saved {out}" in res.stdout
     assert digest(blend) == before
     c = counts(kind, exe, out, tmp_path)["counts"]
-    assert c["Tumbler|rotation_quaternion|0"] == 140 and c["Spinner|rotation_euler|2"] == 80
+    spins = spin_samples(tmp_path / "summary.json", "Spinner")
+    assert spins >= 6, "the 720 degree spin is kept by samples every 90 degrees at most"
+    assert c["Tumbler|rotation_quaternion|0"] == 140 and c["Spinner|rotation_euler|2"] == 80 + spins
     assert c['Rig|pose.bones["Hip"].rotation_quaternion|1'] == 30
 
 
@@ -102,12 +111,14 @@ def test_bones_options_and_quaternion_output(blender, tmp_path):
     kind, exe, blend = blender
     out = tmp_path / "bones.blend"
     res = cli(kind, exe, blend, ["Spinner", "--bones", "Rig:Knee", "--rotation-output", "quaternion",
-                                 "--frame-step", "2", "--output", str(out)], tmp_path)
+                                 "--frame-step", "2", "--output", str(out),
+                                 "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     report = counts(kind, exe, out, tmp_path)
     c, modes = report["counts"], report["modes"]
     assert modes["Spinner"] == "QUATERNION" and "Spinner|rotation_euler|0" not in c
-    assert c["Spinner|rotation_quaternion|3"] == 42    # frames 1, 3, ..., 79, the source key 40, and 80
+    # frames 1, 3, ..., 79, the source key 40, 80, and the samples that keep the spin
+    assert c["Spinner|rotation_quaternion|3"] == 42 + spin_samples(tmp_path / "summary.json", "Spinner")
     assert c['Rig|pose.bones["Knee"].rotation_quaternion|0'] == 16
     assert c['Rig|pose.bones["Hip"].rotation_quaternion|0'] == 3   # not asked for: untouched
     assert c["Tumbler|rotation_quaternion|0"] == 5
