@@ -312,14 +312,14 @@ def _merge(keys_old, block, start, end):
                                   keys_old[name][after]]) for name, new in full.items()}
 
 
-def _block(plan, channel, handles, handle_type, key_types):
+def _block(plan, channel, arrays, handle_type, key_types):
     """The written keys of one channel, as arrays for animdata.write_keys.
     New keys are selected, as keyframe_points.add() makes them."""
-    left, right = handles
+    co, left, right = arrays
     return {
-        "co": np.stack([plan.frames, plan.values[:, channel]], axis=1),
-        "handle_left": left[:, channel, :],
-        "handle_right": right[:, channel, :],
+        "co": co[channel],
+        "handle_left": left[channel],
+        "handle_right": right[channel],
         "interpolation": np.full(len(plan.frames), animdata.IPO_BEZIER, np.int32),
         "handle_left_type": handle_type,
         "handle_right_type": handle_type,
@@ -360,7 +360,7 @@ def _write_job(job, tx):
     out_path = job.target.base + job.out_prop
     key_types = _key_types(job)
     handle_type = np.where(plan.aligned(), animdata.HANDLE_ALIGNED, animdata.HANDLE_FREE).astype(np.int32)
-    handles = {}          # by the kept neighbours' frames: usually the same for every channel
+    arrays = {}           # by the kept neighbours' frames: usually the same for every channel
     for i in range(width):
         fc = job.spot.find(out_path, i)
         if fc is None:
@@ -376,9 +376,9 @@ def _write_job(job, tx):
                 animdata.complete_keys(fc, keys_old)      # kept keys are written back as they were
             tx.touch(job.spot, fc)
         around = _neighbours(keys_old, plan.start, plan.end)
-        if around not in handles:
-            handles[around] = plan.handles(*around)
-        block = _block(plan, i, handles[around], handle_type, key_types)
+        if around not in arrays:
+            arrays[around] = plan.channel_arrays(*around)
+        block = _block(plan, i, arrays[around], handle_type, key_types)
         animdata.write_keys(fc, _merge(keys_old, block, plan.start, plan.end))
 
 
@@ -456,6 +456,8 @@ def _plan_target(run, target):
                 else (run.frame_start, run.frame_end))
         start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
     planned = [job for job in good if _plan_job(run, job, spot, start, end)]
+    if planned and spot.tweak:
+        run.notes.append(f"{target.name}: converted {spot.describe()}, the action of the NLA strip being tweaked")
     others = spot.users_besides(target.owner) if planned else []
     if others:
         run.notes.append(f"{target.name}: {spot.describe()} is also played by {', '.join(others)}, "

@@ -113,6 +113,13 @@ class Plan:
                           v + self.slopes_right * right_gap[:, None]], axis=-1)
         return left, right
 
+    def channel_arrays(self, prev_frame=None, next_frame=None):
+        """co, handle_left, handle_right as float32 arrays (C, M, 2): each
+        channel's rows contiguous, as foreach_set takes them without a copy."""
+        left, right = self.handles(prev_frame, next_frame)
+        co = np.stack([np.broadcast_to(self.frames[:, None], self.values.shape), self.values], axis=-1)
+        return tuple(np.ascontiguousarray(np.moveaxis(a, 1, 0), np.float32) for a in (co, left, right))
+
     def aligned(self):
         """(M,) bool: left and right slopes agree (the curve is C1 there)."""
         sl, sr = self.slopes_left, self.slopes_right

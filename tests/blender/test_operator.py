@@ -165,6 +165,8 @@ def test_nla_tweak_mode_converts_the_tweaked_action_and_says_so():
     assert summary["status"] == "FINISHED"
     conv = {c["target"]: c for c in summary["converted"]}
     assert f"NLA tweak mode, strip '{strip.name}'" in conv["Dancer"]["action"]  # 3.4 names it after the action
+    assert any(w.startswith("Dancer: converted action ") and "the action of the NLA strip being tweaked" in w
+               for w in summary["warnings"]), summary["warnings"]
     # scene frames 105..115 are action frames 5..15 through the strip
     assert (conv["Dancer"]["frame_start"], conv["Dancer"]["frame_end"]) == (5.0, 15.0)
     frames = key_frames(ob, "rotation_quaternion")
