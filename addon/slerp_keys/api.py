@@ -149,7 +149,7 @@ def _skip_reason_for_curves(job, output):
 def _read_source(job):
     """Source keys of one rotation: union of key frames, values there."""
     kind, rna = job.kind, job.target.rna
-    width = 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
+    width = resample.channels(kind)
     static = np.array(getattr(rna, job.prop), dtype=float)
     attrs = animdata.SOURCE_ATTRS_EULER if kind == "EULER" else animdata.SOURCE_ATTRS
     keys = [animdata.read_keys(fc, attrs) if fc is not None else None for fc in job.fcurves]
@@ -217,7 +217,7 @@ def _jobs_for_target(target, output, skipped, notes):
         if prop.startswith("delta_") and target.is_bone:
             continue
         driving.add(prop)
-        width = 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
+        width = resample.channels(kind)
         fcs = [spot.find(target.base + prop, i) for i in range(width)]
         if all(fc is None for fc in fcs):
             continue

@@ -127,6 +127,7 @@ class Plan:
 
 
 def channels(kind):
+    """How many channels a rotation of this kind has."""
     return 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
 
 
@@ -326,12 +327,6 @@ def hermite_midpoints(frames, values, slopes_left, slopes_right):
     return 0.5 * (values[:-1] + values[1:]) + h * (slopes_right[:-1] - slopes_left[1:]) / 8.0
 
 
-def as_blender_quats(kind, order, channel_values):
-    """Channel values as Blender turns them into a rotation (quaternions are
-    normalised when the matrix is built; a zero quaternion would be refused)."""
-    return to_quats(kind, order, channel_values)
-
-
 def subframes(frames, spacing=SUBFRAME):
     """Sample frames at most `spacing` apart strictly inside each written gap."""
     gaps = np.diff(frames)
@@ -343,20 +338,16 @@ def subframes(frames, spacing=SUBFRAME):
 
 
 def deviation(plan, curve, spacing=SUBFRAME):
-    """Largest angle (radians) between Blender's evaluation of `plan` and the
-    curve, sampled at most `spacing` frames apart (None: at the middle of each
-    gap, where a cubic's error peaks), and where it happens."""
+    """Largest angle (radians) between Blender's evaluation of `plan` (its
+    per-channel Hermite, as Blender turns channels into a rotation) and the
+    curve, sampled at most `spacing` frames apart, and where it happens."""
     if len(plan.frames) < 2:
         return 0.0, float(plan.frames[0]) if len(plan.frames) else 0.0
-    if spacing is None:
-        x = 0.5 * (plan.frames[:-1] + plan.frames[1:])
-        seg = np.arange(len(x))
-    else:
-        x, seg = subframes(plan.frames, spacing)
+    x, seg = subframes(plan.frames, spacing)
     if not len(x):
         return 0.0, float(plan.frames[0])
-    got = as_blender_quats(plan.kind, plan.order,
-                           hermite(plan.frames, plan.values, plan.slopes_left, plan.slopes_right, x, seg))
+    got = to_quats(plan.kind, plan.order,
+                   hermite(plan.frames, plan.values, plan.slopes_left, plan.slopes_right, x, seg))
     err = rot.rotation_angle(got, curve.evaluate(x))
     worst = int(np.argmax(err))
     return float(err[worst]), float(x[worst])
