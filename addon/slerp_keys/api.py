@@ -643,6 +643,7 @@ def _summary(status, message, planned, run, keys_read, t0):
             "keys_read": len(j.source.frames), "keys_written": len(j.plan.frames),
             "frame_start": j.plan.start, "frame_end": j.plan.end, "spin_samples": j.plan.inserted,
             "refined_keys": j.plan.extra.get("refined", 0),
+            "spin_frames": [float(f) for f in j.plan.extra.get("spin_frames", ())],
             "max_deviation_deg": math.degrees(j.plan.max_deviation),
         } for j in planned],
     }

@@ -613,6 +613,7 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
                   candidates=len(frames), max_deviation=float(err.max()) if len(err) else 0.0)
     result.extra["merged_frames"] = merged
     result.extra["refined"] = refined
+    result.extra["spin_frames"] = extra_f
     return result
 
 

@@ -196,6 +196,32 @@ def reference_curve(frames, quats, interpolation):
                                             interpolation.lower())
 
 
+def source_copy(owner):
+    """A copy of an ID's action (and its slot's identifier), to evaluate the
+    original curves after the conversion replaced them."""
+    adt = owner.animation_data
+    return adt.action.copy(), (adt.action_slot.identifier if SLOTTED else None)
+
+
+def rotation_from_copy(copy, target, prop, frames, order=None):
+    """What the original (copied) curves of `prop` play at `frames`."""
+    action, slot_id = copy
+    if SLOTTED:
+        from bpy_extras import anim_utils
+        slot = next(s for s in action.slots if s.identifier == slot_id)
+        fcs = anim_utils.action_get_channelbag_for_slot(action, slot).fcurves
+    else:
+        fcs = action.fcurves
+    _, path = owner_and_path(target, prop)
+    static = list(getattr(target, prop))
+    vals = np.empty((len(frames), len(static)))
+    for i in range(len(static)):
+        fc = fcs.find(path, index=i)
+        vals[:, i] = [fc.evaluate(f) for f in frames] if fc is not None else static[i]
+    kind = kind_of(prop)
+    return to_quats(vals, kind, order or (target.rotation_mode if kind == "EULER" else None))
+
+
 def key_frames(target, prop):
     owner, path = owner_and_path(target, prop)
     frames = set()

@@ -7,8 +7,9 @@ import mathutils
 import numpy as np
 import pytest
 
-from conftest import (EULER_ORDERS, api, assert_rotations_close, assert_unchanged, channel_values,
-                      find, key_frames, reference_curve, rotation_at, scenes, snapshot, to_quats)
+from conftest import (EULER_ORDERS, api, assert_rotations_close, assert_unchanged, channel_values, find,
+                      key_frames, reference_curve, rotation_at, rotation_from_copy, scenes, snapshot, source_copy,
+                      to_quats)
 
 MODES = ("SLERP", "BEZIER", "SQUAD")
 QUAT_KEYS = [(1, (1, 0, 0, 0)), (9, (0.8, 0.2, -0.5, 0.1)), (14, (-0.2, 0.9, 0.3, -0.1)),
@@ -213,16 +214,21 @@ def test_written_keys_are_bezier_with_handles_blender_keeps():
     np.testing.assert_allclose(after, handles, atol=1e-6)  # ALIGNED: re-aligned to float32 rounding only
 
 
-def test_mocap_armature_with_quaternions():
-    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+MOCAP = {"mocapbank.bvh": (19, 455), "freebvh.bvh": (None, 69)}   # joints (None: not checked), frames
+
+
+@pytest.mark.parametrize("name", sorted(MOCAP))
+def test_mocap_armature_with_quaternions(name):
+    arm = scenes.import_mocap(name, "ARMATURE", "QUATERNION")
     bones = list(arm.pose.bones)
     n_keys = {pb.name: len(key_frames(pb, "rotation_quaternion")) for pb in bones}
     sources = {pb.name: (key_frames(pb, "rotation_quaternion"),
                          rotation_at(pb, "rotation_quaternion", key_frames(pb, "rotation_quaternion")))
                for pb in bones}
     summary = api.convert(bones)
-    assert summary["status"] == "FINISHED" and summary["rotations"] == len(bones) == 19
-    assert summary["keys_read"] == sum(n_keys.values()) == 19 * 455
+    joints, frames = MOCAP[name]
+    assert summary["status"] == "FINISHED" and summary["rotations"] == len(bones) == (joints or len(bones))
+    assert summary["keys_read"] == sum(n_keys.values()) == len(bones) * frames
     for pb in bones:
         frames, quats = sources[pb.name]
         written = key_frames(pb, "rotation_quaternion")
@@ -231,18 +237,25 @@ def test_mocap_armature_with_quaternions():
                                written, pb.name)
 
 
-def test_mocap_objects_with_delta_euler():
-    objects = scenes.import_mocap("freebvh.bvh", "OBJECT", "NATIVE")
+@pytest.mark.parametrize("name", sorted(MOCAP))
+def test_mocap_objects_with_delta_euler(name):
+    """Blender's BVH importer writes delta_rotation_euler keys. Where its Euler
+    values wrap between two frames, Blender's own interpolation of them spins
+    through that frame, and the conversion keeps the spin (MATH.md): the
+    reference curve then runs through the source keys and the spin samples,
+    both valued from the original curves."""
+    objects = scenes.import_mocap(name, "OBJECT", "NATIVE")
     animated = [ob for ob in objects if ob.animation_data and ob.animation_data.action]
-    sources = {}
-    for ob in animated:
-        f = key_frames(ob, "delta_rotation_euler")
-        sources[ob.name] = (f, rotation_at(ob, "delta_rotation_euler", f))
+    copies = {ob.name: source_copy(ob) for ob in animated}
+    sources = {ob.name: key_frames(ob, "delta_rotation_euler") for ob in animated}
     summary = api.convert(objects)
     assert summary["status"] == "FINISHED" and summary["rotations"] == len(animated) > 10
+    spins = {c["target"]: c["spin_frames"] for c in summary["converted"]}
     for ob in animated:
-        frames, quats = sources[ob.name]
+        knots = np.union1d(sources[ob.name], spins[ob.name])
+        curve = reference_curve(knots, rotation_from_copy(copies[ob.name], ob, "delta_rotation_euler", knots),
+                                "BEZIER")
         written = key_frames(ob, "delta_rotation_euler")
-        curve = reference_curve(frames, quats, "BEZIER")
+        assert set(sources[ob.name]) <= set(written)
         assert_rotations_close(rotation_at(ob, "delta_rotation_euler", written), curve.evaluate(written), 1e-5,
                                written, ob.name)

@@ -73,4 +73,23 @@ addon_utils.disable(module, default_set=True, handle_error=raise_error)
 report["menus_after_disable"] = menu_entries()
 report["operator_after_disable"] = hasattr(bpy.types, "ANIM_OT_slerp_keys")
 report["prefs_after_disable"] = hasattr(bpy.types, "SLERPKEYS_preferences")
+
+# uninstall, the way the preferences do it: the files go too
+import os  # noqa: E402
+folder = os.path.dirname(report["addon_file"])
+if route == "legacy":
+    try:
+        bpy.ops.preferences.addon_remove(module="slerp_keys")
+    except RuntimeError as e:
+        # Blender's own operator ends with context.area.tag_redraw(), after the
+        # files are removed; a background session has no area (3.4)
+        if "tag_redraw" not in str(e):
+            raise
+        report["remove_redraw_error"] = True
+else:
+    repos = bpy.context.preferences.extensions.repos
+    index = next(i for i, r in enumerate(repos) if r.module == "user_default")
+    bpy.ops.extensions.package_uninstall(repo_index=index, pkg_id="slerp_keys")
+report["files_after_uninstall"] = os.path.exists(folder)
+report["listed_after_uninstall"] = module in {a.module for a in bpy.context.preferences.addons}
 print("SLERPKEYS_REPORT " + json.dumps(report))

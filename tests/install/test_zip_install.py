@@ -23,6 +23,7 @@ def check_report(res, report):
     assert report["operator_result"] == ["FINISHED"]
     assert report["menus_after_disable"] == {m: 0 for m in report["menus_after_disable"]}
     assert not report["operator_after_disable"] and not report["prefs_after_disable"]
+    assert not report["files_after_uninstall"] and not report["listed_after_uninstall"], "uninstall leaves it behind"
     frames = [k[0] for k in report["keys"]["0"]]
     assert frames == list(np.arange(1.0, 31.0)), "a key every frame from 1 to 30"
     return np.array([[v for _, v in report["keys"][str(i)]] for i in range(4)])
