@@ -14,10 +14,9 @@ SLOTTED = bpy.app.version >= (4, 4, 0)
 HAS_GENERATED_KEY_TYPE = bpy.app.version >= (4, 2, 0)
 
 # DNA values behind the enums (stable across releases): BEZT_IPO_*, HD_*, BEZT_KEYTYPE_*.
-IPO_CONSTANT, IPO_LINEAR, IPO_BEZIER = 0, 1, 2
+IPO_BEZIER = 2
 HANDLE_FREE, HANDLE_ALIGNED = 0, 3
-HANDLE_NAMES = {HANDLE_FREE: "FREE", HANDLE_ALIGNED: "ALIGNED"}
-KEY_KEYFRAME, KEY_BREAKDOWN, KEY_GENERATED = 0, 2, 5
+KEY_BREAKDOWN, KEY_GENERATED = 2, 5
 #: the key type of keys the tool adds between source keys
 KEY_TYPE_ADDED = KEY_GENERATED if HAS_GENERATED_KEY_TYPE else KEY_BREAKDOWN
 

@@ -83,7 +83,6 @@ class Job:
     plan: resample.Plan = None
     out_prop: str = ""
     group: str = ""
-    notes: list = field(default_factory=list)
 
     @property
     def path(self):
@@ -197,7 +196,7 @@ def _sampler(job):
     return sample
 
 
-def _jobs_for_target(target, output, skipped, notes):
+def _jobs_for_target(target, skipped, notes):
     """The rotations that drive this target and have keys."""
     spot = animdata.ActionSpot(target.owner)
     if spot.fcurves is None:
@@ -426,7 +425,7 @@ def _unique_targets(things):
 
 def _plan_target(run, target):
     """Reads and plans every rotation of one target; returns the planned jobs."""
-    jobs, spot = _jobs_for_target(target, run.output, run.skipped, run.notes)
+    jobs, spot = _jobs_for_target(target, run.skipped, run.notes)
     if not jobs:
         if not any(name == target.name for name, _ in run.skipped):
             run.no_keys.append(target.name)

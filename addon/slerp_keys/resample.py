@@ -33,8 +33,6 @@ SUBFRAME = 0.05
 REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree the tests hold us to
 REFINE_DEPTH = 6
 
-KINDS = ("QUATERNION", "EULER", "AXIS_ANGLE")
-
 
 class SourceError(ValueError):
     """Bad source data; the message names the channel and frame."""
