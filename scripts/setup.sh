@@ -4,7 +4,8 @@
 #     pybind11, GoogleTest, NumPy/SciPy/pytest/matplotlib for the system Python
 #     that Debian's Blender runs on, and Xvfb for the UI tests;
 #   - two virtualenvs with the PyPI bpy module (Blender 4.5 LTS and 5.0, cp311)
-#     in $SLERP_KEYS_CACHE (default ~/.cache/slerp_keys), reused when present.
+#     and one with NumPy 2 (the module must work with either NumPy), in
+#     $SLERP_KEYS_CACHE (default ~/.cache/slerp_keys), reused when present.
 # Safe to run again: it checks before it installs.
 set -euo pipefail
 
@@ -48,3 +49,15 @@ for v in $BPY_VERSIONS; do
   "$PY311" -m venv "$venv"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==$v" pytest
 done
+
+# NumPy 2 changed the array descriptor layout that pybind11 2.10 (Debian 12's)
+# reads; the quatbezier tests run under it too.
+venv="$CACHE/numpy2"
+if "$venv/bin/python" -c "import numpy, scipy, pytest, sys; sys.exit(int(numpy.__version__.split('.')[0]) < 2)" 2>/dev/null; then
+  say "NumPy 2 test venv ready in $venv"
+else
+  say "creating $venv with NumPy 2, SciPy and pytest from PyPI"
+  rm -rf "$venv"
+  "$PY311" -m venv "$venv"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "numpy>=2" scipy pytest
+fi

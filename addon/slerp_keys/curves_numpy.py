@@ -408,6 +408,11 @@ class Curve:
         return w.reshape(shape + (3,))
 
 
+    def evaluate_with_velocity(self, times):
+        """(evaluate(times), angular_velocity(times)), as quatbezier's one-pass call."""
+        return self.evaluate(times), self.angular_velocity(times)
+
+
 def evaluate(key_times, key_quats, times, interpolation="bezier"):
     return Curve(key_times, key_quats, interpolation).evaluate(times)
 

@@ -91,7 +91,7 @@ def notice():
 
 class Timed:
     """The curve module with every call timed: `seconds` adds up the time
-    spent in quatbezier (construction, evaluate, angular_velocity)."""
+    spent in quatbezier (construction and every evaluation)."""
 
     def __init__(self, module):
         self._module = module
@@ -119,3 +119,6 @@ class _TimedCurve:
 
     def angular_velocity(self, times):
         return self._timed("angular_velocity", times)
+
+    def evaluate_with_velocity(self, times):
+        return self._timed("evaluate_with_velocity", times)

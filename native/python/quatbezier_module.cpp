@@ -9,6 +9,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -103,6 +104,20 @@ Array velocity_curve(const qb::Curve& c, const py::object& times_obj) {
     return out;
 }
 
+py::tuple value_and_velocity_curve(const qb::Curve& c, const py::object& times_obj) {
+    const Array t = to_array(times_obj, "times");
+    Array quats = output_for(t, 4), omega = output_for(t, 3);
+    const double* tp = t.data();
+    double* qp = quats.mutable_data();
+    double* wp = omega.mutable_data();
+    const auto m = static_cast<std::size_t>(t.size());
+    {
+        py::gil_scoped_release nogil;
+        c.evaluate_with_velocity(tp, m, qp, wp);
+    }
+    return py::make_tuple(quats, omega);
+}
+
 std::unique_ptr<qb::Curve> make_curve(const py::object& key_times, const py::object& key_quats,
                                       const std::string& interpolation) {
     const qb::Interpolation mode = qb::parse_interpolation(interpolation);
@@ -148,10 +163,18 @@ PYBIND11_MODULE(quatbezier, m) {
         .def("angular_velocity", &velocity_curve, py::arg("times"),
              "Body-frame angular velocity (radians per frame) at each time: shape "
              "times.shape + (3,). At a key, the velocity of the segment starting there.")
+        .def("evaluate_with_velocity", &value_and_velocity_curve, py::arg("times"),
+             "(evaluate(times), angular_velocity(times)) in one pass: the orientations "
+             "equal evaluate()'s within a few ulps, the velocities are angular_velocity()'s.")
         .def_property_readonly("key_times",
                                [](const qb::Curve& c) {
-                                   return Array(static_cast<py::ssize_t>(c.size()),
-                                                c.key_times().data());
+                                   // A shape vector, not a count: pybind11 2.10 takes
+                                   // a count's strides from the dtype's item size as
+                                   // NumPy 1 laid it out (0 under NumPy 2).
+                                   Array out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(c.size())});
+                                   std::copy(c.key_times().begin(), c.key_times().end(),
+                                             out.mutable_data());
+                                   return out;
                                })
         .def_property_readonly(
             "key_quats", [](const qb::Curve& c) { return rows_copy(c.keys()); },

@@ -143,21 +143,16 @@ Quat<double> Curve::value(const Segment& s, double u) const {
     return identity<double>();
 }
 
+QuatJet<double> Curve::jet(const Segment& s, double u) const {
+    if (mode_ == Interpolation::Bezier) return s.cubic.jet(u);
+    const QuatJet<double> outer{s.keys.at(u), s.keys.derivative(u)};
+    const QuatJet<double> inner{s.inner.at(u), s.inner.derivative(u)};
+    return slerp_jet(outer, inner, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
+}
+
 Vec3<double> Curve::velocity(const Segment& s, double u) const {
-    QuatJet<double> j;
-    switch (mode_) {
-        case Interpolation::Slerp:
-            return s.omega;
-        case Interpolation::Bezier:
-            j = s.cubic.jet(u);
-            break;
-        case Interpolation::Squad: {
-            const QuatJet<double> outer{s.keys.at(u), s.keys.derivative(u)};
-            const QuatJet<double> inner{s.inner.at(u), s.inner.derivative(u)};
-            j = slerp_jet(outer, inner, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
-            break;
-        }
-    }
+    if (mode_ == Interpolation::Slerp) return s.omega;
+    const QuatJet<double> j = jet(s, u);
     // d/dt = d/du * du/dt.
     return body_angular_velocity(j.v, j.d) * s.inv_dt;
 }
@@ -215,6 +210,37 @@ void Curve::angular_velocity(const double* times, std::size_t m, double* out,
         }
         const Segment& s = segments_[k];
         store(i, velocity(s, (x - s.t0) * s.inv_dt));
+    });
+}
+
+void Curve::evaluate_with_velocity(const double* times, std::size_t m, double* quats_out,
+                                   double* omega_out, unsigned threads) const {
+    auto store = [=](std::size_t i, const Quat<double>& q, const Vec3<double>& v) {
+        store_wxyz(q, quats_out + 4 * i);
+        omega_out[3 * i] = v.x;
+        omega_out[3 * i + 1] = v.y;
+        omega_out[3 * i + 2] = v.z;
+    };
+    const Vec3<double> still(0, 0, 0);
+    if (times_.size() == 1) {
+        validate_finite(times, m, "times");
+        for (std::size_t i = 0; i < m; ++i) store(i, keys_[0], still);
+        return;
+    }
+    const Quat<double> first = keys_.front(), last = keys_.back();
+    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
+        if (w != Cursor::Inside) {
+            store(i, w == Cursor::Before ? first : last, still);
+            return;
+        }
+        const Segment& s = segments_[k];
+        const double u = (x - s.t0) * s.inv_dt;
+        if (mode_ == Interpolation::Slerp) {
+            store(i, value(s, u), s.omega);
+            return;
+        }
+        const QuatJet<double> j = jet(s, u);
+        store(i, j.v * (1.0 / norm4(j.v)), body_angular_velocity(j.v, j.d) * s.inv_dt);
     });
 }
 

@@ -222,6 +222,28 @@ TEST(Curve, AngularVelocityIsTheExactDerivative) {
     }
 }
 
+TEST(Curve, ValueWithVelocityMatchesEvaluateAndAngularVelocity) {
+    // The one-pass call the add-on writes keys from: same orientations (the
+    // jet's value, a few ulps from evaluate()'s), same velocities, same holds
+    // outside the keys, also with one key and on several threads.
+    std::mt19937_64 rng(35);
+    for (int trial = 0; trial < 50; ++trial) {
+        const qbtest::Keys k = qbtest::random_keys(rng, trial == 0 ? 1 : 2 + trial % 9, 2.5);
+        for (Interpolation mode : kModes) {
+            const Curve c = make(k, mode);
+            const auto t = dense(k, 11);
+            std::vector<double> q(4 * t.size()), w(3 * t.size());
+            c.evaluate_with_velocity(t.data(), t.size(), q.data(), w.data(), 1 + trial % 3);
+            const auto qe = eval(c, t);
+            const auto we = omega(c, t);
+            for (std::size_t i = 0; i < t.size(); ++i) {
+                ASSERT_TRUE(SameQuat(load_wxyz<double>(&q[4 * i]), qe[i], 2e-15, where(mode, trial)));
+                ASSERT_TRUE(SameVec(Vec3<double>(w[3 * i], w[3 * i + 1], w[3 * i + 2]), we[i], 0.0, where(mode, trial)));
+            }
+        }
+    }
+}
+
 TEST(Curve, BezierIsC1InTimeAtInteriorKeys) {
     std::mt19937_64 rng(30);
     for (int trial = 0; trial < 300; ++trial) {

@@ -81,6 +81,20 @@ def test_angular_velocity_is_the_derivative(rng, mode):
                                    err_msg=f"{mode} trial {trial}")
 
 
+@pytest.mark.parametrize("mode", MODES)
+def test_evaluate_with_velocity_is_both_calls_in_one(rng, mode):
+    for trial in range(20):
+        t, q = random_keys(rng, 1 + trial % 8, max_step=2.5)
+        c = qb.Curve(t, q, mode)
+        s = dense_times(t).reshape(-1, 1)          # any shape, ends held
+        value, omega = c.evaluate_with_velocity(s)
+        assert value.shape == s.shape + (4,) and omega.shape == s.shape + (3,)
+        np.testing.assert_allclose(value, c.evaluate(s), rtol=0, atol=2e-15, err_msg=f"{mode} trial {trial}")
+        np.testing.assert_array_equal(omega, c.angular_velocity(s), err_msg=f"{mode} trial {trial}")
+    with pytest.raises(ValueError, match="times"):
+        c.evaluate_with_velocity([0.0, np.nan])
+
+
 def test_bezier_is_c1_in_time_at_interior_keys(rng):
     for trial in range(50):
         t, q = random_keys(rng, 9, max_step=2.0, gap=(0.1, 5.0))

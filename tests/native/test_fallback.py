@@ -36,6 +36,8 @@ def test_fallback_matches_native(mode):
         worst_q = max(worst_q, float(np.max(rotation_angle(a.evaluate(s), b.evaluate(s)))))
         wa, wb = a.angular_velocity(s), b.angular_velocity(s)
         worst_w = max(worst_w, float(np.max(np.abs(wa - wb) / (1 + np.abs(wa)))))
+        for x, y in zip(a.evaluate_with_velocity(s), b.evaluate_with_velocity(s)):
+            np.testing.assert_allclose(y, x, atol=1e-9)
         np.testing.assert_allclose(b.key_quats, a.key_quats, atol=1e-15)
     assert worst_q <= 1e-12, f"orientation differs by {worst_q:.2e} rad"
     assert worst_w <= 1e-9, f"angular velocity differs by {worst_w:.2e} (relative)"

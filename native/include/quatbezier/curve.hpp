@@ -48,6 +48,13 @@ public:
     void angular_velocity(const double* times, std::size_t m, double* out,
                           unsigned threads = 0) const;
 
+    /// Both at once (what writing keys with handles needs): quats_out as
+    /// evaluate() (equal to it within a few ulps: the value is the one the
+    /// derivative is carried along), omega_out as angular_velocity(). One
+    /// de Casteljau pass per sample instead of two.
+    void evaluate_with_velocity(const double* times, std::size_t m, double* quats_out,
+                                double* omega_out, unsigned threads = 0) const;
+
 private:
     // Everything segment k = [t_k, t_{k+1}] needs, in one cache-friendly place.
     struct Segment {
@@ -65,6 +72,8 @@ private:
 
     Quat<double> value(const Segment& s, double u) const;
     Vec3<double> velocity(const Segment& s, double u) const;
+    /// Value and d/du (bezier and squad; slerp's velocity is s.omega).
+    QuatJet<double> jet(const Segment& s, double u) const;
 
     Interpolation mode_;
     std::vector<double> times_;
