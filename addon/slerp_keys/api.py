@@ -169,7 +169,8 @@ def _read_source(job):
             values[:, i] = static[i]
             continue
         kf = k["co"][:, 0].astype(float)
-        exact = np.isin(frames, kf) if len(np.unique(kf)) == len(kf) else np.zeros(len(frames), bool)
+        increasing = len(kf) < 2 or bool(np.all(kf[1:] > kf[:-1]))
+        exact = resample.member_sorted(frames, kf) if increasing else np.zeros(len(frames), bool)
         values[:, i] = animdata.evaluate(fc, frames) if not np.all(exact) else 0.0
         if np.any(exact):
             pos = np.searchsorted(kf, frames[exact])
@@ -342,14 +343,15 @@ def _key_types(job):
     (BREAKDOWN before 4.2)."""
     plan = job.plan
     types = np.full(len(plan.frames), animdata.KEY_TYPE_ADDED, np.int32)
+    at = np.flatnonzero(plan.is_source_key)          # only source key frames can keep a type
+    frames = plan.frames[at]
     for keys in job.keys:
         if keys is None or not len(keys["co"]):
             continue
         kf = keys["co"][:, 0].astype(float)
-        pos = np.clip(np.searchsorted(kf, plan.frames), 0, len(kf) - 1)
-        hit = plan.is_source_key & (kf[pos] == plan.frames) & (types == animdata.KEY_TYPE_ADDED)
-        types[hit] = keys["type"][pos[hit]]
-    types[~plan.is_source_key] = animdata.KEY_TYPE_ADDED
+        pos = np.clip(np.searchsorted(kf, frames), 0, len(kf) - 1)
+        hit = (kf[pos] == frames) & (types[at] == animdata.KEY_TYPE_ADDED)
+        types[at[hit]] = keys["type"][pos[hit]]
     return types
 
 

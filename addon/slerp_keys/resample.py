@@ -92,31 +92,28 @@ class Plan:
         for name in ("frames", "values", "slopes_left", "slopes_right", "is_source_key", "forced"):
             setattr(self, name, getattr(self, name)[idx])
 
-    def handles(self, prev_frame=None, next_frame=None):
-        """Bezier handles (left, right), each (M, C, 2) as (frame, value).
+    def channel_arrays(self, prev_frame=None, next_frame=None):
+        """co, handle_left, handle_right as float32 arrays (C, M, 2) of
+        (frame, value): each channel's rows contiguous, as foreach_set takes
+        them without a copy.
 
         A handle reaches a third of the way to the neighbouring key, which
         makes Blender's Bezier exactly the cubic Hermite with these slopes.
         prev_frame/next_frame: kept keys just outside the written block."""
-        f = self.frames
+        f, v = self.frames, self.values
         gaps = np.diff(f)
         first = (f[0] - prev_frame) if prev_frame is not None else (gaps[0] if len(gaps) else 1.0)
         last = (next_frame - f[-1]) if next_frame is not None else (gaps[-1] if len(gaps) else 1.0)
         left_gap = np.concatenate([[first], gaps]) / 3.0
         right_gap = np.concatenate([gaps, [last]]) / 3.0
-        v = self.values
-        left = np.stack([np.broadcast_to((f - left_gap)[:, None], v.shape),
-                         v - self.slopes_left * left_gap[:, None]], axis=-1)
-        right = np.stack([np.broadcast_to((f + right_gap)[:, None], v.shape),
-                          v + self.slopes_right * right_gap[:, None]], axis=-1)
-        return left, right
-
-    def channel_arrays(self, prev_frame=None, next_frame=None):
-        """co, handle_left, handle_right as float32 arrays (C, M, 2): each
-        channel's rows contiguous, as foreach_set takes them without a copy."""
-        left, right = self.handles(prev_frame, next_frame)
-        co = np.stack([np.broadcast_to(self.frames[:, None], self.values.shape), self.values], axis=-1)
-        return tuple(np.ascontiguousarray(np.moveaxis(a, 1, 0), np.float32) for a in (co, left, right))
+        out = np.empty((3, v.shape[1], len(f), 2), np.float32)   # computed in float64, stored as float32
+        out[0, :, :, 0] = f
+        out[0, :, :, 1] = v.T
+        out[1, :, :, 0] = f - left_gap
+        out[1, :, :, 1] = (v - self.slopes_left * left_gap[:, None]).T
+        out[2, :, :, 0] = f + right_gap
+        out[2, :, :, 1] = (v + self.slopes_right * right_gap[:, None]).T
+        return out[0], out[1], out[2]
 
     def aligned(self):
         """(M,) bool: left and right slopes agree (the curve is C1 there)."""
@@ -176,12 +173,32 @@ def _frame(f):
     return f"{f:g}"
 
 
+# --- sets of frames -----------------------------------------------------------------
+# Frames arrive sorted (F-curve keys, grids, unions of them); np.unique and
+# np.isin sort again. These keep that order instead: a stable sort of sorted
+# runs is a merge, membership a binary search.
+
+def union_sorted(*arrays):
+    """Sorted distinct values of all arrays (np.union1d for any number)."""
+    u = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    u.sort(kind="stable")
+    return u[np.concatenate([[True], u[1:] != u[:-1]])] if len(u) else u
+
+
+def member_sorted(a, b):
+    """np.isin(a, b) for a sorted b: (len(a),) bool."""
+    a = np.asarray(a, dtype=float)
+    if not len(b):
+        return np.zeros(a.shape, bool)
+    return b[np.minimum(np.searchsorted(b, a), len(b) - 1)] == a
+
+
 # --- reading: the keys of one rotation --------------------------------------------
 
 def union_frames(channel_frames):
     """The keys of one rotation: frames keyed in any channel, where keys of
     different channels closer than SAME_FRAME count as one (the earliest)."""
-    allf = np.unique(np.concatenate([np.asarray(f, float) for f in channel_frames if f is not None and len(f)]))
+    allf = union_sorted(*[f for f in channel_frames if f is not None and len(f)])
     if len(allf) < 2 or np.all(np.diff(allf) >= SAME_FRAME):
         return allf
     out = [allf[0]]            # rare: near-duplicate keys, walk them in order
@@ -289,9 +306,9 @@ def output_frames(knots, start, end, step):
     the knot, so source poses are written exactly. Returns (frames, merged):
     merged counts grid frames that float32 could not tell apart."""
     count = int(math.floor((end - start) / step + 1e-9))
-    raw = f32(start + step * np.arange(count + 1))
-    grid = np.unique(np.concatenate([raw, f32([end])]))
-    merged = len(raw) - len(np.unique(raw))
+    raw = f32(start + step * np.arange(count + 1))     # non-decreasing
+    grid = union_sorted(raw, f32([end]))
+    merged = len(raw) - len(union_sorted(raw))
     inside = f32(knots[(knots >= start - 1e-6) & (knots <= end + 1e-6)])
     if len(inside):
         # distance from each grid frame to its nearest knot (knots are sorted)
@@ -299,7 +316,7 @@ def output_frames(knots, start, end, step):
         lo = np.abs(grid - inside[np.maximum(pos - 1, 0)])
         hi = np.abs(inside[np.minimum(pos, len(inside) - 1)] - grid)
         grid = grid[np.minimum(lo, hi) >= SAME_FRAME]
-    return np.unique(np.concatenate([grid, inside])), merged
+    return union_sorted(grid, inside), merged
 
 
 # --- Blender's per-channel evaluation between written keys ---------------------
@@ -585,7 +602,7 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
         raise SourceError(f"the frame range ends ({end:g}) before it starts ({start:g})")
     # written frames: the grid, the source keys (their poses exactly) and the
     # samples inserted for spins (knots where slerp and squad have corners)
-    forced_frames = np.union1d(src.frames, extra_f) if options.keep_source_keys else extra_f
+    forced_frames = union_sorted(src.frames, extra_f) if options.keep_source_keys else union_sorted(extra_f)
     frames, merged = output_frames(forced_frames, start, end, options.frame_step)
 
     corners = knots if options.interpolation != "BEZIER" else knots[[0, -1]]   # bezier is C1 inside
@@ -600,11 +617,11 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
         new = new[(new > frames[:-1][bad]) & (new < frames[1:][bad])]   # float32 may not split it
         if depth == REFINE_DEPTH or not len(new):
             break
-        frames = np.union1d(frames, new)
+        frames = union_sorted(frames, new)
         refined += len(new)
 
-    is_source = np.isin(frames, f32(src.frames))
-    forced = np.isin(frames, f32(forced_frames))
+    is_source = member_sorted(frames, f32(src.frames))
+    forced = member_sorted(frames, f32(forced_frames))
     forced[[0, -1]] = True
     result = Plan(out_kind, out_order, frames, values, slopes_left, slopes_right, is_source, start, end,
                   curve=curve, forced=forced, tolerance=options.tolerance, inserted=len(extra_f),
@@ -619,10 +636,11 @@ def _keys_at(curve, frames, corners, kind, order, reference):
     """Channel values and one-sided slopes of the curve at `frames`, in the
     output representation, continuous from `reference`. Left slopes differ
     from right ones only at `corners` (knots where the curve may not be C1)."""
-    values = from_quats(kind, order, curve.evaluate(frames), reference)
-    slopes_right = channel_rates(kind, order, values, curve.angular_velocity(frames))
+    quats, omega = curve.evaluate_with_velocity(frames)
+    values = from_quats(kind, order, quats, reference)
+    slopes_right = channel_rates(kind, order, values, omega)
     slopes_left = slopes_right.copy()
-    at = np.isin(frames, corners)
+    at = member_sorted(frames, corners)
     if np.any(at):
         omega_left = curve.angular_velocity(np.nextafter(frames[at], -np.inf))
         slopes_left[at] = channel_rates(kind, order, values[at], omega_left)

@@ -17,6 +17,18 @@ def test_union_frames_merges_near_duplicates():
     np.testing.assert_array_equal(got, [1.0, 5.0, 10.0, 10.02])
 
 
+def test_frame_sets_match_numpy():
+    rng = np.random.default_rng(8)
+    for trial in range(200):
+        a = np.sort(rng.integers(0, 40, rng.integers(0, 30)) * 0.5)
+        b = np.sort(rng.integers(0, 40, rng.integers(0, 30)) * 0.5)
+        c = rng.integers(0, 40, rng.integers(0, 5)) * 0.5          # unsorted is fine for a union
+        np.testing.assert_array_equal(resample.union_sorted(a, b, c), np.union1d(np.union1d(a, b), c))
+        np.testing.assert_array_equal(resample.member_sorted(a, np.unique(b)), np.isin(a, b))
+    assert resample.union_sorted(np.zeros(0)).shape == (0,)
+    assert resample.member_sorted([1.0, 2.0], np.zeros(0)).tolist() == [False, False]
+
+
 def test_spin_bounds_from_keyframe_data():
     keys = {"co": np.array([[0, 0], [10, 1], [20, 1], [30, 4]], np.float32),
             "handle_left": np.array([[-3, 0], [7, 2], [17, 1], [27, 5]], np.float32),
