@@ -363,7 +363,7 @@ def deviation(plan, curve, spacing=SUBFRAME):
         return 0.0, float(plan.frames[0])
     got = to_quats(plan.kind, plan.order,
                    hermite(plan.frames, plan.values, plan.slopes_left, plan.slopes_right, x, seg))
-    err = rot.rotation_angle(got, curve.evaluate(x))
+    err = rot.rotation_angle(got, curve.evaluate(x), unit=True)
     worst = int(np.argmax(err))
     return float(err[worst]), float(x[worst])
 
@@ -380,8 +380,8 @@ def deviation(plan, curve, spacing=SUBFRAME):
 # most CHECK_POINTS of them); the result is then verified at SUBFRAME spacing
 # and split where it fails, which is what guarantees the tolerance.
 
-CHECK_POINTS = 64
-NEAR_ENDS = 24      # ends asked one by one before they are spaced out
+CHECK_POINTS = 16
+NEAR_ENDS = 12      # ends asked one by one before they are spaced out
 
 
 def _segment_errors(kind, order, F, V, SL, SR, T, gi, gj, t0):
@@ -404,7 +404,7 @@ def _segment_errors(kind, order, F, V, SL, SR, T, gi, gj, t0):
     s2, s3 = s * s, s * s * s
     y = ((2 * s3 - 3 * s2 + 1) * V[i0] + (s3 - 2 * s2 + s) * SR[i0] * h[:, None] +
          (-2 * s3 + 3 * s2) * V[i1] + (s3 - s2) * SL[i1] * h[:, None])
-    err = rot.rotation_angle(to_quats(kind, order, y), T[t0[owner] + local])
+    err = rot.rotation_angle(to_quats(kind, order, y), T[t0[owner] + local], unit=True)
     return np.maximum.reduceat(err, first) if len(err) else np.zeros(0)
 
 
@@ -512,7 +512,7 @@ def _verify_and_split(group, chosen):
             if not len(x):
                 break
             got = to_quats(p.kind, p.order, hermite(f, p.values[c], p.slopes_left[c], p.slopes_right[c], x, seg))
-            err = rot.rotation_angle(got, p.curve.evaluate(x))
+            err = rot.rotation_angle(got, p.curve.evaluate(x), unit=True)
             bad = np.unique(seg[err > p.tolerance])
             bad = bad[c[bad + 1] - c[bad] > 1]
             ok = err <= p.tolerance
@@ -611,7 +611,7 @@ def candidates(src, options, curves, sample, reference, out_kind=None, out_order
         values, slopes_left, slopes_right = _keys_at(curve, frames, corners, out_kind, out_order, reference)
         mids = 0.5 * (frames[:-1] + frames[1:])
         err = rot.rotation_angle(to_quats(out_kind, out_order, hermite_midpoints(
-            frames, values, slopes_left, slopes_right)), curve.evaluate(mids)) if len(mids) else np.zeros(0)
+            frames, values, slopes_left, slopes_right)), curve.evaluate(mids), unit=True) if len(mids) else np.zeros(0)
         bad = err > REFINE_ABOVE
         new = f32(mids[bad])
         new = new[(new > frames[:-1][bad]) & (new < frames[1:][bad])]   # float32 may not split it

@@ -29,11 +29,13 @@ def _norm(v):
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
 
-def rotation_angle(a, b):
+def rotation_angle(a, b, unit=False):
     """Rotation angle (radians, sign-blind) between orientations (..., 4):
-    2 * (the 3-sphere angle), from 2 atan2(|a - b|, |a + b|) (no acos)."""
-    a = a / _norm(a)[..., None]
-    b = b / _norm(b)[..., None]
+    2 * (the 3-sphere angle), from 2 atan2(|a - b|, |a + b|) (no acos).
+    unit: a and b are unit already (curve output, to_quats()): not normalised again."""
+    if not unit:
+        a = a / _norm(a)[..., None]
+        b = b / _norm(b)[..., None]
     b = np.where(np.einsum("...i,...i->...", a, b)[..., None] < 0, -b, b)
     return 4.0 * np.arctan2(_norm(a - b), _norm(a + b))
 
