@@ -31,7 +31,7 @@ sys.path.insert(0, os.environ.get("SLERP_KEYS_ADDON_DIR", str(REPO / "build" / "
 sys.path.insert(0, str(REPO / "demo"))
 import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
-from slerp_keys import animdata  # noqa: E402
+from slerp_keys import animdata, native, resample  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
 OUT = pathlib.Path(args[0]) if args else None
@@ -189,7 +189,9 @@ def mocap():
     fresh = lambda: (scenes.empty_scene(), scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION"))[1]
     ours, summary = best(run_operator, fresh)
     bake, _ = best(run_bake, fresh)
-    return {"bones": 19, "frames": 455, "ours_s": ours, "bake_s": bake, "ratio": bake / ours,
+    # the same keys written with nothing computed: no operator writing them can be faster
+    floor = min(key_writing_floor(fresh(), np.arange(1.0, 456.0))[0] for _ in range(REPEAT))
+    return {"bones": 19, "frames": 455, "ours_s": ours, "bake_s": bake, "ratio": bake / ours, "floor_s": floor,
             "bake_channels": "rotation only" if bpy.app.version >= (4, 0, 0) else "location, rotation, scale "
                              "(3.4's nla.bake cannot bake rotation alone)",
             "keys_written": summary["keys_written"], "timing": summary["timing"]}
@@ -206,11 +208,35 @@ def adaptive():
     run = lambda arm: slerp_keys.api.convert(list(arm.pose.bones), density="ADAPTIVE", tolerance=0.5,
                                              keep_source_keys=False)
     t, summary = best(run, fresh)
-    return {"sparse_every_step_keys": every["keys_written"], "sparse_adaptive_keys": few["keys_written"],
+    return {"verify_floor_s": subframe_check_floor(fresh()),"sparse_every_step_keys": every["keys_written"], "sparse_adaptive_keys": few["keys_written"],
             "sparse_deviation_deg": few["max_deviation_deg"],
             "mocap_source_keys": summary["keys_read"], "mocap_adaptive_keys": summary["keys_written"],
             "mocap_deviation_deg": summary["max_deviation_deg"], "mocap_adaptive_s": t,
             "timing": summary["timing"]}
+
+
+def subframe_check_floor(arm):
+    """The least work ADAPTIVE's guarantee needs: the true curve (quatbezier
+    bezier through each bone's keys) at every SUBFRAME frame, nothing else."""
+    curves = native.curves()
+    step = resample.SUBFRAME
+    made = []
+    for pb in arm.pose.bones:
+        fcs = rotation_fcurves(arm, pb)
+        n = len(fcs[0].keyframe_points)
+        co = np.empty((4, 2 * n), np.float32)
+        for c, fc in enumerate(fcs):
+            fc.keyframe_points.foreach_get("co", co[c])
+        frames = co[0, 0::2].astype(float)
+        made.append((curves.Curve(frames, co[:, 1::2].T.astype(float), "bezier"),
+                     np.arange(frames[0], frames[-1], step)))
+    times = []
+    for _ in range(REPEAT):
+        t0 = time.perf_counter()
+        for curve, x in made:
+            curve.evaluate(x)
+        times.append(time.perf_counter() - t0)
+    return min(times)
 
 
 def synthetic(bones, frames, competitor=True, floor=True):

@@ -21,6 +21,8 @@ def load(folder):
 
 
 def fmt_s(x):
+    if x < 0.1:
+        return f"{x * 1000:.1f} ms"
     return f"{x * 1000:.0f} ms" if x < 1 else f"{x:.2f} s"
 
 
@@ -66,6 +68,18 @@ def markdown(kernel, e2e, kernel_md):
                      f"{100 * a['mocap_adaptive_keys'] / a['mocap_source_keys']:.0f}% | "
                      f"{a['mocap_deviation_deg']:.3f}° | {fmt_s(a['mocap_adaptive_s'])} | "
                      f"{r['mocap']['bake_s'] / a['mocap_adaptive_s']:.2f}× |")
+    lines += ["", "Each time goal as a budget, beside the least that Blender's own key writing (the same keys "
+              "written from ready arrays) or ADAPTIVE's sub-frame check (the true curve at every "
+              "0.05 frame, nothing else) costs on its own:", "",
+              "| Blender | mocap: nla.bake / 25 | writing its keys | synthetic: pure Python / 3 | writing its keys | "
+              "ADAPTIVE mocap: nla.bake / 25 | the sub-frame check alone |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        m, s, a = r["mocap"], r["synthetic"], r.get("adaptive") or {}
+        budget = m["bake_s"] / GOALS["mocap"]
+        lines.append(f"| {r['blender']} | {fmt_s(budget)} | {fmt_s(m['floor_s'])} | "
+                     f"{fmt_s(s['pure_python_s'] / GOALS['synthetic'])} | {fmt_s(s['floor_s'])} | "
+                     f"{fmt_s(budget)} | {fmt_s(a['verify_floor_s']) if a else '–'} |")
     lines += ["", "Scaling (synthetic rig; each step is 10× the work):", "",
               "| Blender | base | 10× frames | 100× frames | 10× bones | 100× bones | worst 10× step (goal ≤ 11×) |",
               "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
