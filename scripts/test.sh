@@ -39,8 +39,8 @@ export SLERP_KEYS_REQUIRE_ALL_BLENDERS=1
 step "quatbezier module, the add-on's array logic and build tools (pytest, system Python, no Blender)"
 /usr/bin/python3 -m pytest -p no:cacheprovider tests/native tests/addon tests/tools
 
-step "quatbezier module under NumPy 2 (PyPI, same Python ABI)"
-"$CACHE/numpy2/bin/python" -m pytest -p no:cacheprovider tests/native
+step "quatbezier module and the add-on's array logic under NumPy 2 (PyPI, same Python ABI)"
+"$CACHE/numpy2/bin/python" -m pytest -p no:cacheprovider tests/native tests/addon
 
 step "Blender tests in Debian's Blender $(blender --version 2>/dev/null | head -1 | cut -d' ' -f2)"
 blender -b --factory-startup --python-exit-code 1 --python tests/blender/run_in_blender.py -- tests/blender
