@@ -45,7 +45,8 @@ set(QB_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fn
 add_library(quatbezier_core STATIC
   native/src/curve.cpp
   native/src/errors.cpp
-  native/src/parallel.cpp)
+  native/src/parallel.cpp
+  native/src/reduce.cpp)
 target_include_directories(quatbezier_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/native/include")
 target_link_libraries(quatbezier_core PUBLIC glm::glm Threads::Threads)
 target_compile_options(quatbezier_core PRIVATE ${QB_WARNINGS} ${QB_FLAGS})
@@ -72,7 +73,8 @@ if(QUATBEZIER_BUILD_TESTS)
     native/tests/test_slerp.cpp
     native/tests/test_construction.cpp
     native/tests/test_curve.cpp
-    native/tests/test_errors.cpp)
+    native/tests/test_errors.cpp
+    native/tests/test_reduce.cpp)
   target_link_libraries(quatbezier_tests PRIVATE quatbezier_core GTest::gtest GTest::gtest_main)
   target_compile_options(quatbezier_tests PRIVATE ${QB_WARNINGS})
   include(GoogleTest)

@@ -105,20 +105,20 @@ class Timed:
 
 
 class _TimedCurve:
+    """A curve whose every method call is timed (AttributeError for methods
+    the wrapped curve lacks: the NumPy fallback has no fewest_keys)."""
+
     def __init__(self, curve, timer):
         self._curve, self._timer = curve, timer
 
-    def _timed(self, name, times):
-        t0 = time.perf_counter()
-        out = getattr(self._curve, name)(times)
-        self._timer.seconds += time.perf_counter() - t0
-        return out
+    def __getattr__(self, name):
+        method = getattr(self._curve, name)
+        timer = self._timer
 
-    def evaluate(self, times):
-        return self._timed("evaluate", times)
-
-    def angular_velocity(self, times):
-        return self._timed("angular_velocity", times)
-
-    def evaluate_with_velocity(self, times):
-        return self._timed("evaluate_with_velocity", times)
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                timer.seconds += time.perf_counter() - t0
+        return timed

@@ -373,8 +373,10 @@ def deviation(plan, curve, spacing=SUBFRAME):
 # The fewest keys (from the EVERY_STEP candidates, the same frames on every
 # channel) such that Blender's Hermite between consecutive keys stays within
 # the tolerance of the curve. Greedy: from each chosen key, reach as far as
-# possible, never past a forced key. Every rotation of a run walks in
-# lockstep so one NumPy pass checks a segment of each; a step asks at most two
+# possible, never past a forced key. quatbezier does it (Curve.fewest_keys,
+# every sample checked exactly, stretches between forced keys on threads);
+# with the NumPy fallback, every rotation of a run walks in lockstep so one
+# NumPy pass checks a segment of each; a step asks at most two
 # questions (every power-of-two reach at once, then every end between the
 # last pass and the first fail). Checks look at candidates and midpoints (at
 # most CHECK_POINTS of them); the result is then verified at SUBFRAME spacing
@@ -536,10 +538,18 @@ def _verify_and_split(group, chosen):
 
 def adapt(plans):
     """Reduces EVERY_STEP candidate plans to the fewest keys within each plan's
-    tolerance (in place), all rotations checked together."""
+    tolerance (in place): natively where the curve can, else all rotations
+    checked together in NumPy."""
     groups = {}
     for p in plans:
-        if len(p.frames) > 2:
+        if len(p.frames) <= 2:
+            continue
+        fewest_keys = getattr(p.curve, "fewest_keys", None)      # quatbezier's; the NumPy fallback has none
+        if fewest_keys is not None:
+            kept, p.max_deviation = fewest_keys(p.frames, p.values, p.slopes_left, p.slopes_right, p.forced,
+                                                p.tolerance, p.kind, p.order or "XYZ", SUBFRAME)
+            p.keep(kept)
+        else:
             groups.setdefault((p.kind, p.order), []).append(p)
     for members in groups.values():
         group = _Group(members)

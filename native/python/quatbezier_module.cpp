@@ -16,6 +16,7 @@
 
 #include "quatbezier/curve.hpp"
 #include "quatbezier/errors.hpp"
+#include "quatbezier/reduce.hpp"
 
 namespace py = pybind11;
 namespace qb = quatbezier;
@@ -118,6 +119,41 @@ py::tuple value_and_velocity_curve(const qb::Curve& c, const py::object& times_o
     return py::make_tuple(quats, omega);
 }
 
+py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
+                      const py::object& left_obj, const py::object& right_obj, const py::object& forced_obj,
+                      double tolerance, const std::string& kind, const std::string& order, double spacing) {
+    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
+    const Array frames = to_array(frames_obj, "frames");
+    if (frames.ndim() != 1) throw qb::InputError("frames must have shape (M,), got " + shape_text(frames));
+    const auto m = static_cast<py::ssize_t>(frames.shape(0));
+    const auto width = static_cast<py::ssize_t>(layout.channels());
+    auto rows = [&](const py::object& obj, const char* name) {
+        Array a = to_array(obj, name);
+        if (a.ndim() != 2 || a.shape(0) != m || a.shape(1) != width) {
+            throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(m) + ", " +
+                                 std::to_string(width) + ") for " + std::to_string(m) + " frames of " +
+                                 kind + " channels, got " + shape_text(a));
+        }
+        return a;
+    };
+    const Array values = rows(values_obj, "values"), left = rows(left_obj, "slopes_left"),
+                right = rows(right_obj, "slopes_right");
+    using Flags = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+    const Flags forced = Flags::ensure(forced_obj);
+    if (!forced || forced.ndim() != 1 || forced.shape(0) != m) {
+        throw qb::InputError("forced must be a (" + std::to_string(m) + ",) array of booleans");
+    }
+    qb::Reduction r;
+    {
+        py::gil_scoped_release nogil;
+        r = qb::reduce_keys(c, layout, frames.data(), values.data(), left.data(), right.data(), forced.data(),
+                            static_cast<std::size_t>(m), tolerance, spacing);
+    }
+    py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
+    std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
+    return py::make_tuple(kept, r.max_error);
+}
+
 std::unique_ptr<qb::Curve> make_curve(const py::object& key_times, const py::object& key_quats,
                                       const std::string& interpolation) {
     const qb::Interpolation mode = qb::parse_interpolation(interpolation);
@@ -166,6 +202,16 @@ PYBIND11_MODULE(quatbezier, m) {
         .def("evaluate_with_velocity", &value_and_velocity_curve, py::arg("times"),
              "(evaluate(times), angular_velocity(times)) in one pass: the orientations "
              "equal evaluate()'s within a few ulps, the velocities are angular_velocity()'s.")
+        .def("fewest_keys", &fewest_keys, py::arg("frames"), py::arg("values"), py::arg("slopes_left"),
+             py::arg("slopes_right"), py::arg("forced"), py::arg("tolerance"), py::arg("kind") = "quaternion",
+             py::arg("order") = "XYZ", py::arg("spacing") = 0.05,
+             "Key reduction: the fewest of the candidate keys (frames (M,); values, slopes_left, "
+             "slopes_right (M, C) in the channels of `kind` -- 'quaternion' (w, x, y, z), 'euler' "
+             "(x, y, z radians, `order`) or 'axis_angle' (angle, x, y, z); slopes per frame just "
+             "before and after each key) such that Blender's per-channel Hermite between kept keys "
+             "stays within `tolerance` radians of this curve at every candidate frame and at samples "
+             "at most `spacing` frames apart between them. Keeps every `forced` key and both ends. "
+             "Returns (kept indices (K,) int64, largest error in radians).")
         .def_property_readonly("key_times",
                                [](const qb::Curve& c) {
                                    // A shape vector, not a count: pybind11 2.10 takes

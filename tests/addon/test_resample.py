@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 import quatbezier
-from slerp_keys import resample, rotations as rot
+from slerp_keys import curves_numpy, resample, rotations as rot
+
+# ADAPTIVE runs in quatbezier (Curve.fewest_keys) or, with the NumPy fallback, in resample itself
+BACKENDS = pytest.mark.parametrize("curves", [quatbezier, curves_numpy], ids=["native", "numpy"])
 
 
 def linear_sampler(frames, values):
@@ -84,9 +87,10 @@ def test_hermite_is_blenders_bezier_with_third_handles():
     np.testing.assert_allclose(resample.hermite(f, y, sl, sr, x)[:, 0], want, atol=1e-12)
 
 
+@BACKENDS
 @pytest.mark.parametrize("mode", ["SLERP", "BEZIER", "SQUAD"])
 @pytest.mark.parametrize("kind, order", [("QUATERNION", None), ("EULER", "YXZ"), ("AXIS_ANGLE", None)])
-def test_adaptive_keeps_forced_keys_and_its_tolerance(mode, kind, order):
+def test_adaptive_keeps_forced_keys_and_its_tolerance(mode, kind, order, curves):
     rng = np.random.default_rng(8)
     frames = np.array([1.0, 6, 15, 22, 40, 44])
     values = {"QUATERNION": rng.normal(size=(6, 4)), "EULER": rng.uniform(-1, 1, (6, 3)),
@@ -95,8 +99,8 @@ def test_adaptive_keeps_forced_keys_and_its_tolerance(mode, kind, order):
     sample = linear_sampler(frames, values)
     tol = math.radians(0.1)
     opts = resample.Options(mode, density="ADAPTIVE", tolerance=tol)
-    every = resample.plan(src, resample.Options(mode), quatbezier, sample, values[0])
-    few = resample.plan(src, opts, quatbezier, sample, values[0])
+    every = resample.plan(src, resample.Options(mode), curves, sample, values[0])
+    few = resample.plan(src, opts, curves, sample, values[0])
     assert len(few.frames) < len(every.frames) / 2
     assert set(frames) <= set(few.frames)
     assert few.max_deviation <= tol
@@ -106,7 +110,8 @@ def test_adaptive_keeps_forced_keys_and_its_tolerance(mode, kind, order):
     assert np.max(rot.rotation_angle(got, few.curve.evaluate(x))) <= tol * 1.05
 
 
-def test_adapt_runs_many_rotations_in_lockstep():
+@BACKENDS
+def test_adapt_runs_many_rotations(curves):
     rng = np.random.default_rng(9)
     plans = []
     for k in range(5):
@@ -115,7 +120,7 @@ def test_adapt_runs_many_rotations_in_lockstep():
         src = resample.Source("QUATERNION", None, frames, q, tuple("wxyz"))
         opts = resample.Options("BEZIER", density="ADAPTIVE", tolerance=math.radians(0.2 + 0.1 * k),
                                 keep_source_keys=False)
-        plans.append(resample.candidates(src, opts, quatbezier, linear_sampler(frames, q), q[0]))
+        plans.append(resample.candidates(src, opts, curves, linear_sampler(frames, q), q[0]))
     sizes = [len(p.frames) for p in plans]
     resample.adapt(plans)
     for p, n in zip(plans, sizes):
