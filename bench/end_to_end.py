@@ -59,6 +59,14 @@ def pose_mode_with(arm, bones):
         (pb if bpy.app.version >= (5, 0, 0) else pb.bone).select = pb.name in bones
 
 
+def posed(arm):
+    """The armature in the state the operator runs in: active, in Pose Mode,
+    every bone selected. Blender 3.4 sets handle types key by key, and each
+    such set costs more in Pose Mode: every contender is timed in this state."""
+    pose_mode_with(arm, {pb.name for pb in arm.pose.bones})
+    return arm
+
+
 def rotation_fcurves(arm, pb):
     spot = animdata.ActionSpot(arm)
     path = pb.path_from_id("rotation_quaternion")
@@ -190,7 +198,7 @@ def mocap():
     ours, summary = best(run_operator, fresh)
     bake, _ = best(run_bake, fresh)
     # the same keys written with nothing computed: no operator writing them can be faster
-    floor = min(key_writing_floor(fresh(), np.arange(1.0, 456.0))[0] for _ in range(REPEAT))
+    floor = min(key_writing_floor(posed(fresh()), np.arange(1.0, 456.0))[0] for _ in range(REPEAT))
     return {"bones": 19, "frames": 455, "ours_s": ours, "bake_s": bake, "ratio": bake / ours, "floor_s": floor,
             "bake_channels": "rotation only" if bpy.app.version >= (4, 0, 0) else "location, rotation, scale "
                              "(3.4's nla.bake cannot bake rotation alone)",
@@ -207,8 +215,9 @@ def adaptive():
     fresh = lambda: (scenes.empty_scene(), scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION"))[1]
     run = lambda arm: slerp_keys.api.convert(list(arm.pose.bones), density="ADAPTIVE", tolerance=0.5,
                                              keep_source_keys=False)
-    t, summary = best(run, fresh)
-    return {"verify_floor_s": subframe_check_floor(fresh()),"sparse_every_step_keys": every["keys_written"], "sparse_adaptive_keys": few["keys_written"],
+    t, summary = best(run, lambda: posed(fresh()))
+    return {"verify_floor_s": subframe_check_floor(fresh()),
+            "sparse_every_step_keys": every["keys_written"], "sparse_adaptive_keys": few["keys_written"],
             "sparse_deviation_deg": few["max_deviation_deg"],
             "mocap_source_keys": summary["keys_read"], "mocap_adaptive_keys": summary["keys_written"],
             "mocap_deviation_deg": summary["max_deviation_deg"], "mocap_adaptive_s": t,
@@ -245,14 +254,13 @@ def synthetic(bones, frames, competitor=True, floor=True):
     row = {"bones": bones, "frames": frames, "ours_s": ours, "keys_written": 4 * summary["keys_written"],
            "timing": summary["timing"]}
     if competitor:
-        theirs, written = best(pure_python, fresh)
+        theirs, written = best(pure_python, lambda: posed(fresh()))
         assert written == row["keys_written"], (written, row["keys_written"])
         row.update(pure_python_s=theirs, ratio=theirs / ours)
     if floor:
         times = []
         for _ in range(REPEAT):
-            arm = fresh()
-            times.append(key_writing_floor(arm, np.arange(1.0, frames + 1.0))[0])
+            times.append(key_writing_floor(posed(fresh()), np.arange(1.0, frames + 1.0))[0])
         row.update(floor_s=min(times), over_floor=ours / min(times) - 1.0)
     return row
 
