@@ -40,6 +40,7 @@ class ActionSpot:
         self.tweak = bool(adt is not None and adt.use_tweak_mode)
         self.tweak_strip = None
         self._bag = None
+        self._index = None     # (data_path, array_index) -> F-curve, built on the first find
         if self.action is None:
             return
         if SLOTTED:
@@ -70,24 +71,37 @@ class ActionSpot:
         return text
 
     def find(self, data_path, index):
-        fcs = self.fcurves
-        return fcs.find(data_path, index=index) if fcs is not None else None
+        """The F-curve of data_path[index], or None. Blender's fcurves.find
+        scans the action's whole list; a rig's bones ask once per channel each,
+        so one pass builds an index instead (kept current by new/remove)."""
+        if self._index is None:
+            self._index = {}
+            for fc in self.fcurves if self.fcurves is not None else ():
+                self._index.setdefault((fc.data_path, fc.array_index), fc)   # the first, as find() would
+        return self._index.get((data_path, index))
 
     def new(self, data_path, index, group_name):
         fcs = self.fcurves
         if bpy.app.version >= (5, 0, 0):
-            return fcs.new(data_path, index=index, group_name=group_name)
-        if SLOTTED:
+            fc = fcs.new(data_path, index=index, group_name=group_name)
+        elif SLOTTED:
             fc = fcs.new(data_path, index=index)
             if group_name:
                 groups = self._bag.groups
                 group = next((g for g in groups if g.name == group_name), None) or groups.new(group_name)
                 fc.group = group
-            return fc
-        return fcs.new(data_path, index=index, action_group=group_name or "")
+        else:
+            fc = fcs.new(data_path, index=index, action_group=group_name or "")
+        if self._index is not None:
+            self._index[(data_path, index)] = fc
+        return fc
 
     def remove(self, fcurve):
+        key = (fcurve.data_path, fcurve.array_index)
+        indexed = self._index is not None and self._index.get(key) == fcurve
         self.fcurves.remove(fcurve)
+        if indexed:
+            del self._index[key]
 
     def driver(self, data_path, index):
         return self.adt.drivers.find(data_path, index=index) if self.adt is not None else None

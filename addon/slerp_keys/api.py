@@ -197,9 +197,12 @@ def _sampler(job):
     return sample
 
 
-def _jobs_for_target(target, skipped, notes):
-    """The rotations that drive this target and have keys."""
-    spot = animdata.ActionSpot(target.owner)
+def _jobs_for_target(target, skipped, notes, spots):
+    """The rotations that drive this target and have keys. spots: the run's
+    ActionSpot per ID, shared by the bones of one armature (and its index)."""
+    spot = spots.get(target.owner.as_pointer())
+    if spot is None:
+        spot = spots[target.owner.as_pointer()] = animdata.ActionSpot(target.owner)
     if spot.fcurves is None:
         return [], spot
     if animdata.is_linked(target.owner):
@@ -409,6 +412,7 @@ class _Run:
     skipped: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     no_keys: list = field(default_factory=list)
+    spots: dict = field(default_factory=dict)
 
     def skip(self, job, reason):
         self.skipped.append((f"{job.target.name} {job.prop}", reason))
@@ -427,7 +431,7 @@ def _unique_targets(things):
 
 def _plan_target(run, target):
     """Reads and plans every rotation of one target; returns the planned jobs."""
-    jobs, spot = _jobs_for_target(target, run.skipped, run.notes)
+    jobs, spot = _jobs_for_target(target, run.skipped, run.notes, run.spots)
     if not jobs:
         if not any(name == target.name for name, _ in run.skipped):
             run.no_keys.append(target.name)

@@ -306,3 +306,18 @@ def test_spins_beyond_180_degrees_in_euler_keys_are_kept():
     assert np.all(np.diff(zs) > 0), "the spin keeps turning one way"
     # the 10 degrees after frame 11 were not inflated into anything bigger
     assert summary["converted"][0]["spin_samples"] <= 8
+
+
+def test_the_action_index_stays_current_through_new_and_remove():
+    # ActionSpot.find answers from an index built once per run; it must agree with
+    # Blender's own fcurves.find before and after curves are added and removed.
+    ob = euler_object("E", "XYZ")
+    spot = animdata.ActionSpot(ob)
+    for i in range(3):
+        assert spot.find("rotation_euler", i) == find(ob, "rotation_euler", i) is not None
+    assert spot.find("rotation_quaternion", 0) is None
+    new = spot.new("rotation_quaternion", 2, "Object Transforms")
+    assert spot.find("rotation_quaternion", 2) == new == find(ob, "rotation_quaternion", 2)
+    spot.remove(find(ob, "rotation_euler", 1))
+    assert spot.find("rotation_euler", 1) is None and find(ob, "rotation_euler", 1) is None
+    assert spot.find("rotation_euler", 0) == find(ob, "rotation_euler", 0) is not None
