@@ -584,7 +584,7 @@ def convert(targets=None, interpolation="BEZIER", frame_step=1.0, frame_range="K
             tick(n + 1)
         t_compute = time.perf_counter()
         if density == "ADAPTIVE":
-            resample.adapt([job.plan for job in planned])     # every rotation checked in lockstep
+            resample.adapt([job.plan for job in planned])     # natively, else all rotations in lockstep
         else:
             for job in planned:
                 resample.measure(job.plan)

@@ -666,6 +666,6 @@ def measure(plan):
 def plan(src, options, curves, sample, reference, out_kind=None, out_order=None):
     """Keys to write for one rotation (candidates, then ADAPTIVE or measured):
     arguments as candidates(). For many rotations, call candidates() for each
-    and adapt() once: the ADAPTIVE checks then run in lockstep."""
+    and adapt() once (with the NumPy fallback its checks then run in lockstep)."""
     result = candidates(src, options, curves, sample, reference, out_kind, out_order)
     return adapt([result])[0] if options.density == "ADAPTIVE" else measure(result)
