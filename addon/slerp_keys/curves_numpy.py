@@ -407,7 +407,6 @@ class Curve:
         w[before | after] = 0.0
         return w.reshape(shape + (3,))
 
-
     def evaluate_with_velocity(self, times):
         """(evaluate(times), angular_velocity(times)), as quatbezier's one-pass call."""
         return self.evaluate(times), self.angular_velocity(times)
