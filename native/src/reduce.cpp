@@ -25,7 +25,10 @@ ChannelLayout parse_layout(const std::string& kind, const std::string& order) {
         for (std::size_t i = 0; ok && i < 3; ++i) {
             const int axis = std::toupper(static_cast<unsigned char>(order[i])) - 'X';
             ok = axis >= 0 && axis < 3 && !seen[axis];
-            if (ok) seen[axis] = true, out.axes[i] = axis;
+            if (ok) {
+                seen[axis] = true;
+                out.axes[i] = axis;
+            }
         }
         if (!ok) {
             throw InputError("unknown Euler order '" + order +
@@ -79,6 +82,10 @@ double chord(const Quat<double>& a, const Quat<double>& b) {
 double chord_to_angle(double c) { return 4.0 * std::atan2(c, std::sqrt(std::max(0.0, 4.0 - c * c))); }
 
 double angle_to_chord(double a) { return a >= 2.0 * kPi<double>() ? 2.0 : 2.0 * std::sin(0.25 * a); }
+
+// A candidate gap this many spacings long is surely a unit mistake (and would
+// need gigabytes of samples).
+constexpr double kMaxSamplesPerGap = 1e7;
 
 struct Problem {
     const ChannelLayout& layout;
@@ -178,8 +185,17 @@ Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const dou
         p.x.push_back(frames[k]);
         if (k + 1 == m) break;
         const double gap = frames[k + 1] - frames[k];
-        const double pieces = std::max(1.0, std::ceil(gap / spacing));
-        for (double j = 1; j < pieces; ++j) p.x.push_back(frames[k] + gap * (j / pieces));
+        const double count = std::ceil(gap / spacing);
+        if (!(count <= kMaxSamplesPerGap)) {
+            throw InputError("frames[" + std::to_string(k) + "] to frames[" + std::to_string(k + 1) + "] is " +
+                             format_number(gap) + " frames: more than " +
+                             std::to_string(static_cast<long>(kMaxSamplesPerGap)) + " samples " +
+                             format_number(spacing) + " frames apart");
+        }
+        const auto pieces = static_cast<std::size_t>(std::max(1.0, count));
+        for (std::size_t j = 1; j < pieces; ++j) {
+            p.x.push_back(frames[k] + gap * (static_cast<double>(j) / static_cast<double>(pieces)));
+        }
     }
     {
         std::vector<double> q(4 * p.x.size());

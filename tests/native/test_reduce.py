@@ -127,6 +127,7 @@ BAD = [
     (dict(tolerance=0.0), "tolerance must be a positive angle"),
     (dict(spacing=-1.0), "spacing must be a positive number"),
     (dict(forced=[True]), r"forced must be a \(4,\) array"),
+    (dict(frames=[0.0, 1.0, 2.0, 1e7]), r"frames\[2\] to frames\[3\] is 9999998 frames: more than 10000000 samples"),
 ]
 
 
