@@ -73,6 +73,16 @@ def rotation_fcurves(arm, pb):
     return [spot.find(path, c) for c in range(4)]
 
 
+def rotation_keys(fcs):
+    """Quaternion keys of the four curves as Blender stores them: frames (N,)
+    float64 and rows (w, x, y, z) (N, 4) float32, one foreach_get per channel."""
+    n = len(fcs[0].keyframe_points)
+    co = np.empty((4, 2 * n), np.float32)
+    for c, fc in enumerate(fcs):
+        fc.keyframe_points.foreach_get("co", co[c])
+    return co[0, 0::2].astype(float), co[:, 1::2].T
+
+
 # --- the operator ----------------------------------------------------------------------------
 
 def run_operator(arm):
@@ -110,12 +120,9 @@ def pure_python(arm):
     keys_written = 0
     for pb in arm.pose.bones:
         fcs = rotation_fcurves(arm, pb)
-        n = len(fcs[0].keyframe_points)
-        co = np.empty((4, 2 * n), np.float32)
-        for c, fc in enumerate(fcs):
-            fc.keyframe_points.foreach_get("co", co[c])
-        frames = co[0, 0::2].astype(float)
-        q = [Quaternion(co[:, 2 * k + 1]).normalized() for k in range(n)]
+        frames, rows = rotation_keys(fcs)
+        n = len(frames)
+        q = [Quaternion(row).normalized() for row in rows]
         for k in range(1, n):
             if q[k - 1].dot(q[k]) < 0:
                 q[k].negate()
@@ -231,13 +238,8 @@ def subframe_check_floor(arm):
     step = resample.SUBFRAME
     made = []
     for pb in arm.pose.bones:
-        fcs = rotation_fcurves(arm, pb)
-        n = len(fcs[0].keyframe_points)
-        co = np.empty((4, 2 * n), np.float32)
-        for c, fc in enumerate(fcs):
-            fc.keyframe_points.foreach_get("co", co[c])
-        frames = co[0, 0::2].astype(float)
-        made.append((curves.Curve(frames, co[:, 1::2].T.astype(float), "bezier"),
+        frames, rows = rotation_keys(rotation_fcurves(arm, pb))
+        made.append((curves.Curve(frames, rows.astype(float), "bezier"),
                      np.arange(frames[0], frames[-1], step)))
     times = []
     for _ in range(REPEAT):
