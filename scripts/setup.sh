@@ -37,27 +37,27 @@ for c in python3.11 /usr/bin/python3.11; do
 done
 [ -n "$PY311" ] || { echo "setup: no Python 3.11 with venv found (install python3.11-venv)" >&2; exit 1; }
 
+# venv DIR CHECK WHAT PACKAGES...: reuse DIR if its Python passes CHECK (a
+# Python snippet that exits 0), else make it afresh with PACKAGES from PyPI.
+venv() {
+  local dir=$1 check=$2 what=$3; shift 3
+  if "$dir/bin/python" -c "$check" 2>/dev/null; then
+    say "$what ready in $dir"
+    return
+  fi
+  say "creating $dir with $what from PyPI"
+  rm -rf "$dir"
+  "$PY311" -m venv "$dir"
+  "$dir/bin/python" -m pip install -q --disable-pip-version-check "$@"
+}
+
 mkdir -p "$CACHE"
 for v in $BPY_VERSIONS; do
-  venv="$CACHE/bpy-$v"
-  if "$venv/bin/python" -c "import bpy, pytest, sys; sys.exit(bpy.app.version_string.split()[0] != '$v')" 2>/dev/null; then
-    say "bpy $v ready in $venv"
-    continue
-  fi
-  say "creating $venv with bpy==$v (a few hundred MB from PyPI)"
-  rm -rf "$venv"
-  "$PY311" -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "bpy==$v" pytest
+  venv "$CACHE/bpy-$v" "import bpy, pytest, sys; sys.exit(bpy.app.version_string.split()[0] != '$v')" \
+    "bpy $v" "bpy==$v" pytest
 done
 
 # NumPy 2 changed the array descriptor layout that pybind11 2.10 (Debian 12's)
 # reads; the quatbezier tests run under it too.
-venv="$CACHE/numpy2"
-if "$venv/bin/python" -c "import numpy, scipy, pytest, sys; sys.exit(int(numpy.__version__.split('.')[0]) < 2)" 2>/dev/null; then
-  say "NumPy 2 test venv ready in $venv"
-else
-  say "creating $venv with NumPy 2, SciPy and pytest from PyPI"
-  rm -rf "$venv"
-  "$PY311" -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "numpy>=2" scipy pytest
-fi
+venv "$CACHE/numpy2" "import numpy, scipy, pytest, sys; sys.exit(int(numpy.__version__.split('.')[0]) < 2)" \
+  "NumPy 2, SciPy and pytest" "numpy>=2" scipy pytest
