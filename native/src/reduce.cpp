@@ -119,8 +119,8 @@ struct Problem {
         double worst_kept = 0;
         std::size_t i = a, reach = 2;
         while (i < b) {
-            std::size_t lo = i + 1;
-            double lo_chord = worst(i, lo, std::numeric_limits<double>::infinity());
+            std::size_t lo = i + 1;  // a single gap is always accepted
+            double lo_chord = -1;    // measured once an end is chosen, if that is lo = i + 1
             std::size_t hi = b + 1;  // first end known to fail (b + 1: none yet)
             std::size_t probe = std::min(i + std::max<std::size_t>(reach, 2), b);
             while (probe > lo) {    // widen while ends pass
@@ -143,6 +143,7 @@ struct Problem {
                     hi = mid;
                 }
             }
+            if (lo_chord < 0) lo_chord = worst(i, lo, std::numeric_limits<double>::infinity());
             kept.push_back(lo);
             worst_kept = std::max(worst_kept, lo_chord);
             reach = lo - i;
