@@ -281,7 +281,11 @@ def insert_spin_samples(src, sample: Callable[[np.ndarray], np.ndarray]):
         turn = np.concatenate([[0.0], np.cumsum(steps)])
         if turn[-1] <= SPIN_LIMIT:
             continue
-        pieces = int(math.ceil(turn[-1] / SPIN_PIECE))
+        # A turn that is an exact multiple of SPIN_PIECE by construction (720
+        # degrees) sums to a hair above or below it depending on the CPU's SIMD
+        # kernels: allow pieces a relative 1e-6 over SPIN_PIECE rather than
+        # let the count depend on the last bit.
+        pieces = max(int(math.ceil(turn[-1] / (SPIN_PIECE * (1.0 + 1e-6)))), 1)
         targets = turn[-1] * np.arange(1, pieces) / pieces
         frames = np.interp(targets, turn, x)
         frames = np.unique(np.float32(frames).astype(float))
