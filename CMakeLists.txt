@@ -74,7 +74,8 @@ if(QUATBEZIER_BUILD_TESTS)
     native/tests/test_construction.cpp
     native/tests/test_curve.cpp
     native/tests/test_errors.cpp
-    native/tests/test_reduce.cpp)
+    native/tests/test_reduce.cpp
+    native/tests/test_shape.cpp)
   target_link_libraries(quatbezier_tests PRIVATE quatbezier_core GTest::gtest GTest::gtest_main)
   target_compile_options(quatbezier_tests PRIVATE ${QB_WARNINGS})
   include(GoogleTest)

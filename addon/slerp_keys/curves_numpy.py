@@ -259,20 +259,8 @@ def _slerp_jet(P, dP, R, dR, u, du):
 
 # --- the construction (construction.hpp, squad.hpp) ----------------------------
 
-def _neighbours(t, q):
-    """Previous/next keys and time gaps of every key, mirrored at the ends."""
-    prev = np.concatenate([_double(q[1], q[0])[None], q[:-1]])
-    nxt = np.concatenate([q[1:], _double(q[-2], q[-1])[None]])
-    gaps = np.diff(t)
-    dm = np.concatenate([[gaps[0]], gaps])
-    dp = np.concatenate([gaps, [gaps[-1]]])
-    return prev, nxt, dm, dp
-
-
-def _bezier_controls(t, q):
-    if len(q) == 1:
-        return q.copy(), q.copy()
-    prev, nxt, dm, dp = _neighbours(t, q)
+def _bisect_velocity(prev, q, nxt, dm, dp):
+    """Double/Bisect angular velocity w_n = T_n / h of each key (bisect_velocity)."""
     h = (dm + dp) / 2
     lm = _log(qmul(qconj(prev), q))
     lp = _log(qmul(qconj(q), nxt))
@@ -283,17 +271,63 @@ def _bezier_controls(t, q):
     ok = sn > _BISECT_MIN
     with np.errstate(divide="ignore", invalid="ignore"):
         a_prime = s / sn[:, None]
-    tangent = np.where(ok[:, None], _log(qmul(qconj(q), np.where(ok[:, None], a_prime, q))),
-                       (lm * (h / dm)[:, None] + lp * (h / dp)[:, None]) * 0.5)
-    a = qmul(q, _exp(tangent * (dp / (3 * h))[:, None]))
-    b = qmul(q, _exp(tangent * (-dm / (3 * h))[:, None]))
-    return a, b
+    tangent = _log(qmul(qconj(q), np.where(ok[:, None], a_prime, q))) / h[:, None]
+    return np.where(ok[:, None], tangent, (lm / dm[:, None] + lp / dp[:, None]) * 0.5)
 
 
-def _squad_points(t, q):
-    prev, nxt, _, _ = _neighbours(t, q)
+def _run_neighbours(t, q, has_prev, has_next):
+    """Previous/next key and gap of every key; where a side is missing (a run
+    end) the mirror image of the other neighbour at the mirrored time
+    (construction.hpp's neighbours). Keys with no neighbour get themselves."""
+    n = len(q)
+    gaps = np.diff(t)
+    real_dm = np.concatenate([[0.0], gaps])
+    real_dp = np.concatenate([gaps, [0.0]])
+    q_prev = np.concatenate([q[:1], q[:-1]])
+    q_next = np.concatenate([q[1:], q[-1:]])
+    only_next = ~has_prev & has_next
+    only_prev = has_prev & ~has_next
+    prev = np.where(only_next[:, None], _double(q_next, q), q_prev)
+    nxt = np.where(only_prev[:, None], _double(q_prev, q), q_next)
+    dm = np.where(only_next, real_dp, real_dm)
+    dp = np.where(only_prev, real_dm, real_dp)
+    alone = ~has_prev & ~has_next
+    prev, nxt = np.where(alone[:, None], q, prev), np.where(alone[:, None], q, nxt)
+    dm, dp = np.where(alone | (n < 2), 1.0, dm), np.where(alone | (n < 2), 1.0, dp)
+    return prev, nxt, dm, dp, real_dm, real_dp
+
+
+def _shape_points(t, q, kinds, vl, vr, ends):
+    """Bezier control points a, b and squad inner points sp (leaving), sm
+    (arriving) of every key, for the segment kinds, prescribed velocities
+    (NaN rows: the rule) and end rule (curve.cpp, Curve::build)."""
+    n = len(q)
+    linked = kinds != 0
+    has_prev = np.concatenate([[False], linked])
+    has_next = np.concatenate([linked, [False]])
+    prev, nxt, dm, dp, real_dm, real_dp = _run_neighbours(t, q, has_prev, has_next)
+    end = has_prev != has_next
+    ease = ends == "ease"
+    rule = _bisect_velocity(prev, q, nxt, dm, dp)
+    rule = np.where(((end & ease) | (~has_prev & ~has_next))[:, None], 0.0, rule)
+    fixed_l = ~np.any(np.isnan(vl), axis=1)
+    fixed_r = ~np.any(np.isnan(vr), axis=1)
+    wl = np.where(fixed_l[:, None], np.nan_to_num(vl), rule)
+    wr = np.where(fixed_r[:, None], np.nan_to_num(vr), rule)
+    a = qmul(q, _exp(wr * (real_dp / 3.0)[:, None]))
+    b = qmul(q, _exp(wl * (-real_dm / 3.0)[:, None]))
     inv = qconj(q)
-    return qmul(q, _exp((_log(qmul(inv, nxt)) + _log(qmul(inv, prev))) * -0.25))
+    classic = qmul(q, _exp((_log(qmul(inv, nxt)) + _log(qmul(inv, prev))) * -0.25))
+    classic = np.where((~has_prev & ~has_next)[:, None], q, classic)
+    q_prev = np.concatenate([q[:1], q[:-1]])
+    q_next = np.concatenate([q[1:], q[-1:]])
+    leave_w = np.where(fixed_r[:, None], wr, 0.0)
+    arrive_w = np.where(fixed_l[:, None], wl, 0.0)
+    leaving = qmul(q, _exp((leave_w * real_dp[:, None] - _log(qmul(inv, q_next))) * 0.5))
+    arriving = qmul(q, _exp((_log(qmul(qconj(q_prev), q)) - arrive_w * real_dm[:, None]) * 0.5))
+    sp = np.where((fixed_r | (~has_prev & ease))[:, None], leaving, classic)
+    sm = np.where((fixed_l | (~has_next & ease))[:, None], arriving, classic)
+    return a, b, sp, sm, wl, wr
 
 
 def _body_angular_velocity(q, dq):
@@ -301,6 +335,9 @@ def _body_angular_velocity(q, dq):
 
 
 _MODES = ("slerp", "bezier", "squad")
+#: segment kinds by code, as quatbezier.SEGMENT_KINDS
+SEGMENT_KINDS = ("constant", "slerp", "bezier", "squad")
+_CONSTANT, _SLERP, _BEZIER, _SQUAD = range(4)
 
 
 def _mode(name):
@@ -310,28 +347,83 @@ def _mode(name):
     return low
 
 
+def _ends(name):
+    low = str(name).lower()
+    if low not in ("natural", "ease"):
+        raise ValueError(f"unknown ends '{name}': expected 'natural' or 'ease'")
+    return low
+
+
+def _segment_kinds(segments, n, mode):
+    if segments is None:
+        return np.full(max(n - 1, 0), SEGMENT_KINDS.index(mode), np.uint8)
+    arr = np.asarray(segments)
+    if arr.dtype.kind in "iub":
+        codes = arr.astype(np.int64).ravel()
+        for k, c in enumerate(codes):
+            if not 0 <= c <= 3:
+                raise ValueError(f"segments[{k}] = {c} is not a segment kind: expected 0 (constant), 1 (slerp), "
+                                 "2 (bezier) or 3 (squad)")
+    else:
+        codes = []
+        for k, item in enumerate(segments):
+            if isinstance(item, str):
+                if item.lower() not in SEGMENT_KINDS:
+                    raise ValueError(f"segments[{k}] = '{item}' is not a segment kind: expected 'constant', "
+                                     "'slerp', 'bezier' or 'squad'")
+                codes.append(SEGMENT_KINDS.index(item.lower()))
+            else:
+                c = int(item)
+                if not 0 <= c <= 3:
+                    raise ValueError(f"segments[{k}] = {c} is not a segment kind: expected 0 (constant), "
+                                     "1 (slerp), 2 (bezier) or 3 (squad)")
+                codes.append(c)
+        codes = np.array(codes, np.int64)
+    if len(codes) + 1 != n:
+        raise ValueError(f"segments must give one kind per segment: {n - 1} for {n} keys, got {len(codes)}")
+    return codes.astype(np.uint8)
+
+
+def _velocities(obj, name, n):
+    if obj is None:
+        return np.full((n, 3), np.nan)
+    v = _array(obj, name)
+    if v.ndim != 2 or v.shape != (n, 3):
+        raise ValueError(f"{name} must have shape ({n}, 3): one angular velocity (x, y, z) per key, NaN for "
+                         f"the rule, got {_shape(v)}")
+    bad = np.flatnonzero(np.any(np.isinf(v), axis=1))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{name}[{i}] = ({', '.join(_fmt(c) for c in v[i])}) is infinite: give a finite angular "
+                         "velocity, or NaN for the rule")
+    return v
+
+
 class Curve:
     """A curve built once from its keys and evaluated many times (as quatbezier.Curve)."""
 
-    def __init__(self, key_times, key_quats, interpolation="bezier"):
+    def __init__(self, key_times, key_quats, interpolation="bezier", *, segments=None, velocity_left=None,
+                 velocity_right=None, ends="natural"):
         self._mode = _mode(interpolation)
         self._t, self._q = _keys(key_times, key_quats)
+        self._ends = _ends(ends)
         t, q = self._t, self._q
-        if len(q) < 2:
+        n = len(q)
+        self._kinds = _segment_kinds(segments, n, self._mode)
+        vl = _velocities(velocity_left, "velocity_left", n)
+        vr = _velocities(velocity_right, "velocity_right", n)
+        if n < 2:
             return
-        self._t0 = t[:-1]
+        self._t0, self._t1 = t[:-1], t[1:]
         self._inv_dt = 1.0 / np.diff(t)
-        if self._mode == "slerp":
-            self._keys_arc = _Arc(q[:-1], q[1:])
-            self._omega = _log(qmul(qconj(q[:-1]), q[1:])) * self._inv_dt[:, None]
-        elif self._mode == "bezier":
-            a, b = _bezier_controls(t, q)
-            c0, c1, c2, c3 = q[:-1], a[:-1], b[1:], q[1:]
-            self._arcs = (_Arc(c0, c1), _Arc(c1, c2), _Arc(c2, c3))
-        else:
-            s = _squad_points(t, q)
-            self._keys_arc = _Arc(q[:-1], q[1:])
-            self._inner_arc = _Arc(s[:-1], s[1:])
+        kinds = self._kinds
+        self._keys_arc = _Arc(q[:-1], q[1:])
+        omega = _log(qmul(qconj(q[:-1]), q[1:])) * self._inv_dt[:, None]
+        self._omega = np.where((kinds == _SLERP)[:, None], omega, 0.0)
+        if np.any((kinds == _BEZIER) | (kinds == _SQUAD)):
+            a, b, sp, sm, _, _ = _shape_points(t, q, kinds, vl, vr, self._ends)
+            self._arcs = (_Arc(q[:-1], a[:-1]), _Arc(a[:-1], b[1:]), _Arc(b[1:], q[1:]))
+            self._inner_arc = _Arc(sp[:-1], sm[1:])
 
     def __len__(self):
         return len(self._t)
@@ -343,6 +435,14 @@ class Curve:
     @property
     def interpolation(self):
         return self._mode
+
+    @property
+    def ends(self):
+        return self._ends
+
+    @property
+    def segments(self):
+        return self._kinds.copy()
 
     @property
     def key_times(self):
@@ -360,7 +460,19 @@ class Curve:
         k = np.clip(np.searchsorted(t, flat, side="right") - 1, 0, len(t) - 2)
         before, after = flat < t[0], flat > t[-1]
         u = (flat - self._t0[k]) * self._inv_dt[k]
-        return x.shape, k, u, before, after
+        return x.shape, flat, k, u, before, after
+
+    def _bezier_jet(self, k, u):
+        arcs = [arc.take(k) for arc in self._arcs]
+        (p1, d1), (p2, d2), (p3, d3) = ((a.at(u), a.derivative(u)) for a in arcs)
+        p12, d12 = _slerp_jet(p1, d1, p2, d2, u, 1.0)
+        p23, d23 = _slerp_jet(p2, d2, p3, d3, u, 1.0)
+        return _slerp_jet(p12, d12, p23, d23, u, 1.0)
+
+    def _squad_jet(self, k, u):
+        outer, inner = self._keys_arc.take(k), self._inner_arc.take(k)
+        return _slerp_jet(outer.at(u), outer.derivative(u), inner.at(u), inner.derivative(u),
+                          2 * u * (1 - u), 2 - 4 * u)
 
     def evaluate(self, times):
         """Orientations at `times` (any shape): times.shape + (4,), unit, rows (w, x, y, z)."""
@@ -368,17 +480,24 @@ class Curve:
             x = _array(times, "times")
             _check_finite(x, "times")
             return np.broadcast_to(self._q[0], x.shape + (4,)).copy()
-        shape, k, u, before, after = self._locate(times)
-        if self._mode == "slerp":
-            out = _unit(self._keys_arc.take(k).at(u))
-        elif self._mode == "bezier":
-            a01, a12, a23 = (arc.take(k) for arc in self._arcs)
-            p1, p2, p3 = a01.at(u), a12.at(u), a23.at(u)
-            p = _Arc(_Arc(p1, p2).at(u), _Arc(p2, p3).at(u)).at(u)
-            out = _unit(p)
-        else:
-            outer, inner = self._keys_arc.take(k).at(u), self._inner_arc.take(k).at(u)
-            out = _unit(_Arc(outer, inner).at(2 * u * (1 - u)))
+        shape, x, k, u, before, after = self._locate(times)
+        out = np.empty((len(x), 4))
+        kind = self._kinds[k]
+        for code in np.unique(kind):
+            m = kind == code
+            km, um = k[m], u[m]
+            if code == _CONSTANT:
+                arc = self._keys_arc.take(km)
+                out[m] = np.where((x[m] < self._t1[km])[:, None], arc.p, _unit(arc.at(np.ones(len(km)))))
+            elif code == _SLERP:
+                out[m] = _unit(self._keys_arc.take(km).at(um))
+            elif code == _BEZIER:
+                a01, a12, a23 = (arc.take(km) for arc in self._arcs)
+                p1, p2, p3 = a01.at(um), a12.at(um), a23.at(um)
+                out[m] = _unit(_Arc(_Arc(p1, p2).at(um), _Arc(p2, p3).at(um)).at(um))
+            else:
+                outer, inner = self._keys_arc.take(km).at(um), self._inner_arc.take(km).at(um)
+                out[m] = _unit(_Arc(outer, inner).at(2 * um * (1 - um)))
         out[before] = self._q[0]
         out[after] = self._q[-1]
         return out.reshape(shape + (4,))
@@ -389,21 +508,14 @@ class Curve:
             x = _array(times, "times")
             _check_finite(x, "times")
             return np.zeros(x.shape + (3,))
-        shape, k, u, before, after = self._locate(times)
-        if self._mode == "slerp":
-            w = self._omega[k].copy()
-        else:
-            if self._mode == "bezier":
-                arcs = [arc.take(k) for arc in self._arcs]
-                (p1, d1), (p2, d2), (p3, d3) = ((a.at(u), a.derivative(u)) for a in arcs)
-                p12, d12 = _slerp_jet(p1, d1, p2, d2, u, 1.0)
-                p23, d23 = _slerp_jet(p2, d2, p3, d3, u, 1.0)
-                q, dq = _slerp_jet(p12, d12, p23, d23, u, 1.0)
-            else:
-                outer, inner = self._keys_arc.take(k), self._inner_arc.take(k)
-                q, dq = _slerp_jet(outer.at(u), outer.derivative(u), inner.at(u), inner.derivative(u),
-                                   2 * u * (1 - u), 2 - 4 * u)
-            w = _body_angular_velocity(q, dq) * self._inv_dt[k][:, None]
+        shape, _, k, u, before, after = self._locate(times)
+        w = self._omega[k].copy()                   # slerp; zero for constant segments
+        kind = self._kinds[k]
+        for code, jet in ((_BEZIER, self._bezier_jet), (_SQUAD, self._squad_jet)):
+            m = kind == code
+            if np.any(m):
+                q, dq = jet(k[m], u[m])
+                w[m] = _body_angular_velocity(q, dq) * self._inv_dt[k[m]][:, None]
         w[before | after] = 0.0
         return w.reshape(shape + (3,))
 
@@ -420,9 +532,19 @@ def angular_velocity(key_times, key_quats, times, interpolation="bezier"):
     return Curve(key_times, key_quats, interpolation).angular_velocity(times)
 
 
-def control_points(key_times, key_quats):
+def control_points(key_times, key_quats, ends="natural"):
+    ends = _ends(ends)
     t, q = _keys(key_times, key_quats)
-    return _bezier_controls(t, q)
+    if len(q) == 1:
+        return q.copy(), q.copy()
+    kinds = np.full(len(q) - 1, _BEZIER, np.uint8)
+    nan = np.full((len(q), 3), np.nan)
+    a, b, _, _, wl, wr = _shape_points(t, q, kinds, nan, nan, ends)
+    # the outer points no segment uses, as the native module gives them: at the
+    # mirrored neighbour's distance
+    b[0] = qmul(q[0], _exp(wl[0] * (-(t[1] - t[0]) / 3.0)))
+    a[-1] = qmul(q[-1], _exp(wr[-1] * ((t[-1] - t[-2]) / 3.0)))
+    return a, b
 
 
 def make_continuous(quats):

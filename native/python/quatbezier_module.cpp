@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <cctype>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -154,14 +155,86 @@ py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py
     return py::make_tuple(kept, r.max_error);
 }
 
+const char* const kSegmentNames[] = {"constant", "slerp", "bezier", "squad"};
+
+/// Segment kinds from None (every segment of the interpolation), an integer
+/// array of codes (0 constant, 1 slerp, 2 bezier, 3 squad) or a sequence of names.
+std::vector<qb::SegmentKind> segment_kinds(const py::object& obj, std::size_t n) {
+    std::vector<qb::SegmentKind> out;
+    if (obj.is_none()) return out;
+    auto code = [&](long long c, std::size_t k) {
+        if (c < 0 || c > 3) {
+            throw qb::InputError("segments[" + std::to_string(k) + "] = " + std::to_string(c) +
+                                 " is not a segment kind: expected 0 (constant), 1 (slerp), 2 (bezier) or 3 (squad)");
+        }
+        out.push_back(static_cast<qb::SegmentKind>(c));
+    };
+    if (py::isinstance<py::array>(obj) && py::array(obj.cast<py::array>()).dtype().kind() != 'U' &&
+        py::array(obj.cast<py::array>()).dtype().kind() != 'O') {
+        const auto a = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(obj);
+        if (!a || a.ndim() != 1) throw qb::InputError("segments must be a 1-D array of segment kinds");
+        for (py::ssize_t k = 0; k < a.shape(0); ++k) code(a.data()[k], static_cast<std::size_t>(k));
+    } else {
+        std::size_t k = 0;
+        for (const py::handle item : obj) {
+            if (py::isinstance<py::str>(item)) {
+                const std::string name = py::str(item);
+                std::string low(name);
+                for (char& ch : low) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+                long long c = -1;
+                for (int i = 0; i < 4; ++i) {
+                    if (low == kSegmentNames[i]) c = i;
+                }
+                if (c < 0) {
+                    throw qb::InputError("segments[" + std::to_string(k) + "] = '" + name +
+                                         "' is not a segment kind: expected 'constant', 'slerp', 'bezier' or 'squad'");
+                }
+                code(c, k);
+            } else {
+                code(item.cast<long long>(), k);
+            }
+            ++k;
+        }
+    }
+    if (out.size() + 1 != n) {
+        throw qb::InputError("segments must give one kind per segment: " + std::to_string(n - 1) + " for " +
+                             std::to_string(n) + " keys, got " + std::to_string(out.size()));
+    }
+    return out;
+}
+
+/// (n, 3) velocity rows, or None (then `given` is false: pybind11's empty
+/// array still has a data pointer).
+Array velocity_rows(const py::object& obj, const char* name, std::size_t n, bool& given) {
+    given = !obj.is_none();
+    if (!given) return Array(std::vector<py::ssize_t>{0, 3});
+    Array a = to_array(obj, name);
+    if (a.ndim() != 2 || static_cast<std::size_t>(a.shape(0)) != n || a.shape(1) != 3) {
+        throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(n) +
+                             ", 3): one angular velocity (x, y, z) per key, NaN for the rule, got " + shape_text(a));
+    }
+    return a;
+}
+
 std::unique_ptr<qb::Curve> make_curve(const py::object& key_times, const py::object& key_quats,
-                                      const std::string& interpolation) {
+                                      const std::string& interpolation, const py::object& segments = py::none(),
+                                      const py::object& velocity_left = py::none(),
+                                      const py::object& velocity_right = py::none(),
+                                      const std::string& ends = "natural") {
     const qb::Interpolation mode = qb::parse_interpolation(interpolation);
     const Keys k = keys_from(key_times, key_quats);
+    qb::CurveShape shape;
+    shape.ends = qb::parse_ends(ends);
+    shape.segments = segment_kinds(segments, k.n);
+    bool has_left = false, has_right = false;
+    const Array vl = velocity_rows(velocity_left, "velocity_left", k.n, has_left);
+    const Array vr = velocity_rows(velocity_right, "velocity_right", k.n, has_right);
+    shape.velocity_left = has_left ? vl.data() : nullptr;
+    shape.velocity_right = has_right ? vr.data() : nullptr;
     const double* tp = k.times.data();
     const double* qp = k.quats.data();
     py::gil_scoped_release nogil;
-    return std::make_unique<qb::Curve>(tp, qp, k.n, mode);
+    return std::make_unique<qb::Curve>(tp, qp, k.n, mode, shape);
 }
 
 Array rows_copy(const std::vector<qb::Quat<double>>& q) {
@@ -190,9 +263,18 @@ PYBIND11_MODULE(quatbezier, m) {
     py::class_<qb::Curve>(m, "Curve",
                           "A curve built once from its keys and evaluated many times.")
         .def(py::init(&make_curve), py::arg("key_times"), py::arg("key_quats"),
-             py::arg("interpolation") = "bezier",
+             py::arg("interpolation") = "bezier", py::kw_only(), py::arg("segments") = py::none(),
+             py::arg("velocity_left") = py::none(), py::arg("velocity_right") = py::none(),
+             py::arg("ends") = "natural",
              "key_times: (N,) strictly increasing frames; key_quats: (N, 4) rows (w, x, y, z); "
-             "interpolation: 'slerp', 'bezier' (default) or 'squad'.")
+             "interpolation: 'slerp', 'bezier' (default) or 'squad'.\n\n"
+             "segments: N - 1 kinds, names or codes ('constant' 0: hold the first key, jump at the "
+             "next; 'slerp' 1; 'bezier' 2; 'squad' 3), default: every segment of `interpolation`. "
+             "velocity_left / velocity_right: (N, 3) body-frame angular velocity (radians per frame) "
+             "arriving at / leaving each key, a row with NaN for the rule; Bezier and squad segments "
+             "take them. ends: 'natural' (default: a run's missing neighbour mirrored, MATH.md) or "
+             "'ease' (at rest) at each run end -- the first and last key and keys next to a constant "
+             "segment.")
         .def("evaluate", &evaluate_curve, py::arg("times"),
              "Orientation at each time: array of shape times.shape + (4,), rows (w, x, y, z), "
              "unit norm, continuous along sorted times.")
@@ -227,6 +309,16 @@ PYBIND11_MODULE(quatbezier, m) {
             "The keys as used: normalised and made continuous, rows (w, x, y, z).")
         .def_property_readonly("interpolation",
                                [](const qb::Curve& c) { return qb::interpolation_name(c.interpolation()); })
+        .def_property_readonly("ends", [](const qb::Curve& c) { return qb::ends_name(c.ends()); })
+        .def_property_readonly(
+            "segments",
+            [](const qb::Curve& c) {
+                const std::vector<qb::SegmentKind> kinds = c.segment_kinds();
+                py::array_t<std::uint8_t> out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(kinds.size())});
+                for (std::size_t k = 0; k < kinds.size(); ++k) out.mutable_data()[k] = static_cast<std::uint8_t>(kinds[k]);
+                return out;
+            },
+            "The kind of each segment as codes (0 constant, 1 slerp, 2 bezier, 3 squad).")
         .def("__len__", &qb::Curve::size)
         .def("__repr__", [](const qb::Curve& c) {
             std::ostringstream s;
@@ -263,7 +355,8 @@ PYBIND11_MODULE(quatbezier, m) {
 
     m.def(
         "control_points",
-        [](const py::object& key_times, const py::object& key_quats) {
+        [](const py::object& key_times, const py::object& key_quats, const std::string& ends_name) {
+            const qb::Ends ends = qb::parse_ends(ends_name);
             const Keys k = keys_from(key_times, key_quats);
             Array a(std::vector<py::ssize_t>{static_cast<py::ssize_t>(k.n), 4});
             Array b(std::vector<py::ssize_t>{static_cast<py::ssize_t>(k.n), 4});
@@ -273,13 +366,15 @@ PYBIND11_MODULE(quatbezier, m) {
             double* bp = b.mutable_data();
             {
                 py::gil_scoped_release nogil;
-                qb::control_points(tp, qp, k.n, ap, bp);
+                qb::control_points(tp, qp, k.n, ap, bp, ends);
             }
             return py::make_tuple(a, b);
         },
-        py::arg("key_times"), py::arg("key_quats"),
+        py::arg("key_times"), py::arg("key_quats"), py::arg("ends") = "natural",
         "Spherical Bezier control points (a, b), each (N, 4): segment n is the cubic "
-        "q_n, a_n, b_{n+1}, q_{n+1} (MATH.md), for the keys normalised and made continuous.");
+        "q_n, a_n, b_{n+1}, q_{n+1} (MATH.md), for the keys normalised and made continuous; "
+        "ends 'natural' (mirrored neighbour) or 'ease' (a_0 = q_0, b_N = q_N: at rest).");
+    m.attr("SEGMENT_KINDS") = py::make_tuple("constant", "slerp", "bezier", "squad");
 
     m.def(
         "make_continuous",

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 
 #include "quatbezier/construction.hpp"
 #include "quatbezier/continuity.hpp"
@@ -31,12 +32,40 @@ std::vector<Quat<double>> unit_continuous_keys(const double* quats, std::size_t 
     return q;
 }
 
-}  // namespace
-
-Interpolation parse_interpolation(const std::string& name) {
+std::string lower(const std::string& name) {
     std::string low(name);
     std::transform(low.begin(), low.end(), low.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return low;
+}
+
+// Velocity rows: finite, or with a NaN (= "by the rule"); never infinite.
+void validate_velocities(const double* rows, std::size_t n, const char* what) {
+    if (!rows) return;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double* r = rows + 3 * i;
+        for (int c = 0; c < 3; ++c) {
+            if (std::isinf(r[c])) {
+                throw InputError(std::string(what) + "[" + std::to_string(i) + "] = (" + format_number(r[0]) +
+                                 ", " + format_number(r[1]) + ", " + format_number(r[2]) +
+                                 ") is infinite: give a finite angular velocity, or NaN for the rule");
+            }
+        }
+    }
+}
+
+bool given_velocity(const double* rows, std::size_t i, Vec3<double>& out) {
+    if (!rows) return false;
+    const double* r = rows + 3 * i;
+    if (std::isnan(r[0]) || std::isnan(r[1]) || std::isnan(r[2])) return false;
+    out = Vec3<double>(r[0], r[1], r[2]);
+    return true;
+}
+
+}  // namespace
+
+Interpolation parse_interpolation(const std::string& name) {
+    const std::string low = lower(name);
     if (low == "slerp") return Interpolation::Slerp;
     if (low == "bezier") return Interpolation::Bezier;
     if (low == "squad") return Interpolation::Squad;
@@ -53,48 +82,122 @@ const char* interpolation_name(Interpolation mode) {
     return "?";
 }
 
+Ends parse_ends(const std::string& name) {
+    const std::string low = lower(name);
+    if (low == "natural") return Ends::Natural;
+    if (low == "ease") return Ends::Ease;
+    throw InputError("unknown ends '" + name + "': expected 'natural' or 'ease'");
+}
+
+const char* ends_name(Ends ends) { return ends == Ends::Ease ? "ease" : "natural"; }
+
+SegmentKind segment_kind(Interpolation mode) {
+    switch (mode) {
+        case Interpolation::Slerp: return SegmentKind::Slerp;
+        case Interpolation::Bezier: return SegmentKind::Bezier;
+        case Interpolation::Squad: return SegmentKind::Squad;
+    }
+    return SegmentKind::Slerp;
+}
+
 Curve::Curve(const double* key_times, const double* key_quats, std::size_t n,
-             Interpolation mode)
-    : mode_(mode) {
+             Interpolation mode, const CurveShape& shape)
+    : mode_(mode), ends_(shape.ends) {
     validate_keys(key_times, key_quats, n);
+    if (!shape.segments.empty() && shape.segments.size() + 1 != n) {
+        throw InputError("segments must give one kind per segment: " + std::to_string(n - 1) +
+                         " for " + std::to_string(n) + " keys, got " + std::to_string(shape.segments.size()));
+    }
+    validate_velocities(shape.velocity_left, n, "velocity_left");
+    validate_velocities(shape.velocity_right, n, "velocity_right");
     times_.assign(key_times, key_times + n);
     keys_ = unit_continuous_keys(key_quats, n);
-    if (n < 2) return;
+    if (n >= 2) build(shape);
+}
 
+std::vector<SegmentKind> Curve::segment_kinds() const {
+    std::vector<SegmentKind> out(segments_.size());
+    for (std::size_t k = 0; k < segments_.size(); ++k) out[k] = segments_[k].kind;
+    return out;
+}
+
+void Curve::build(const CurveShape& shape) {
+    const std::size_t n = times_.size();
     const double* t = times_.data();
     const Quat<double>* q = keys_.data();
-    std::vector<Quat<double>> a, b, s;
-    if (mode_ == Interpolation::Bezier) {
-        a.resize(n);
-        b.resize(n);
-        parallel_for(n, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
-            for (std::size_t i = lo; i < hi; ++i) bezier_control_point(t, q, n, i, a[i], b[i]);
-        });
-    } else if (mode_ == Interpolation::Squad) {
-        s.resize(n);
-        parallel_for(n, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
-            for (std::size_t i = lo; i < hi; ++i) s[i] = squad_intermediate(t, q, n, i);
-        });
-    }
+    std::vector<SegmentKind> kinds = shape.segments;
+    if (kinds.empty()) kinds.assign(n - 1, segment_kind(mode_));
+    // A segment joins its two keys into a run unless it is constant.
+    auto linked = [&](std::size_t k) { return kinds[k] != SegmentKind::Constant; };
+    auto uses = [&](std::size_t i, SegmentKind kind) {
+        return (i > 0 && kinds[i - 1] == kind) || (i + 1 < n && kinds[i] == kind);
+    };
+
+    // Per key: Bezier control points a (leaving), b (arriving); squad inner
+    // points sp (leaving), sm (arriving). Only what a neighbouring segment uses.
+    std::vector<Quat<double>> a(n), b(n), sp(n), sm(n);
+    parallel_for(n, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t i = lo; i < hi; ++i) {
+            const bool bezier = uses(i, SegmentKind::Bezier), squad = uses(i, SegmentKind::Squad);
+            if (!bezier && !squad) continue;
+            const bool has_prev = i > 0 && linked(i - 1), has_next = i + 1 < n && linked(i);
+            const double dm = i > 0 ? t[i] - t[i - 1] : 0.0, dp = i + 1 < n ? t[i + 1] - t[i] : 0.0;
+            Vec3<double> w_left, w_right;
+            const bool fixed_left = given_velocity(shape.velocity_left, i, w_left);
+            const bool fixed_right = given_velocity(shape.velocity_right, i, w_right);
+            const bool ease_left = !has_next && ends_ == Ends::Ease;   // arriving at a run's last key
+            const bool ease_right = !has_prev && ends_ == Ends::Ease;  // leaving a run's first key
+            Neighbours<double> nb;
+            if (has_prev || has_next) {
+                nb = neighbours(has_prev ? &q[i - 1] : nullptr, q[i], has_next ? &q[i + 1] : nullptr, dm, dp);
+            }
+            if (bezier) {
+                Vec3<double> rule(0, 0, 0);
+                const bool needs_rule = (!fixed_left || !fixed_right) && (has_prev || has_next) &&
+                                        !(has_prev != has_next && ends_ == Ends::Ease);
+                if (needs_rule) rule = bisect_velocity(nb, q[i]);
+                bezier_points(q[i], fixed_left ? w_left : rule, fixed_right ? w_right : rule, dm, dp, a[i], b[i]);
+            }
+            if (squad) {
+                const Vec3<double> still(0, 0, 0);
+                const bool classic = (!fixed_left && !ease_left) || (!fixed_right && !ease_right);
+                const Quat<double> s = classic && (has_prev || has_next) ? squad_intermediate(nb, q[i]) : q[i];
+                if (i + 1 < n) {
+                    sp[i] = fixed_right || ease_right
+                                ? squad_leaving(q[i], q[i + 1], dp, fixed_right ? w_right : still)
+                                : s;
+                }
+                if (i > 0) {
+                    sm[i] = fixed_left || ease_left
+                                ? squad_arriving(q[i - 1], q[i], dm, fixed_left ? w_left : still)
+                                : s;
+                }
+            }
+        }
+    });
 
     segments_.resize(n - 1);
     parallel_for(n - 1, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
         for (std::size_t k = lo; k < hi; ++k) {
             Segment& seg = segments_[k];
-            const double dt = t[k + 1] - t[k];
+            seg.kind = kinds[k];
             seg.t0 = t[k];
-            seg.inv_dt = 1.0 / dt;
-            switch (mode_) {
-                case Interpolation::Slerp:
+            seg.t1 = t[k + 1];
+            seg.inv_dt = 1.0 / (t[k + 1] - t[k]);
+            switch (seg.kind) {
+                case SegmentKind::Constant:
+                    seg.keys = Arc<double>(q[k], q[k + 1]);  // holds q_k, jumps to q_{k+1} at the end
+                    break;
+                case SegmentKind::Slerp:
                     seg.keys = Arc<double>(q[k], q[k + 1]);
                     seg.omega = log_rotvec(glm::conjugate(q[k]) * q[k + 1]) * seg.inv_dt;
                     break;
-                case Interpolation::Bezier:
+                case SegmentKind::Bezier:
                     seg.cubic = SphericalCubic<double>(q[k], a[k], b[k + 1], q[k + 1]);
                     break;
-                case Interpolation::Squad:
+                case SegmentKind::Squad:
                     seg.keys = Arc<double>(q[k], q[k + 1]);
-                    seg.inner = Arc<double>(s[k], s[k + 1]);
+                    seg.inner = Arc<double>(sp[k], sm[k + 1]);
                     break;
             }
         }
@@ -127,15 +230,22 @@ struct Curve::Cursor {
     }
 };
 
-Quat<double> Curve::value(const Segment& s, double u) const {
-    switch (mode_) {
-        case Interpolation::Slerp: {
+Quat<double> Curve::value(const Segment& s, double x) const {
+    const double u = (x - s.t0) * s.inv_dt;
+    switch (s.kind) {
+        case SegmentKind::Constant: {
+            // compared in time, not in u: (t1 - t0) * inv_dt may round below 1
+            if (x < s.t1) return s.keys.p;
+            const Quat<double> p = s.keys.at(1.0);  // the last key, when the last segment is constant
+            return p * (1.0 / norm4(p));
+        }
+        case SegmentKind::Slerp: {
             const Quat<double> p = s.keys.at(u);
             return p * (1.0 / norm4(p));
         }
-        case Interpolation::Bezier:
+        case SegmentKind::Bezier:
             return s.cubic.at(u);
-        case Interpolation::Squad: {
+        case SegmentKind::Squad: {
             const Quat<double> p = Arc<double>(s.keys.at(u), s.inner.at(u)).at(2.0 * u * (1.0 - u));
             return p * (1.0 / norm4(p));
         }
@@ -144,14 +254,14 @@ Quat<double> Curve::value(const Segment& s, double u) const {
 }
 
 QuatJet<double> Curve::jet(const Segment& s, double u) const {
-    if (mode_ == Interpolation::Bezier) return s.cubic.jet(u);
+    if (s.kind == SegmentKind::Bezier) return s.cubic.jet(u);
     const QuatJet<double> outer{s.keys.at(u), s.keys.derivative(u)};
     const QuatJet<double> inner{s.inner.at(u), s.inner.derivative(u)};
     return slerp_jet(outer, inner, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
 }
 
 Vec3<double> Curve::velocity(const Segment& s, double u) const {
-    if (mode_ == Interpolation::Slerp) return s.omega;
+    if (s.kind == SegmentKind::Slerp || s.kind == SegmentKind::Constant) return s.omega;  // zero when constant
     const QuatJet<double> j = jet(s, u);
     // d/dt = d/du * du/dt.
     return body_angular_velocity(j.v, j.d) * s.inv_dt;
@@ -185,7 +295,7 @@ void Curve::evaluate(const double* times, std::size_t m, double* out, unsigned t
             q = last;
         } else {
             const Segment& s = segments_[k];
-            q = value(s, (x - s.t0) * s.inv_dt);
+            q = value(s, x);
         }
         store_wxyz(q, out + 4 * i);
     });
@@ -235,8 +345,8 @@ void Curve::evaluate_with_velocity(const double* times, std::size_t m, double* q
         }
         const Segment& s = segments_[k];
         const double u = (x - s.t0) * s.inv_dt;
-        if (mode_ == Interpolation::Slerp) {
-            store(i, value(s, u), s.omega);
+        if (s.kind == SegmentKind::Slerp || s.kind == SegmentKind::Constant) {
+            store(i, value(s, x), s.omega);
             return;
         }
         const QuatJet<double> j = jet(s, u);
@@ -245,11 +355,15 @@ void Curve::evaluate_with_velocity(const double* times, std::size_t m, double* q
 }
 
 void control_points(const double* key_times, const double* key_quats, std::size_t n,
-                    double* a_out, double* b_out) {
+                    double* a_out, double* b_out, Ends ends) {
     validate_keys(key_times, key_quats, n);
     const std::vector<Quat<double>> q = unit_continuous_keys(key_quats, n);
     std::vector<Quat<double>> a(n), b(n);
     bezier_control_points(key_times, q.data(), n, a.data(), b.data());
+    if (ends == Ends::Ease && n >= 2) {  // at rest at both ends (MATH.md, "Ends")
+        a[0] = b[0] = q[0];
+        a[n - 1] = b[n - 1] = q[n - 1];
+    }
     for (std::size_t i = 0; i < n; ++i) {
         store_wxyz(a[i], a_out + 4 * i);
         store_wxyz(b[i], b_out + 4 * i);

@@ -68,8 +68,10 @@ TEST(Construction, EndsUseTheMirroredNeighbour) {
         bezier_control_points(k.t.data(), q.data(), q.size(), a.data(), b.data());
         EXPECT_TRUE(SameQuat(a[0], slerp(q[0], q[1], 1.0 / 3.0), 1e-12, "a_0"));
         EXPECT_TRUE(SameQuat(b[last], slerp(q[last], q[last - 1], 1.0 / 3.0), 1e-12, "b_N"));
-        EXPECT_TRUE(SameQuat(squad_intermediate(k.t.data(), q.data(), q.size(), 0), q[0], 1e-12, "s_0"));
-        EXPECT_TRUE(SameQuat(squad_intermediate(k.t.data(), q.data(), q.size(), last), q[last], 1e-12, "s_N"));
+        const auto first_nb = neighbours<double>(nullptr, q[0], &q[1], 0.0, k.t[1] - k.t[0]);
+        const auto last_nb = neighbours<double>(&q[last - 1], q[last], nullptr, k.t[last] - k.t[last - 1], 0.0);
+        EXPECT_TRUE(SameQuat(squad_intermediate(first_nb, q[0]), q[0], 1e-12, "s_0"));
+        EXPECT_TRUE(SameQuat(squad_intermediate(last_nb, q[last]), q[last], 1e-12, "s_N"));
     }
 }
 

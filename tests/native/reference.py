@@ -132,3 +132,95 @@ def evaluate(key_times, key_quats, times, interpolation="bezier"):
             p1, p2, p3 = slerp(q0, q1, u), slerp(q1, q2, u), slerp(q2, q3, u)
             out.append(slerp(slerp(p1, p2, u), slerp(p2, p3, u), u))
     return np.array(out)
+
+
+# --- curves with segment kinds, run ends and prescribed velocities (MATH.md) --------
+
+def _side_neighbours(t, q, n, has_prev, has_next):
+    """(q_prev, dm, q_next, dp): the real neighbours, a missing one mirrored."""
+    if has_prev and has_next:
+        return q[n - 1], t[n] - t[n - 1], q[n + 1], t[n + 1] - t[n]
+    if has_next:
+        dp = t[n + 1] - t[n]
+        return double(q[n + 1], q[n]), dp, q[n + 1], dp
+    dm = t[n] - t[n - 1]
+    return q[n - 1], dm, double(q[n - 1], q[n]), dm
+
+
+def _bisect_velocity(q, qp, dm, qn, dp):
+    """w_n = T_n / h of MATH.md's Double/Bisect rule."""
+    h = (dm + dp) / 2
+    q_minus = mul(q, exp(-log(mul(conj(qp), q)) * h / dm))
+    q_plus = mul(q, exp(log(mul(conj(q), qn)) * h / dp))
+    a_prime = bisect(double(q_minus, q), q_plus)
+    return log(mul(conj(q), a_prime)) / h
+
+
+def _given(rows, n):
+    if rows is None or np.any(np.isnan(rows[n])):
+        return None
+    return np.asarray(rows[n], dtype=float)
+
+
+def shaped_evaluate(key_times, key_quats, times, kinds, velocity_left=None, velocity_right=None,
+                    ends="natural"):
+    """MATH.md's curve with a kind per segment ('constant', 'slerp', 'bezier',
+    'squad'), the NATURAL or EASE rule at run ends, and velocities (radians per
+    frame, body frame; NaN rows: the rule) arriving at and leaving keys."""
+    t = [float(x) for x in key_times]
+    q = continuous(key_quats)
+    n_keys = len(q)
+    linked = [k != "constant" for k in kinds]
+    a, b, sp, sm = [None] * n_keys, [None] * n_keys, [None] * n_keys, [None] * n_keys
+    for n in range(n_keys):
+        has_prev = n > 0 and linked[n - 1]
+        has_next = n + 1 < n_keys and linked[n]
+        if not (has_prev or has_next):
+            continue
+        qp, dm, qn, dp = _side_neighbours(t, q, n, has_prev, has_next)
+        end = has_prev != has_next
+        rule = np.zeros(3) if (end and ends == "ease") else _bisect_velocity(q[n], qp, dm, qn, dp)
+        wl, wr = _given(velocity_left, n), _given(velocity_right, n)
+        real_dm = t[n] - t[n - 1] if n > 0 else 0.0
+        real_dp = t[n + 1] - t[n] if n + 1 < n_keys else 0.0
+        a[n] = mul(q[n], exp((rule if wr is None else wr) * real_dp / 3))
+        b[n] = mul(q[n], exp(-(rule if wl is None else wl) * real_dm / 3))
+        classic = mul(q[n], exp(-(log(mul(conj(q[n]), qn)) + log(mul(conj(q[n]), qp))) / 4))
+        if n + 1 < n_keys:
+            w = wr if wr is not None else (np.zeros(3) if (not has_prev and ends == "ease") else None)
+            step = log(mul(conj(q[n]), q[n + 1]))
+            sp[n] = classic if w is None else mul(q[n], exp((w * real_dp - step) / 2))
+        if n > 0:
+            w = wl if wl is not None else (np.zeros(3) if (not has_next and ends == "ease") else None)
+            step = log(mul(conj(q[n - 1]), q[n]))
+            sm[n] = classic if w is None else mul(q[n], exp((step - w * real_dm) / 2))
+    out = []
+    for x in np.asarray(times, dtype=float).ravel():
+        if n_keys == 1 or x <= t[0]:
+            out.append(q[0])
+            continue
+        if x >= t[-1]:
+            out.append(q[-1])
+            continue
+        n = max(i for i in range(n_keys - 1) if t[i] <= x)
+        u = (x - t[n]) / (t[n + 1] - t[n])
+        kind = kinds[n]
+        if kind == "constant":
+            out.append(q[n])
+        elif kind == "slerp":
+            out.append(slerp(q[n], q[n + 1], u))
+        elif kind == "squad":
+            out.append(slerp(slerp(q[n], q[n + 1], u), slerp(sp[n], sm[n + 1], u), 2 * u * (1 - u)))
+        else:
+            q0, q1, q2, q3 = q[n], a[n], b[n + 1], q[n + 1]
+            p1, p2, p3 = slerp(q0, q1, u), slerp(q1, q2, u), slerp(q2, q3, u)
+            out.append(slerp(slerp(p1, p2, u), slerp(p2, p3, u), u))
+    return np.array(out)
+
+
+def numeric_velocity(evaluate, x, h=1e-6):
+    """Body angular velocity of a curve at x from a central difference."""
+    qm, qp = evaluate(np.array([x - h, x + h]))
+    if np.dot(qm, qp) < 0:
+        qp = -qp
+    return log(mul(conj(qm), qp)) / (2 * h)

@@ -73,3 +73,43 @@ def test_fallback_raises_the_same_errors(t, q, message):
         assert str(numpy_.value) == str(native.value)
     with pytest.raises(ValueError, match="unknown interpolation 'cubic'"):
         fb.Curve(T, Q, "cubic")
+
+
+@pytest.mark.parametrize("ends", ["natural", "ease"])
+def test_fallback_matches_native_for_every_shape(ends):
+    rng = np.random.default_rng(7)
+    worst_q = worst_w = 0.0
+    for trial in range(80):
+        t, q = hostile(rng, 2 + trial % 12)
+        n = len(t)
+        kinds = rng.integers(0, 4, n - 1)
+        vl, vr = np.full((n, 3), np.nan), np.full((n, 3), np.nan)
+        vl[rng.random(n) < 0.3] = 0.1
+        vr[rng.random(n) < 0.3] = -0.05
+        kw = dict(segments=kinds, velocity_left=vl, velocity_right=vr, ends=ends)
+        a, b = qb.Curve(t, q, "squad", **kw), fb.Curve(t, q, "squad", **kw)
+        s = np.concatenate([np.linspace(t[0] - 2, t[-1] + 2, 300), t, np.nextafter(t, -np.inf)])
+        worst_q = max(worst_q, float(np.max(rotation_angle(a.evaluate(s), b.evaluate(s)))))
+        wa, wb = a.angular_velocity(s), b.angular_velocity(s)
+        worst_w = max(worst_w, float(np.max(np.abs(wa - wb) / (1 + np.abs(wa)))))
+        np.testing.assert_array_equal(b.segments, a.segments)
+        assert b.ends == a.ends == ends
+    assert worst_q <= 1e-12, f"orientation differs by {worst_q:.2e} rad"
+    assert worst_w <= 1e-9, f"angular velocity differs by {worst_w:.2e} (relative)"
+    for x, y in zip(qb.control_points(t, q, ends=ends), fb.control_points(t, q, ends=ends)):
+        np.testing.assert_allclose(y, x, atol=1e-13)
+
+
+@pytest.mark.parametrize("bad", [
+    dict(segments=["bezier"]), dict(segments=["bezier", "cubic", "slerp"]), dict(segments=np.array([0, 9, 1])),
+    dict(velocity_left=np.zeros((3, 3))), dict(velocity_right=np.array([[0, 0, 0], [np.inf, 0, 0], [0, 0, 0],
+                                                                        [0, 0, 0]])),
+    dict(ends="flat")])
+def test_fallback_refuses_bad_shapes_with_the_same_words(bad):
+    t = [0.0, 1.0, 2.0, 3.0]
+    q = [[1, 0, 0, 0], [0.9, 0.1, 0, 0], [0.8, 0.2, 0.1, 0], [0.7, 0.3, 0.1, 0.1]]
+    with pytest.raises(ValueError) as native:
+        qb.Curve(t, q, "bezier", **bad)
+    with pytest.raises(ValueError) as numpy_:
+        fb.Curve(t, q, "bezier", **bad)
+    assert str(numpy_.value) == str(native.value)
