@@ -146,3 +146,126 @@ def synthetic_rig(bones=50, frames=10_000, every=10, seed=0):
             kp.foreach_set("interpolation", np.full(n, 1, np.int32))   # LINEAR, as mocap importers write
             fc.update()
     return arm
+
+
+# --- what animators key: steps, holds, easing, hand-set handles, cuts, cycles ------------
+
+def fcurves_of(owner):
+    """The F-curves an ID plays (its action's, or its slot's channelbag from 4.4)."""
+    adt = owner.animation_data
+    if bpy.app.version >= (4, 4, 0):
+        from bpy_extras import anim_utils
+        bag = anim_utils.action_get_channelbag_for_slot(adt.action, adt.action_slot)
+        return bag.fcurves if bag is not None else []
+    return adt.action.fcurves
+
+
+def curves_of(target, prop):
+    """The F-curves of `prop` on an object or pose bone, by channel (None where missing)."""
+    owner = target.id_data
+    path = target.path_from_id(prop) if isinstance(target, bpy.types.PoseBone) else prop
+    fcs = fcurves_of(owner)
+    return [fcs.find(path, index=i) for i in range(len(getattr(target, prop)))]
+
+
+def set_interpolation(target, prop, interpolation, easing="AUTO", frames=None):
+    """Every key of `prop` (or those at `frames`) gets this interpolation."""
+    for fc in curves_of(target, prop):
+        if fc is None:
+            continue
+        for k in fc.keyframe_points:
+            if frames is None or any(abs(k.co[0] - f) < 1e-4 for f in frames):
+                k.interpolation = interpolation
+                k.easing = easing
+        fc.update()
+
+
+def stepped(name="Blocking", location=(0.0, 0.0, 0.0)):
+    """Pose-to-pose blocking: Euler keys, every one CONSTANT (a step)."""
+    ob = add_empty(name, "XYZ", location)
+    for f, e in ((1, (0.0, 0.0, 0.0)), (12, (0.6, -0.3, 1.2)), (24, (-0.4, 0.9, 0.3)), (36, (0.2, 0.2, -0.8))):
+        key(ob, "rotation_euler", f, e)
+    set_interpolation(ob, "rotation_euler", "CONSTANT")
+    return ob
+
+
+def bezier_hold(name="Hold", location=(0.0, 0.0, 0.0)):
+    """Quaternion keys with a hold: the same pose keyed at 20 and 40."""
+    ob = add_empty(name, "QUATERNION", location)
+    pose = (0.7071068, 0.0, 0.7071068, 0.0)
+    for f, q in ((1, (1.0, 0.0, 0.0, 0.0)), (20, pose), (40, pose), (60, (0.5, 0.5, 0.5, 0.5))):
+        key(ob, "rotation_quaternion", f, q)
+    return ob
+
+
+def eased(name="Eased", interpolation="ELASTIC", location=(0.0, 0.0, 0.0)):
+    """Euler keys whose middle segment has one of Blender's easings."""
+    ob = add_empty(name, "XYZ", location)
+    for f, e in ((1, (0.0, 0.0, 0.0)), (10, (0.3, 0.0, 0.2)), (40, (0.3, 0.8, 1.6)), (50, (0.0, 0.8, 1.8))):
+        key(ob, "rotation_euler", f, e)
+    set_interpolation(ob, "rotation_euler", interpolation, "EASE_OUT", frames=(10,))
+    return ob
+
+
+def overshoot(name="Overshoot", location=(0.0, 0.0, 0.0)):
+    """Euler keys whose handles an animator dragged by hand (FREE) for an overshoot."""
+    ob = add_empty(name, "XYZ", location)
+    for f, e in ((1, (0.0, 0.0, 0.0)), (20, (0.0, 0.4, 1.2)), (40, (0.0, 0.4, 1.2))):
+        key(ob, "rotation_euler", f, e)
+    for fc in curves_of(ob, "rotation_euler"):
+        k = fc.keyframe_points[1]
+        k.handle_left_type = k.handle_right_type = "FREE"
+        k.handle_left = (k.co[0] - 4.0, k.co[1] + 0.9)        # arrives from above: an overshoot
+        k.handle_right = (k.co[0] + 4.0, k.co[1])
+        fc.update()
+    return ob
+
+
+def hard_cut(name="Cut", gap=0.005, location=(0.0, 0.0, 0.0)):
+    """Quaternion keys with a cut: two keys `gap` frames apart, 89.9 degrees
+    apart. Keys closer than 0.01 frame are written past Blender's update
+    (which merges them from 4.x on), as an importer or a script may leave them."""
+    ob = add_empty(name, "QUATERNION", location)
+    half = math.radians(89.9) / 2
+    a, b = (1.0, 0.0, 0.0, 0.0), (math.cos(half), 0.0, 0.0, math.sin(half))
+    keys = [(1, (0.9238795, 0.3826834, 0.0, 0.0)), (20, a), (20 + gap, b), (40, (0.7071068, 0.0, 0.7071068, 0.0))]
+    for f, q in keys[:2] + keys[3:]:
+        key(ob, "rotation_quaternion", f, q)
+    for i, fc in enumerate(curves_of(ob, "rotation_quaternion")):
+        kp = fc.keyframe_points
+        kp.add(1)
+        k = kp[len(kp) - 1]
+        k.co = (20 + gap, b[i])
+        k.handle_left = (20 + gap - 0.5, b[i])
+        k.handle_right = (20 + gap + 0.5, b[i])
+        k.handle_left_type = k.handle_right_type = "AUTO_CLAMPED"
+        if bpy.app.version >= (3, 6, 0):
+            kp.sort()
+            kp.handles_recalc()
+        else:
+            fc.update()
+    return ob
+
+
+def walk_cycle(name="Walk", location=(0.0, 0.0, 0.0)):
+    """A looping Euler rotation: first and last key one pose, a Cycles modifier on every channel."""
+    ob = add_empty(name, "XYZ", location)
+    for f, e in ((1, (0.2, 0.0, 0.3)), (9, (0.5, 0.3, 1.1)), (17, (0.2, 0.6, 1.9)), (25, (-0.2, 0.3, 1.1)),
+                 (33, (0.2, 0.0, 0.3))):
+        key(ob, "rotation_euler", f, e)
+    for fc in curves_of(ob, "rotation_euler"):
+        fc.modifiers.new("CYCLES")
+        fc.update()
+    return ob
+
+
+def turntable(name="Turntable", tilt=0.0, location=(0.0, 0.0, 0.0)):
+    """An XYZ Euler object keyed on Z only, 0, 360 and 720 degrees at frames
+    1, 40 and 80 (Blender's automatic handles: it eases in and out), with a
+    hand-set X tilt that is not keyed."""
+    ob = add_empty(name, "XYZ", location)
+    ob.rotation_euler = (tilt, 0.0, 0.0)
+    for f, z in ((1, 0.0), (40, 2 * math.pi), (80, 4 * math.pi)):
+        ob.rotation_euler[2] = z
+        ob.keyframe_insert("rotation_euler", index=2, frame=f, group="Object Transforms")
+    return ob

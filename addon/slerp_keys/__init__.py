@@ -4,9 +4,11 @@ Turns the rotation F-curves of the selected objects and pose bones into keys
 that follow piecewise slerp, Shoemake's spherical Bezier or squad, computed
 by the compiled `quatbezier` module (or its NumPy fallback).
 
-Layout: api (convert), operators and ui (Blender UI), animdata (where F-curves
-live, per Blender release), resample and rotations (array logic, no bpy),
-native (loads quatbezier), curves_numpy (the fallback), cli (command line).
+Layout: options (the one options record), api (convert, restore: gather ->
+plan -> write), gather and write (the bpy phases), animdata (where F-curves
+live, per Blender release), source, plan, record, rotations, quaternion and
+reduce_numpy (array logic, no bpy), native (loads quatbezier), curves_numpy
+(the fallback), operators and ui (Blender UI), cli (command line).
 """
 
 bl_info = {
@@ -28,10 +30,12 @@ except ImportError:   # imported outside Blender (plain pytest): the array logic
 if bpy is not None:
     if "api" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
         import importlib
-        for _mod in (rotations, curves_numpy, native, resample, animdata, api, operators, ui):  # noqa: F821
+        for _mod in (quaternion, rotations, curves_numpy, native, options, source, reduce_numpy, plan,  # noqa: F821
+                     record, animdata, gather, write, api, operators, ui):  # noqa: F821
             importlib.reload(_mod)
 
-    from . import animdata, api, curves_numpy, native, operators, resample, rotations, ui  # noqa: F401
+    from . import (animdata, api, curves_numpy, gather, native, operators, options, plan, quaternion,  # noqa: F401
+                   record, reduce_numpy, rotations, source, ui, write)
 
     class SLERPKEYS_preferences(bpy.types.AddonPreferences):
         bl_idname = __package__
@@ -45,7 +49,7 @@ if bpy is not None:
                 for line in _wrap(native.notice(), 90):
                     col.label(text=line)
 
-    _classes = (operators.ANIM_OT_slerp_keys, SLERPKEYS_preferences)
+    _classes = (operators.ANIM_OT_slerp_keys, operators.ANIM_OT_slerp_keys_restore, SLERPKEYS_preferences)
     _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
     def register():

@@ -163,10 +163,8 @@ def is_linked(id_data):
 
 # --- bulk keyframe I/O ------------------------------------------------------------
 
-#: what the reading side needs: values and key types, and for Euler sources the
-#: handles and interpolation too (the bounds of how far a segment can turn)
-SOURCE_ATTRS = ("co", "type")
-SOURCE_ATTRS_EULER = SOURCE_ATTRS + ("handle_left", "handle_right", "interpolation")
+#: every per-key attribute: what a source record keeps and a restore writes back
+ALL_ATTRS = _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES
 
 
 def read_keys(fcurve, attrs=None):
@@ -176,7 +174,7 @@ def read_keys(fcurve, attrs=None):
     kp = fcurve.keyframe_points
     n = len(kp)
     keys = {}
-    for name in attrs or _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES:
+    for name in attrs or ALL_ATTRS:
         if name in _HANDLE_TYPES:
             add_handle_types(fcurve, keys)
             continue
@@ -259,9 +257,16 @@ def _set_handle_types(kp, left, right):
         kp.foreach_set("handle_left_type", np.ascontiguousarray(left, np.int32))
         kp.foreach_set("handle_right_type", np.ascontiguousarray(right, np.int32))
         if _bulk_handle_types is None:
+            # Decided only by a key whose types differ from a new key's: where
+            # they equal add()'s, "unchanged" would prove nothing.
             values = _enum_values("handle_left_type")
-            _bulk_handle_types = all(values[kp[i].handle_left_type] == left[i] and
-                                     values[kp[i].handle_right_type] == right[i] for i in (0, n - 1))
+            fresh = new_key_defaults()["handle_left_type"]
+            probe = np.flatnonzero((np.asarray(left) != fresh) | (np.asarray(right) != fresh))
+            if not len(probe):
+                return                    # the keys are fresh from add(): they already have these types
+            i = int(probe[0])
+            _bulk_handle_types = bool(values[kp[i].handle_left_type] == left[i] and
+                                      values[kp[i].handle_right_type] == right[i])
         if _bulk_handle_types:
             return
     names = {v.value: v.identifier for v in bpy.types.Keyframe.bl_rna.properties["handle_left_type"].enum_items}
@@ -273,17 +278,30 @@ def _set_handle_types(kp, left, right):
 _add_defaults = None   # what keyframe_points.add() gives a new key, read once per session
 
 
-def _defaults(kp):
-    """Attribute values of a key fresh from keyframe_points.add() (read from
-    Blender, not assumed): arrays equal to them need not be written."""
+def new_key_defaults():
+    """Attribute values of a key fresh from keyframe_points.add(), read from
+    Blender (a scratch curve, once per session), not assumed: arrays equal to
+    them need not be written, and kept keys merged with written ones take
+    them for what the written ones leave out."""
     global _add_defaults
     if _add_defaults is None:
-        k = kp[0]
-        props = bpy.types.Keyframe.bl_rna.properties
-        _add_defaults = {name: props[name].enum_items[getattr(k, name)].value for name in _ENUMS}
-        _add_defaults.update({name: np.float32(getattr(k, name)) for name in _FLOATS})
-        _add_defaults.update({name: bool(getattr(k, name)) for name in _BOOLS})
+        scratch = Scratch()
+        try:
+            kp = scratch.empty_curve().keyframe_points
+            kp.add(1)
+            k = kp[0]
+            props = bpy.types.Keyframe.bl_rna.properties
+            defaults = {name: props[name].enum_items[getattr(k, name)].value for name in _ENUMS + _HANDLE_TYPES}
+            defaults.update({name: np.float32(getattr(k, name)) for name in _FLOATS})
+            defaults.update({name: bool(getattr(k, name)) for name in _BOOLS})
+            _add_defaults = defaults
+        finally:
+            scratch.close()
     return _add_defaults
+
+
+#: keys closer than this are merged by fcurve.update() from 4.x on
+CLOSE_KEYS = 0.01
 
 
 def write_keys(fcurve, keys):
@@ -301,15 +319,117 @@ def write_keys(fcurve, keys):
                 kp.foreach_set(name, np.ascontiguousarray(keys[name], np.float32).ravel())
         if "handle_left_type" in keys:
             _set_handle_types(kp, keys["handle_left_type"], keys["handle_right_type"])
-        defaults = _defaults(kp)
+        defaults = new_key_defaults()
         for names, dtype in ((_ENUMS, np.int32), (_FLOATS, np.float32), (_BOOLS, bool)):
             for name in names:
                 if name in keys and not np.all(keys[name] == defaults[name]):
                     kp.foreach_set(name, np.ascontiguousarray(keys[name], dtype))
-    fcurve.update()
+    frames = np.asarray(keys["co"], np.float32)[:, 0] if n else np.zeros(0)
+    if n > 1 and np.any(np.diff(frames) < CLOSE_KEYS) and hasattr(kp, "handles_recalc"):
+        # fcurve.update() merges keys closer than 0.01 frame (4.x and later):
+        # sorted keys need only their handles computed
+        kp.handles_recalc()
+    else:
+        fcurve.update()
 
 
 def evaluate(fcurve, frames):
     """Blender's own evaluation of an F-curve at each frame (float64)."""
     ev = fcurve.evaluate
     return np.fromiter((ev(f) for f in frames.tolist()), float, count=len(frames))
+
+
+class Scratch:
+    """F-curves that exist only during a run, in an action of their own
+    (removed at the end): Blender's own evaluation and automatic handles for
+    keys that are in no curve now (a recorded source, a copy to compare
+    handles against)."""
+
+    def __init__(self):
+        self.action = None
+        self._fcurves = None
+        self._count = 0
+
+    def curve(self, keys, extrapolation="CONSTANT", cyclic=False, auto_smoothing=None, handles=None):
+        """A new scratch F-curve holding `keys` (arrays as read_keys gives),
+        after Blender's update (automatic handles recomputed). handles:
+        optional (mask, left, right) written back after the update (handles
+        of automatic type that were moved by hand)."""
+        fc = self.empty_curve()
+        fc.extrapolation = extrapolation
+        if auto_smoothing is not None:
+            fc.auto_smoothing = auto_smoothing
+        if cyclic:
+            fc.modifiers.new("CYCLES")
+        write_keys(fc, keys)
+        if handles is not None and np.any(handles[0]):
+            set_handles(fc, *handles)
+        return fc
+
+    def empty_curve(self):
+        if self.action is None:
+            self.action = bpy.data.actions.new(".slerp_keys scratch")
+            if SLOTTED:
+                slot = self.action.slots.new("OBJECT", "scratch")
+                strip = self.action.layers.new("scratch").strips.new(type="KEYFRAME")
+                self._fcurves = strip.channelbag(slot, ensure=True).fcurves
+            else:
+                self._fcurves = self.action.fcurves
+        fc = self._fcurves.new("scratch", index=self._count)
+        self._count += 1
+        return fc
+
+    def close(self):
+        if self.action is not None:
+            bpy.data.actions.remove(self.action)
+        self.action = self._fcurves = None
+
+
+def set_handles(fcurve, mask, left, right):
+    """Handle positions of the keys in `mask`, written after any update (which
+    would put automatic handles back where Blender computes them)."""
+    kp = fcurve.keyframe_points
+    n = len(kp)
+    hl = np.empty(2 * n, np.float32)
+    hr = np.empty(2 * n, np.float32)
+    kp.foreach_get("handle_left", hl)
+    kp.foreach_get("handle_right", hr)
+    hl, hr = hl.reshape(n, 2), hr.reshape(n, 2)
+    hl[mask], hr[mask] = left[mask], right[mask]
+    kp.foreach_set("handle_left", hl.ravel())
+    kp.foreach_set("handle_right", hr.ravel())
+
+
+def cycles_setting(fcurve):
+    """None for a curve without unmuted modifiers; "CYCLES" for a plain Cycles
+    modifier (repeat before and after, forever, everywhere); else a text
+    naming what makes its keys not what plays."""
+    live = [m for m in fcurve.modifiers if not m.mute]
+    if not live:
+        return None
+    if len(live) == 1 and live[0].type == "CYCLES":
+        m = live[0]
+        odd = [f"{name} is {getattr(m, name)}" for name in ("mode_before", "mode_after")
+               if getattr(m, name) != "REPEAT"]
+        odd += [f"{name} is {getattr(m, name)}" for name in ("cycles_before", "cycles_after")
+                if getattr(m, name) != 0]
+        odd += [name for name in ("use_restricted_range", "use_influence") if getattr(m, name)]
+        if not odd:
+            return "CYCLES"
+        return "a Cycles modifier with " + " and ".join(odd) + " (only plain REPEAT cycles are converted)"
+    names = [m.type.title().replace("_", " ") for m in live]
+    return (f"{'a ' if len(names) == 1 else ''}{' and '.join(names)} modifier{'s' if len(names) > 1 else ''}")
+
+
+_CYCLES_SETTINGS = ("mode_before", "mode_after", "cycles_before", "cycles_after", "use_restricted_range",
+                    "frame_start", "frame_end", "blend_in", "blend_out", "use_influence", "influence", "mute")
+
+
+def copy_modifiers(src, dst):
+    """The Cycles modifiers of src onto dst: the only modifier a conversion
+    replaces along with its curve."""
+    for m in src.modifiers:
+        if m.type == "CYCLES":
+            new = dst.modifiers.new("CYCLES")
+            for name in _CYCLES_SETTINGS:
+                setattr(new, name, getattr(m, name))

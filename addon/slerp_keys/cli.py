@@ -21,8 +21,9 @@ if __package__ in (None, ""):
     import importlib
     _pkg = importlib.import_module(pathlib.Path(__file__).resolve().parent.name)
     api = importlib.import_module(_pkg.__name__ + ".api")
+    options = importlib.import_module(_pkg.__name__ + ".options")
 else:
-    from . import api
+    from . import api, options
 
 import bpy  # noqa: E402
 
@@ -61,25 +62,32 @@ def parser():
     p.add_argument("--input", metavar="FILE.blend",
                    help="open this file first (for the bpy module; with the blender binary give the file "
                         "before --python instead)")
-    p.add_argument("--interpolation", type=_upper(api.INTERPOLATIONS), default="BEZIER",
-                   help="SLERP, BEZIER (default) or SQUAD")
-    p.add_argument("--frame-step", type=float, default=1.0, metavar="FRAMES",
-                   help=f"frames between written keys, at least {api.MIN_FRAME_STEP} (default 1)")
-    p.add_argument("--frame-range", type=_upper(api.FRAME_RANGES), default=None,
+    d = options.ConvertOptions()
+    p.add_argument("--interpolation", type=_upper(options.names(options.INTERPOLATIONS)), default=d.interpolation,
+                   help=f"FROM_KEYS (default: each segment as its keys say), SLERP, BEZIER or SQUAD")
+    p.add_argument("--frame-step", type=float, default=d.frame_step, metavar="FRAMES",
+                   help=f"frames between written keys, at least {options.MIN_FRAME_STEP} (default {d.frame_step:g})")
+    p.add_argument("--frame-range", type=_upper(options.names(options.FRAME_RANGES)), default=None,
                    help="KEYS (default: each target's first to last rotation key), SCENE, or CUSTOM "
                         "(implied by --frame-start/--frame-end)")
     p.add_argument("--frame-start", type=float, metavar="FRAME")
     p.add_argument("--frame-end", type=float, metavar="FRAME")
-    p.add_argument("--rotation-output", type=_upper(api.OUTPUTS), default="KEEP",
+    p.add_argument("--rotation-output", type=_upper(options.names(options.OUTPUTS)), default=d.output,
                    help="KEEP each target's rotation mode (default) or switch to QUATERNION "
                         "(the operator's 'output' option)")
-    p.add_argument("--density", type=_upper(api.DENSITIES), default="EVERY_STEP",
-                   help="EVERY_STEP (default: a key every frame step) or ADAPTIVE (fewest keys within "
-                        "--tolerance)")
-    p.add_argument("--tolerance", type=float, default=0.1, metavar="DEGREES",
-                   help="largest deviation of ADAPTIVE keys from the curve (default 0.1)")
+    p.add_argument("--density", type=_upper(options.names(options.DENSITIES)), default=d.density,
+                   help=f"EVERY_STEP (a key every frame step) or ADAPTIVE (fewest keys within --tolerance); "
+                        f"default {d.density}")
+    p.add_argument("--tolerance", type=float, default=d.tolerance, metavar="DEGREES",
+                   help=f"largest deviation of ADAPTIVE keys from the curve (default {d.tolerance:g})")
     p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_false",
                    help="let ADAPTIVE drop source key frames where the curve stays within tolerance")
+    p.add_argument("--shaped-segments", type=_upper(options.names(options.SHAPED_SEGMENTS)),
+                   default=d.shaped_segments,
+                   help="KEEP (default) segments with easing or hand-set handles as they play, or REPLACE them")
+    p.add_argument("--ends", type=_upper(options.names(options.ENDS)), default=d.ends,
+                   help="EASE (default: at rest at the first and last key where their handles are automatic) "
+                        "or NATURAL")
     p.add_argument("--output", metavar="FILE.blend", help="save the result here")
     p.add_argument("--overwrite", action="store_true", help="save over the input file")
     p.add_argument("--dry-run", action="store_true", help="convert and report, but save nothing")
@@ -149,10 +157,12 @@ def run(argv=None):
         start = args.frame_start if args.frame_start is not None else float(scene.frame_start)
         end = args.frame_end if args.frame_end is not None else float(scene.frame_end)
         targets = resolve_targets(args, scene)
-        summary = api.convert(targets, interpolation=args.interpolation, frame_step=args.frame_step,
-                              frame_range=frame_range, frame_start=start, frame_end=end,
-                              output=args.rotation_output, density=args.density, tolerance=args.tolerance,
-                              keep_source_keys=args.keep_source_keys, progress=False)
+        opts = options.build(None, interpolation=args.interpolation, frame_step=args.frame_step,
+                             frame_range=frame_range, frame_start=start, frame_end=end,
+                             output=args.rotation_output, density=args.density, tolerance=args.tolerance,
+                             keep_source_keys=args.keep_source_keys, shaped_segments=args.shaped_segments,
+                             ends=args.ends)
+        summary = api.convert(targets, opts, progress=False)
     except (UsageError, ValueError) as e:
         sys.stderr.write(f"slerp_keys: error: {e}\n")
         return 2

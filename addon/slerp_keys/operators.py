@@ -1,8 +1,36 @@
-"""The operator anim.slerp_keys: a thin layer over api.convert."""
+"""The operators anim.slerp_keys and anim.slerp_keys_restore: thin layers
+over api.convert and api.restore. The properties are made from options.py,
+the one record of what a conversion can be asked."""
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty
 
-from . import api
+from . import api, options
+
+_DEFAULTS = options.ConvertOptions()
+
+
+def _enum(name, label, choices, description=""):
+    return EnumProperty(name=label, description=description, items=choices, default=getattr(_DEFAULTS, name))
+
+
+def _report(op, summary):
+    for line in summary["warnings"]:
+        op.report({'WARNING'}, line)
+    if summary["status"] != 'FINISHED':
+        op.report({'WARNING'}, summary["message"])
+        return {'CANCELLED'}
+    op.report({'INFO'}, summary["message"])
+    return {'FINISHED'}
+
+
+def _poll(cls, context):
+    if context.mode not in ('OBJECT', 'POSE'):
+        cls.poll_message_set("Works in Object Mode and Pose Mode")
+        return False
+    if not api.targets_from_context(context):
+        cls.poll_message_set("Select the objects (or, in Pose Mode, the bones) to convert")
+        return False
+    return True
 
 
 class ANIM_OT_slerp_keys(bpy.types.Operator):
@@ -11,50 +39,28 @@ class ANIM_OT_slerp_keys(bpy.types.Operator):
     bl_label = "Slerp Rotation Keys"
     bl_options = {'REGISTER', 'UNDO'}
 
-    interpolation: EnumProperty(
-        name="Interpolation",
-        items=(('SLERP', "Slerp", "Piecewise spherical linear: constant speed between keys, corners at keys"),
-               ('BEZIER', "Bezier", "Shoemake's spherical Bezier: smooth (C1) through every key"),
-               ('SQUAD', "Squad", "Spherical quadrangle: cheaper, smooth only for evenly spaced keys")),
-        default='BEZIER')
+    interpolation: _enum("interpolation", "Interpolation", options.INTERPOLATIONS)
     frame_step: FloatProperty(
         name="Frame Step", description="Frames between written keys (sub-frames allowed)",
-        default=1.0, min=0.01, soft_max=10.0, step=10, precision=2)
-    frame_range: EnumProperty(
-        name="Frame Range",
-        items=(('KEYS', "Keys", "Each target from its first to its last rotation key"),
-               ('SCENE', "Scene", "The scene's frame range"),
-               ('CUSTOM', "Custom", "From Start to End below")),
-        default='KEYS')
+        default=_DEFAULTS.frame_step, min=options.MIN_FRAME_STEP, soft_max=10.0, step=10, precision=2)
+    frame_range: _enum("frame_range", "Frame Range", options.FRAME_RANGES)
     frame_start: FloatProperty(name="Start", default=1.0)
     frame_end: FloatProperty(name="End", default=250.0)
-    output: EnumProperty(
-        name="Output",
-        items=(('KEEP', "Keep Rotation Mode", "Write back in each target's own rotation mode "
-                "(Euler stays Euler of its order, made continuous; axis-angle stays axis-angle)"),
-               ('QUATERNION', "Quaternion", "Switch targets to quaternion mode and replace their rotation "
-                "curves by quaternion curves")),
-        default='KEEP')
-    density: EnumProperty(
-        name="Keys",
-        items=(('EVERY_STEP', "Every Step", "A key every Frame Step, with exact handles"),
-               ('ADAPTIVE', "Adaptive", "The fewest keys that stay within Tolerance of the curve")),
-        default='EVERY_STEP')
+    output: _enum("output", "Output", options.OUTPUTS)
+    density: _enum("density", "Keys", options.DENSITIES)
     tolerance: FloatProperty(
         name="Tolerance", description="Largest angle Adaptive keys may deviate from the curve, degrees",
-        default=0.1, min=1e-4, soft_max=5.0, precision=3)
+        default=_DEFAULTS.tolerance, min=1e-4, soft_max=5.0, precision=3)
     keep_source_keys: BoolProperty(
-        name="Keep Source Keys", description="Every frame that had a rotation key keeps one", default=True)
+        name="Keep Source Keys", description="Every frame that had a rotation key keeps one",
+        default=_DEFAULTS.keep_source_keys)
+    shaped_segments: _enum("shaped_segments", "Shaped Segments", options.SHAPED_SEGMENTS,
+                           "What happens to segments with easing or hand-set handles")
+    ends: _enum("ends", "Ends", options.ENDS, "How the curve leaves the first key and reaches the last")
 
     @classmethod
     def poll(cls, context):
-        if context.mode not in ('OBJECT', 'POSE'):
-            cls.poll_message_set("Works in Object Mode and Pose Mode")
-            return False
-        if not api.targets_from_context(context):
-            cls.poll_message_set("Select the objects (or, in Pose Mode, the bones) to convert")
-            return False
-        return True
+        return _poll(cls, context)
 
     def invoke(self, context, event):
         scene = context.scene
@@ -78,21 +84,36 @@ class ANIM_OT_slerp_keys(bpy.types.Operator):
         if self.density == 'ADAPTIVE':
             layout.prop(self, "tolerance")
         layout.prop(self, "keep_source_keys")
+        layout.prop(self, "shaped_segments")
+        layout.prop(self, "ends")
+
+    def convert_options(self):
+        """The ConvertOptions these properties say."""
+        return options.build(None, **{name: getattr(self, name) for name in options.ConvertOptions.__dataclass_fields__})
 
     def execute(self, context):
         try:
-            summary = api.convert(
-                None, interpolation=self.interpolation, frame_step=self.frame_step,
-                frame_range=self.frame_range, frame_start=self.frame_start, frame_end=self.frame_end,
-                output=self.output, density=self.density, tolerance=self.tolerance,
-                keep_source_keys=self.keep_source_keys, context=context)
+            summary = api.convert(None, self.convert_options(), context=context)
         except (ValueError, api.ConvertError) as e:
             self.report({'ERROR'}, str(e))
             return {'CANCELLED'}
-        for line in summary["warnings"]:
-            self.report({'WARNING'}, line)
-        if summary["status"] != 'FINISHED':
-            self.report({'WARNING'}, summary["message"])
+        return _report(self, summary)
+
+
+class ANIM_OT_slerp_keys_restore(bpy.types.Operator):
+    """Give the selected converted rotations their source keys back (with their own interpolation and handles) and remove the keys the conversion added"""
+    bl_idname = "anim.slerp_keys_restore"
+    bl_label = "Restore Source Keys"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return _poll(cls, context)
+
+    def execute(self, context):
+        try:
+            summary = api.restore(None, context=context)
+        except api.ConvertError as e:
+            self.report({'ERROR'}, str(e))
             return {'CANCELLED'}
-        self.report({'INFO'}, summary["message"])
-        return {'FINISHED'}
+        return _report(self, summary)

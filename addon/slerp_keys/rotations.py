@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .curves_numpy import qconj, qmul  # noqa: F401  (the one quaternion product of the add-on)
+from .quaternion import log_between, qconj, qmul  # noqa: F401  (re-exported: the one quaternion module)
 
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
@@ -246,3 +246,39 @@ def quat_continuous(q, reference):
     flip = np.concatenate([[first < 0], np.sum(q[1:] * q[:-1], axis=1) < 0])
     sign = np.cumprod(np.where(flip, -1.0, 1.0))
     return q * sign[:, None]
+
+
+# --- one place per representation ----------------------------------------------------
+
+def channels(kind):
+    """How many channels a rotation of this kind has."""
+    return 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
+
+
+def to_quats(kind, order, values):
+    """Channel values (N, C) -> unit quaternions (N, 4), as Blender builds the rotation."""
+    values = np.asarray(values, dtype=float)
+    if kind == "QUATERNION":
+        norm = np.linalg.norm(values, axis=1, keepdims=True)
+        return np.where(norm > 0, values / np.where(norm > 0, norm, 1.0), np.array([1.0, 0, 0, 0]))
+    if kind == "EULER":
+        return quat_from_euler(values, order)
+    return quat_from_axis_angle(values)
+
+
+def from_quats(kind, order, quats, reference):
+    """Unit quaternions -> continuous channel values, the first closest to `reference`."""
+    if kind == "QUATERNION":
+        return quat_continuous(quats, reference)
+    if kind == "EULER":
+        return euler_continuous(quats, order, reference)
+    return axis_angle_continuous(quats, reference)
+
+
+def channel_rates(kind, order, values, omega):
+    """d(channel)/d(frame) (N, C) of `values` moving with body angular velocity omega."""
+    if kind == "QUATERNION":
+        return quat_rates(values, omega)
+    if kind == "EULER":
+        return euler_rates(values, order, omega)
+    return axis_angle_rates(values, omega)

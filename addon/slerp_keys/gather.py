@@ -1,0 +1,374 @@
+"""Phase 1 of a conversion: from targets to the rotations to convert, each
+with its Source as Blender plays it (the only phase that reads bpy data).
+
+A target is an object or a pose bone; its rotations are the rotation
+properties that drive it in its rotation mode and have keys. Each gets a
+`Job`: where its curves are, the Source (source.py) read from them or, if
+the rotation was converted before, reconstructed from the action's record
+(record.py) with the animator's edits since, and why it is refused if it is.
+"""
+from dataclasses import dataclass, field
+from typing import Optional
+
+import bpy
+import numpy as np
+
+from . import animdata, record, rotations as rot
+from .source import AUTOMATIC, IPO_BEZIER, Channel, Source, SourceError
+
+# rotation properties that drive a target, by its rotation mode
+DRIVING = {
+    "QUATERNION": (("rotation_quaternion", "QUATERNION"), ("delta_rotation_quaternion", "QUATERNION")),
+    "AXIS_ANGLE": (("rotation_axis_angle", "AXIS_ANGLE"),),
+    "EULER": (("rotation_euler", "EULER"), ("delta_rotation_euler", "EULER")),
+}
+ALL_ROTATION_PROPS = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle",
+                      "delta_rotation_quaternion", "delta_rotation_euler")
+QUATERNION_TWIN = {"rotation_euler": "rotation_quaternion", "rotation_axis_angle": "rotation_quaternion",
+                   "delta_rotation_euler": "delta_rotation_quaternion",
+                   "rotation_quaternion": "rotation_quaternion",
+                   "delta_rotation_quaternion": "delta_rotation_quaternion"}
+CHANNEL_LABELS = {"QUATERNION": "WXYZ", "EULER": "XYZ", "AXIS_ANGLE": ("angle", "X", "Y", "Z")}
+# automatic handles further than this from where Blender puts them were moved by hand
+MOVED = 1e-4
+
+
+@dataclass
+class Target:
+    """An object or a pose bone, with where its curves are."""
+    owner: object        # the ID holding the animation (the armature object for bones)
+    rna: object          # where rotation_mode and the static values live
+    name: str            # for messages: "Cube" or "Armature: Bone"
+    base: str            # data path prefix: "" or 'pose.bones["Bone"].'
+    is_bone: bool
+
+    @staticmethod
+    def of(thing):
+        if isinstance(thing, bpy.types.PoseBone):
+            ob = thing.id_data
+            return Target(ob, thing, f"{ob.name}: {thing.name}", thing.path_from_id() + ".", True)
+        if isinstance(thing, bpy.types.Object):
+            return Target(thing, thing, thing.name, "", False)
+        raise TypeError(f"targets must be objects or pose bones, not {type(thing).__name__}")
+
+
+@dataclass
+class Job:
+    """One rotation of one target, as gathered.
+
+    prop/kind/order: the source rotation (for a re-run: the recorded one);
+    fcurves: the F-curves there now per channel (None where missing);
+    current_prop/current: the curves the last conversion wrote (a re-run
+    only); source: the Source; record: the decoded Record of an earlier
+    conversion, or None; group: the channel group new curves go to."""
+    target: Target
+    spot: animdata.ActionSpot
+    prop: str
+    kind: str
+    order: Optional[str]
+    fcurves: list
+    mode: str
+    source: Source = None
+    record: Optional["record.Record"] = None
+    current_prop: str = ""
+    current: list = field(default_factory=list)
+    group: str = ""
+    settings: list = field(default_factory=list)
+
+    @property
+    def path(self):
+        return self.target.base + self.prop
+
+    @property
+    def name(self):
+        return f"{self.target.name} {self.prop}"
+
+
+def label(kind, prop, i):
+    return f"{prop}[{i}] ({CHANNEL_LABELS[kind][i]})"
+
+
+def targets_from_context(context=None):
+    """Selected pose bones in Pose Mode, else the selected objects."""
+    context = context or bpy.context
+    if context.mode == "POSE":
+        return list(context.selected_pose_bones or [])
+    return list(context.selected_objects or [])
+
+
+def unique_targets(things):
+    targets, seen = [], set()
+    for thing in things:
+        t = Target.of(thing)
+        key = (getattr(t.owner, "name_full", t.owner.name), t.base)
+        if key not in seen:
+            seen.add(key)
+            targets.append(t)
+    return targets
+
+
+class Gatherer:
+    """Reads the jobs of a run: one ActionSpot per ID (shared by the bones of
+    an armature), one scratch action for curves that exist only while the run
+    needs Blender to evaluate them."""
+
+    def __init__(self):
+        self.spots = {}
+        self.scratch = animdata.Scratch()
+        self.skipped = []            # (name, reason)
+        self.notes = []
+        self.no_keys = []
+
+    def close(self):
+        self.scratch.close()
+
+    def spot(self, owner):
+        key = owner.as_pointer()
+        if key not in self.spots:
+            self.spots[key] = animdata.ActionSpot(owner)
+        return self.spots[key]
+
+    # --- which rotations ------------------------------------------------------------
+
+    def jobs(self, target):
+        """The rotations of a target that have keys (or a record)."""
+        spot = self.spot(target.owner)
+        if spot.fcurves is None:
+            return []
+        if animdata.is_linked(target.owner):
+            self.skipped.append((target.name, f"it is linked from library '{target.owner.library.filepath}' and "
+                                              "cannot be edited"))
+            return []
+        if animdata.is_linked(spot.action):
+            self.skipped.append((target.name, f"{spot.describe()} is linked from library "
+                                              f"'{spot.action.library.filepath}' and cannot be edited"))
+            return []
+        mode = target.rna.rotation_mode
+        family = mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
+        order = mode if family == "EULER" else None
+        records = self._records(spot, target)
+        jobs, driving = [], set()
+        for prop, kind in DRIVING[family]:
+            if prop.startswith("delta_") and target.is_bone:
+                continue
+            driving.add(prop)
+            width = rot.channels(kind)
+            fcs = [spot.find(target.base + prop, i) for i in range(width)]
+            rec = records.get(prop)
+            if rec is not None:
+                jobs.append(self._rerun_job(target, spot, prop, fcs, rec))
+            elif any(fc is not None for fc in fcs):
+                jobs.append(Job(target, spot, prop, kind, order, fcs, mode))
+        for prop in ALL_ROTATION_PROPS:
+            if prop in driving or (prop.startswith("delta_") and target.is_bone):
+                continue
+            if any(spot.find(target.base + prop, i) is not None for i in range(4)):
+                self.notes.append(f"{target.name}: {prop} curves left as they are: the rotation mode is "
+                                  f"{mode.replace('_', ' ').title()}, so they do not play")
+        return jobs
+
+    def _records(self, spot, target):
+        """Records of earlier conversions of this target, by the property they wrote."""
+        entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
+        out = {}
+        if not entries:
+            return out
+        slot = spot.slot.identifier if spot.slot is not None else ""
+        for name in entries.keys():
+            entry = entries[name]
+            if entry.get("slot") != slot or entry.get("base") != target.base:
+                continue
+            try:
+                rec = record.decode(entry)
+            except (KeyError, ValueError, TypeError) as e:
+                self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({e}) was ignored")
+                continue
+            out[rec.out_prop] = rec
+        return out
+
+    def _rerun_job(self, target, spot, current_prop, fcs, rec):
+        """A rotation converted before: its source is the recorded one."""
+        width = rot.channels(rec.kind)
+        source_fcs = [spot.find(target.base + rec.prop, i) for i in range(width)] \
+            if rec.prop != current_prop else list(fcs)
+        job = Job(target, spot, rec.prop, rec.kind, rec.order, source_fcs, rec.mode, record=rec,
+                  current_prop=current_prop, current=list(fcs))
+        job.group = rec.group
+        return job
+
+    # --- why not -------------------------------------------------------------------
+
+    def refusal(self, job, output):
+        """Why this rotation cannot be converted (None: it can)."""
+        curves = [(i, fc) for i, fc in enumerate(job.current if job.record is not None else job.fcurves)
+                  if fc is not None]
+        kind, prop = (job.kind, job.prop) if job.record is None else \
+            (("QUATERNION" if job.current_prop.endswith("quaternion") else job.kind), job.current_prop)
+        for i, fc in curves:
+            name = label(kind, prop, i)
+            if fc.lock or (fc.group is not None and fc.group.lock):
+                return f"F-curve {name} is locked"
+            if fc.mute or (fc.group is not None and fc.group.mute):
+                return f"F-curve {name} is muted"
+            cycles = animdata.cycles_setting(fc)
+            if cycles not in (None, "CYCLES"):
+                return (f"F-curve {name} has {cycles}: the keys alone are not what plays; apply or remove "
+                        "the modifiers first")
+            if output == "QUATERNION" and QUATERNION_TWIN[prop] != prop and \
+                    any(m.mute or m.type != "CYCLES" for m in fc.modifiers):
+                return f"F-curve {name} has muted modifiers that replacing the curve would lose"
+            if job.spot.driver(job.target.base + prop, i) is not None:
+                return f"{name} is driven by a driver"
+        for i in range(rot.channels(kind)):
+            if job.spot.driver(job.target.base + prop, i) is not None:
+                return f"{label(kind, prop, i)} is driven by a driver"
+        cyclic = [animdata.cycles_setting(fc) == "CYCLES" for _, fc in curves]
+        if any(cyclic) and not all(cyclic):
+            which = [label(kind, prop, i) for (i, _), c in zip(curves, cyclic) if not c]
+            return (f"only some of its channels cycle ({', '.join(which)} do not): give every channel the "
+                    "Cycles modifier, or none")
+        return None
+
+    # --- the source -------------------------------------------------------------------
+
+    def read(self, job):
+        """Fills job.source (raises SourceError naming channel and frame)."""
+        target = job.target
+        width = rot.channels(job.kind)
+        names = tuple(label(job.kind, job.prop, i) for i in range(width))
+        if job.record is not None:
+            channels, static, curves = self._reconstructed(job)
+        else:
+            static = np.array(getattr(target.rna, job.prop), dtype=float)
+            channels = [self._channel(fc, names[i]) for i, fc in enumerate(job.fcurves)]
+            curves = job.fcurves
+            job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
+                             target.rna.name if target.is_bone else "Object Transforms")
+            job.settings = [_settings(fc) for fc in job.fcurves]
+        sample = _sampler(curves, static)
+        locks = _locks(target.rna, job.kind) if not job.prop.startswith("delta_") else ()
+        period = self._period(job, channels)
+        job.source = Source(job.kind, job.order, names, static, channels, sample, period=period, locks=locks)
+        return job.source
+
+    def _channel(self, fc, name):
+        """One live F-curve as a Channel, with its keys checked."""
+        if fc is None:
+            return None
+        keys = animdata.read_keys(fc)
+        bad = ~np.isfinite(keys["co"])
+        if np.any(bad):
+            r, c = np.argwhere(bad)[0]
+            where = "a key's frame" if c == 0 else f"the key at frame {keys['co'][r, 0]:g}"
+            raise SourceError(f"{name}: {where} is {keys['co'][r, c]}: fix or delete that key")
+        f = keys["co"][:, 0]
+        if len(f) > 1 and not np.all(f[1:] > f[:-1]):
+            k = int(np.flatnonzero(~(f[1:] > f[:-1]))[0]) + 1
+            raise SourceError(f"{name}: the keys at frames {f[k - 1]:g} and {f[k]:g} are out of order or on "
+                              "the same frame (Blender's update sorts them: move a key or press any key in "
+                              "the Graph Editor)")
+        cyclic = animdata.cycles_setting(fc) == "CYCLES"
+        ch = Channel(keys, fc.extrapolation, cyclic)
+        ch.moved = self._moved(fc, ch)
+        return ch
+
+    def _moved(self, fc, ch):
+        """(n,) automatic handles of Bezier keys that are not where Blender
+        computes them (set by hand, not updated): Blender recomputes them in
+        a scratch copy of the curve, and the two are compared."""
+        keys = ch.keys
+        n = len(ch)
+        ipo = keys["interpolation"]
+        auto = np.isin(keys["handle_left_type"], AUTOMATIC) | np.isin(keys["handle_right_type"], AUTOMATIC)
+        bezier_near = np.zeros(n, bool)
+        bezier_near[:-1] |= ipo[:-1] == IPO_BEZIER
+        bezier_near[1:] |= ipo[:-1] == IPO_BEZIER
+        if not np.any(auto & bezier_near):
+            return np.zeros(n, bool)
+        copy = self.scratch.curve({k: keys[k] for k in ("co", "handle_left", "handle_right", "interpolation",
+                                                        "handle_left_type", "handle_right_type")},
+                                  fc.extrapolation, ch.cyclic, fc.auto_smoothing)
+        if len(copy.keyframe_points) != n:        # Blender merged keys: nothing to compare
+            return np.zeros(n, bool)
+        theirs = animdata.read_keys(copy, ("handle_left", "handle_right"))
+        scale = 1.0 + np.abs(keys["co"].astype(float))
+        off = np.maximum(np.max(np.abs(theirs["handle_left"] - keys["handle_left"]) / scale, axis=1),
+                         np.max(np.abs(theirs["handle_right"] - keys["handle_right"]) / scale, axis=1))
+        return auto & bezier_near & (off > MOVED)
+
+    def _reconstructed(self, job):
+        """(channels, static, curves) of a recorded source with the edits made
+        since: its keys are written to scratch curves, which Blender evaluates
+        (and recomputes automatic handles in) as it did the original ones."""
+        rec = job.record
+        current = [animdata.read_keys(fc, ("co", "type")) if fc is not None else None for fc in job.current]
+        keys = record.reconstruct(rec, current, animdata.KEY_TYPE_ADDED)
+        moved = record.moved_of(rec, keys)
+        channels, curves = [], []
+        for c, k in enumerate(keys):
+            if k is None or not len(k["co"]):
+                channels.append(None)
+                curves.append(None)
+                continue
+            s = rec.settings[c]
+            m = moved[c] if moved[c] is not None else np.zeros(len(k["co"]), bool)
+            fc = self.scratch.curve(k, s["extrapolation"], s["cyclic"], s["auto_smoothing"],
+                                    handles=(m, k["handle_left"], k["handle_right"]))
+            full = animdata.read_keys(fc)          # with Blender's automatic handles for the edited keys
+            for name in ("back", "amplitude", "period", "easing", "type"):
+                full[name] = k[name]
+            channels.append(Channel(full, s["extrapolation"], s["cyclic"], m))
+            curves.append(fc)
+        job.settings = [dict(s) if s is not None else None for s in rec.settings]
+        return channels, rec.static.copy(), curves
+
+    def _period(self, job, channels):
+        """The cycle length in frames: every keyed channel cycles (the Cycles
+        modifier) over the same keys, or the action is cyclic over a manual
+        frame range; None otherwise."""
+        keyed = [ch for ch in channels if ch is not None and len(ch)]
+        if keyed and all(ch.cyclic for ch in keyed):
+            spans = {(float(ch.frames[0]), float(ch.frames[-1])) for ch in keyed}
+            if len(spans) > 1:
+                raise SourceError("its channels cycle over different frame ranges ("
+                                  + ", ".join(f"{a:g}-{b:g}" for a, b in sorted(spans)) + "): key every channel "
+                                  "on the cycle's first and last frame")
+            a, b = spans.pop()
+            return b - a if b > a else None
+        action = job.spot.action
+        if action is not None and getattr(action, "use_frame_range", False) and getattr(action, "use_cyclic", False):
+            return float(action.frame_end - action.frame_start)
+        return None
+
+
+def _settings(fc):
+    if fc is None:
+        return None
+    return {"extrapolation": fc.extrapolation, "cyclic": animdata.cycles_setting(fc) == "CYCLES",
+            "auto_smoothing": fc.auto_smoothing}
+
+
+def _sampler(curves, static):
+    """Blender's evaluation of each channel at any frames (N, C)."""
+    def sample(frames):
+        frames = np.asarray(frames, dtype=float)
+        out = np.empty((len(frames), len(curves)))
+        for i, fc in enumerate(curves):
+            out[:, i] = animdata.evaluate(fc, frames) if fc is not None else static[i]
+        return out
+    return sample
+
+
+def _locks(rna, kind):
+    """(channel index, lock name) of the channels a target locks (transform
+    locks: lock_rotation, and with lock_rotations_4d lock_rotation_w)."""
+    locks = []
+    xyz = list(rna.lock_rotation)
+    four_d = bool(getattr(rna, "lock_rotations_4d", False))
+    if kind == "EULER":
+        locks = [(i, f"lock_rotation[{i}]") for i in range(3) if xyz[i]]
+    else:
+        locks = [(i + 1, f"lock_rotation[{i}]") for i in range(3) if xyz[i]]
+        if four_d and getattr(rna, "lock_rotation_w", False):
+            locks.insert(0, (0, "lock_rotation_w"))
+    return tuple(locks)

@@ -1,0 +1,633 @@
+"""From one rotation's Source to the keys to write (no bpy here).
+
+1. `truth_curve`: the curve the result must play (docs/MATH.md, "What the
+   keys mean"): the chosen interpolation over CURVE segments, still over
+   holds and steps, a jump at cuts, and Blender's own playback over SHAPED
+   and SPIN segments (dense samples with their velocities); at rest at ends
+   with automatic handles (EASE), around holds and into steps; closed over a
+   cycle.
+2. `candidate_frames`: a key every frame step where the rotation moves,
+   every source key, nothing inside holds, steps and cuts, nothing outside
+   the keys (Blender's constant extrapolation holds the end pose there).
+3. the keys Blender plays as the truth: values in the output representation
+   (source keys exactly), one-sided slopes from the exact angular velocity,
+   handles a third of the way (MATH.md, "Keys Blender plays"); EVERY_STEP
+   adds a key mid-gap where that cubic strays, ADAPTIVE keeps the fewest.
+
+Units: frames are the action's own frames, angles radians; quaternions
+(w, x, y, z).
+"""
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from . import reduce_numpy, rotations as rot
+from .source import (CURVE, CUT, HOLD, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32, kept_samples,
+                     member_sorted, playback, playback_velocity, union_sorted)
+
+# Sub-frame spacing at which deviations are measured (every 0.05 frame).
+SUBFRAME = 0.05
+# Where Blender's per-channel interpolation strays more than this from the
+# curve in the middle of a gap (an axis-angle rotation passing near identity,
+# Euler angles near gimbal lock, a fast easing), EVERY_STEP adds a key there;
+# at most REFINE_DEPTH halvings of a gap.
+REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree EVERY_STEP promises
+REFINE_DEPTH = 6
+# Source key values the conversion writes back exactly (Euler and
+# axis-angle: they carry the turns); ours must land on them within this.
+ANCHOR = 1e-4
+# A channel without a curve stays without one if the result keeps it within
+# this of its static value.
+STATIC = 1e-9
+# A locked channel may move this much (radians or channel units).
+LOCKED = 1e-6
+
+# DNA values of the interpolation and handle types the writer sets.
+IPO_CONSTANT, IPO_BEZIER = 0, 2
+HANDLE_FREE, HANDLE_ALIGNED = 0, 3
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """The options as the planner takes them, for one action: frames are the
+    action's, tolerance radians. start/end None: the rotation's own keys."""
+    interpolation: str = "FROM_KEYS"
+    frame_step: float = 1.0
+    start: Optional[float] = None
+    end: Optional[float] = None
+    density: str = "EVERY_STEP"
+    tolerance: float = math.radians(0.1)
+    keep_source_keys: bool = True
+    replace_shaped: bool = False
+    ease: bool = True
+
+    @staticmethod
+    def of(options, start=None, end=None, scale=1.0):
+        """From ConvertOptions (degrees, scene frames) for an action whose
+        frames run `scale` times as fast as the scene's (an NLA strip), with
+        the range already in action frames (None: the keys)."""
+        return PlanOptions(options.interpolation, options.frame_step / scale, start, end, options.density,
+                           math.radians(options.tolerance), options.keep_source_keys,
+                           options.shaped_segments == "REPLACE", options.ends == "EASE")
+
+
+@dataclass
+class Plan:
+    """What to write for one rotation, in its output representation.
+
+    frames (M,) float32-exact, increasing; values, slopes_left, slopes_right
+    (M, C): channel values and d(value)/d(frame) just before / after each key;
+    interpolation (M,) DNA codes (BEZIER, or CONSTANT where a step or cut
+    starts); source_key (M,) index of the source key at each frame, -1 for
+    added keys; write (C,) channels to write (False: a channel without a
+    curve that the result leaves at its static value); curve: the truth."""
+    kind: str
+    order: Optional[str]
+    frames: np.ndarray
+    values: np.ndarray
+    slopes_left: np.ndarray
+    slopes_right: np.ndarray
+    interpolation: np.ndarray
+    source_key: np.ndarray
+    write: np.ndarray
+    start: float
+    end: float
+    curve: object = None
+    forced: Optional[np.ndarray] = None
+    tolerance: float = 0.0
+    max_deviation: float = 0.0          # radians
+    deviation_frame: float = 0.0
+    deviation_cause: str = ""
+    candidates: int = 0
+    refined: int = 0
+    merged: int = 0
+    counts: dict = field(default_factory=dict)
+
+    def keep(self, idx):
+        """Keeps only the keys at indices idx (ADAPTIVE)."""
+        for name in ("frames", "values", "slopes_left", "slopes_right", "interpolation", "source_key", "forced"):
+            setattr(self, name, getattr(self, name)[idx])
+
+    def aligned(self):
+        """(M,) bool: left and right slopes agree (the curve is C1 there)."""
+        sl, sr = self.slopes_left, self.slopes_right
+        return np.all(np.abs(sl - sr) <= 1e-7 * (1.0 + np.abs(sl) + np.abs(sr)), axis=1)
+
+    def handle_types(self):
+        return np.where(self.aligned(), HANDLE_ALIGNED, HANDLE_FREE).astype(np.int32)
+
+    def channel_arrays(self, prev_frame=None, next_frame=None):
+        """co, handle_left, handle_right as float32 arrays (C, M, 2) of
+        (frame, value): each channel's rows contiguous, as foreach_set takes
+        them. A handle reaches a third of the way to the neighbouring key,
+        which makes Blender's Bezier exactly the cubic Hermite with these
+        slopes. prev_frame/next_frame: kept keys just outside the block."""
+        f, v = self.frames, self.values
+        gaps = np.diff(f)
+        first = (f[0] - prev_frame) if prev_frame is not None else (gaps[0] if len(gaps) else 1.0)
+        last = (next_frame - f[-1]) if next_frame is not None else (gaps[-1] if len(gaps) else 1.0)
+        left_gap = np.concatenate([[first], gaps]) / 3.0
+        right_gap = np.concatenate([gaps, [last]]) / 3.0
+        out = np.empty((3, v.shape[1], len(f), 2), np.float32)   # computed in float64, stored as float32
+        out[0, :, :, 0] = f
+        out[0, :, :, 1] = v.T
+        out[1, :, :, 0] = f - left_gap
+        out[1, :, :, 1] = (v - self.slopes_left * left_gap[:, None]).T
+        out[2, :, :, 0] = f + right_gap
+        out[2, :, :, 1] = (v + self.slopes_right * right_gap[:, None]).T
+        return out[0], out[1], out[2]
+
+
+def check_source(src):
+    """Raises SourceError naming channel and frame for values that are not a rotation."""
+    bad = ~np.isfinite(src.values)
+    if np.any(bad):
+        k, c = np.argwhere(bad)[0]
+        raise SourceError(f"{src.channel_names[c]} is {src.values[k, c]} at frame {src.frames[k]:g}: "
+                          "fix or delete that key")
+    if src.kind == "QUATERNION":
+        zero = np.flatnonzero(np.linalg.norm(src.values, axis=1) < 1e-12)
+        if zero.size:
+            raise SourceError(f"the quaternion is zero-length at frame {src.frames[zero[0]]:g} "
+                              "(all four channels are 0): it is not an orientation")
+
+
+# --- 1. the truth --------------------------------------------------------------------
+
+@dataclass
+class Truth:
+    """The curve the result must play, and where its keys came from."""
+    curve: object
+    segments: object          # source.Segments
+    closed: bool = False      # a cycle: the ends wrap around
+
+
+def _kind_of_segment(rule, linear, interpolation):
+    if rule in (STEP, CUT):
+        return 0                                  # constant
+    if rule == HOLD:
+        return 1                                  # slerp between two equal keys: still
+    if rule in (SHAPED, SPIN):
+        return 2                                  # Bezier through dense samples with their velocities
+    if interpolation == "FROM_KEYS":
+        return 1 if linear else 2
+    return {"SLERP": 1, "BEZIER": 2, "SQUAD": 3}[interpolation]
+
+
+def truth_curve(src, opts, curves, seg=None):
+    """The Truth of a Source under PlanOptions (see the module docs)."""
+    f = src.frames
+    q = src.quats()
+    n = len(f)
+    seg = seg if seg is not None else classify(src, opts.replace_shaped)
+    if n == 1:
+        return Truth(curves.Curve(f, q, "slerp"), seg)
+    kinds = np.array([_kind_of_segment(r, l, opts.interpolation) for r, l in zip(seg.rule, seg.linear)],
+                     np.uint8)
+    nan = np.full((n, 3), np.nan)
+    vl, vr = nan.copy(), nan.copy()
+    rule = seg.rule
+    # at rest around holds and into steps (MATH.md, "Ends")
+    hold = np.flatnonzero(rule == HOLD)
+    vl[hold] = 0.0
+    vr[hold + 1] = 0.0
+    vl[np.flatnonzero(rule == STEP)] = 0.0
+    if seg.moving_ends:        # linear extrapolation keeps playing the end slopes: keep the source's
+        vr[0] = playback_velocity(src, f[:1], +1)[0]
+        vl[-1] = playback_velocity(src, f[-1:], -1)[0]
+    elif opts.ease:
+        if seg.ease_first:
+            vr[0] = 0.0
+        if seg.ease_last:
+            vl[-1] = 0.0
+    # kept segments: Blender's playback, sampled with its velocity; a curve
+    # segment next to one meets its key with the source's own velocity on
+    # the curve's side (C1 where the source is, a corner where it has one)
+    pieces = {}
+    kept = seg.kept()
+    for k in np.flatnonzero(kept):
+        x, kq, wl, wr = kept_samples(src, f[k], f[k + 1], curves)
+        pieces[k] = (x, kq, wl, wr)
+        vr[k], vl[k + 1] = wr[0], wl[-1]
+    for k in np.flatnonzero(kept):
+        if k > 0 and not kept[k - 1] and np.isnan(vl[k, 0]):
+            vl[k] = playback_velocity(src, f[k:k + 1], -1)[0]
+        if k + 2 < n and not kept[k + 1] and np.isnan(vr[k + 1, 0]):
+            vr[k + 1] = playback_velocity(src, f[k + 1:k + 2], +1)[0]
+    closed = _seamless_cycle(src, q, rule)
+    t_all, q_all, vl_all, vr_all, k_all = _knots(f, q, vl, vr, kinds, pieces, closed, src.period)
+    curve = curves.Curve(t_all, q_all, "bezier", segments=k_all, velocity_left=vl_all, velocity_right=vr_all,
+                         ends="natural")
+    return Truth(curve, seg, closed)
+
+
+def _seamless_cycle(src, q, rule):
+    """A cycle whose keys span it and whose ends are one pose: it wraps."""
+    if src.period is None or len(q) < 2:
+        return False
+    spans = abs((src.frames[-1] - src.frames[0]) - src.period) <= 1e-4 * max(1.0, src.period)
+    return bool(spans and rot.rotation_angle(q[:1], q[-1:])[0] <= 1e-6 and rule[0] != CUT and rule[-1] != CUT)
+
+
+def _knots(f, q, vl, vr, kinds, pieces, closed, period):
+    """The truth curve's knots: the keys plus the samples of kept segments;
+    for a closed cycle, the last segment again before the first key and the
+    first again after the last (their neighbours wrap around)."""
+    order = list(range(len(f) - 1))
+    shifts = [0.0] * len(order)
+    if closed:
+        order = [len(f) - 2] + order + [0]
+        shifts = [-period] + shifts + [period]
+    t_out, q_out, vl_out, vr_out, k_out = [], [], [], [], []
+    for idx, (k, shift) in enumerate(zip(order, shifts)):
+        if k in pieces:
+            x, kq, wl, wr = pieces[k]
+            x = x + shift
+            wl, wr = wl.copy(), wr.copy()
+            wl[0], wr[-1] = vl[k], vr[k + 1]
+        else:
+            x, kq = f[k:k + 2] + shift, q[k:k + 2]
+            wl, wr = vl[k:k + 2], vr[k:k + 2]
+        last = idx == len(order) - 1
+        stop = len(x) if last else len(x) - 1
+        t_out.append(x[:stop])
+        q_out.append(kq[:stop])
+        vl_out.append(wl[:stop])
+        vr_out.append(wr[:stop])
+        k_out.append(np.full(len(x) - 1, kinds[k] if k not in pieces else 2, np.uint8))
+    return (np.concatenate(t_out), np.concatenate(q_out), np.concatenate(vl_out), np.concatenate(vr_out),
+            np.concatenate(k_out))
+
+
+# --- 2. the frames to write --------------------------------------------------------
+
+def written_span(src, opts):
+    """[lo, hi]: the part of the range inside the keys (None: no overlap)."""
+    f = src.frames
+    start = f[0] if opts.start is None else max(float(opts.start), f[0])
+    end = f[-1] if opts.end is None else min(float(opts.end), f[-1])
+    if end < start - 1e-6:
+        return None
+    return start, max(end, start)
+
+
+def candidate_frames(src, seg, opts, lo, hi):
+    """(frames, forced, merged): every frame_step from lo (end included)
+    where the rotation moves, the source keys in [lo, hi], both ends; a grid
+    frame within SAME_FRAME of a key gives way to it (source poses exactly).
+    forced: keys ADAPTIVE must keep. merged: grid frames float32 could not
+    tell apart."""
+    f = src.frames
+    step = opts.frame_step
+    count = int(math.floor((hi - lo) / step + 1e-9))
+    raw = f32(lo + step * np.arange(count + 1))
+    grid = union_sorted(raw)
+    merged = len(raw) - len(grid)
+    keys = f32(f[(f >= lo - 1e-6) & (f <= hi + 1e-6)])
+    ends = f32([lo, hi])
+    # nothing inside a hold, step or cut
+    still = seg.still()
+    if np.any(still) and len(grid):
+        k = np.clip(np.searchsorted(f, grid, side="right") - 1, 0, len(f) - 2)
+        inside = still[k] & (grid > f[k]) & (grid < f[np.minimum(k + 1, len(f) - 1)])
+        grid = grid[~inside]
+    near = union_sorted(keys, ends)
+    if len(near) and len(grid):
+        pos = np.searchsorted(near, grid)
+        d_lo = np.abs(grid - near[np.maximum(pos - 1, 0)])
+        d_hi = np.abs(near[np.minimum(pos, len(near) - 1)] - grid)
+        grid = grid[np.minimum(d_lo, d_hi) >= SAME_FRAME]
+    frames = union_sorted(grid, keys, ends)
+    is_key = member_sorted(frames, keys)
+    forced = is_key if opts.keep_source_keys else np.zeros(len(frames), bool)
+    # the keys of holds, steps and cuts are always written
+    still_keys = f32(np.concatenate([f[:-1][still], f[1:][still]]))
+    forced = forced | member_sorted(frames, union_sorted(still_keys))
+    forced[[0, -1]] = True
+    return frames, forced, merged
+
+
+# --- 3. the keys Blender plays -------------------------------------------------------
+
+def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
+    """The Plan of one rotation. out_kind/out_order: the output representation
+    (default: the source's); reference: (C_out,) channel values the written
+    block starts continuous with (default: the source's playback at the first
+    written frame). Raises SourceError for bad or refused source data."""
+    check_source(src)
+    out_kind = out_kind or src.kind
+    out_order = (out_order or src.order) if out_kind == "EULER" else None
+    seg = classify(src, opts.replace_shaped)
+    for attempt in range(2):
+        truth = truth_curve(src, opts, curves, seg)
+        span = written_span(src, opts)
+        if span is None:
+            raise SourceError(f"the frame range {opts.start:g}-{opts.end:g} is outside its keys "
+                              f"({src.frames[0]:g}-{src.frames[-1]:g}): nothing to convert")
+        lo, hi = span
+        if reference is None:
+            reference = _reference(src, out_kind, out_order, lo)
+        frames, forced, merged = candidate_frames(src, seg, opts, lo, hi)
+        result = _keys_for(src, truth, frames, forced, out_kind, out_order, reference, opts)
+        if result is not None:
+            break
+        seg = _follow_where_branches_differ(src, truth, frames, out_kind, out_order, reference, seg)
+    if result is None:
+        raise SourceError("the converted curve cannot reach its Euler keys on their own branches")
+    p = result
+    p.start, p.end, p.merged, p.candidates = lo, hi, merged, len(p.frames)
+    p.tolerance = opts.tolerance
+    p.counts = _counts(seg, src.frames, lo, hi, truth.closed)
+    if opts.density == "ADAPTIVE":
+        _adapt(p, truth, seg, src)
+    else:
+        _measure(p, truth, seg, src)
+    _check_locks(src, p, out_kind)
+    p.write = _channels_to_write(src, p, out_kind)
+    return p
+
+
+def _reference(src, kind, order, frame):
+    """What plays at `frame` now, in the output representation."""
+    value = src.sample(np.array([frame]))[0]
+    if kind == src.kind:
+        return value
+    q = rot.to_quats(src.kind, src.order, value[None])[0]
+    if kind == "QUATERNION":
+        return q if q[0] >= 0 else -q
+    return rot.from_quats(kind, order, q[None], np.zeros(rot.channels(kind)))[0]
+
+
+def _values(src, truth, frames, kind, order, reference):
+    q, omega = truth.curve.evaluate_with_velocity(frames)
+    values = rot.from_quats(kind, order, q, reference)
+    return q, omega, values
+
+
+def _keys_for(src, truth, frames, forced, kind, order, reference, opts):
+    """Values, slopes and interpolation at `frames`, refined mid-gap for
+    EVERY_STEP; None if the result would not land on an Euler or axis-angle
+    source key's own values (its branch differs: see _follow_...)."""
+    seg = truth.segments
+    f = src.frames
+    anchored = kind == src.kind and kind != "QUATERNION"
+    refined = 0
+    for depth in range(REFINE_DEPTH + 1):
+        q, omega, values = _values(src, truth, frames, kind, order, reference)
+        key_at = np.full(len(frames), -1)
+        is_key = member_sorted(frames, f32(f))
+        key_at[is_key] = np.searchsorted(f32(f), frames[is_key])
+        if anchored and np.any(is_key):
+            own, exact = _own_values(kind, src.values[key_at[is_key]])
+            if np.any(np.abs(own - values[is_key]) > ANCHOR):
+                return None
+            values[is_key] = np.where(exact[:, None], src.values[key_at[is_key]], values[is_key])
+        slopes_right = rot.channel_rates(kind, order, values, omega)
+        slopes_left = slopes_right.copy()
+        if np.any(is_key):                        # corners can only be at keys
+            w_left = truth.curve.angular_velocity(np.nextafter(frames[is_key], -np.inf))
+            slopes_left[is_key] = rot.channel_rates(kind, order, values[is_key], w_left)
+        moving = _moving_gaps(seg, f, frames)
+        if depth == REFINE_DEPTH or len(frames) < 2:
+            break
+        err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
+        bad = (err > REFINE_ABOVE) & moving
+        mids = f32(0.5 * (frames[:-1] + frames[1:])[bad])
+        mids = mids[(mids > frames[:-1][bad]) & (mids < frames[1:][bad])]   # float32 may not split it
+        if not len(mids):
+            break
+        was_forced = frames[forced]
+        frames = union_sorted(frames, mids)
+        forced = member_sorted(frames, was_forced)
+        refined += len(mids)
+    interpolation = np.full(len(frames), IPO_BEZIER, np.int32)
+    starts = f32(f[:-1][(seg.rule == STEP) | (seg.rule == CUT)])
+    interpolation[member_sorted(frames, starts)] = IPO_CONSTANT
+    # flat where a hold, step or cut begins and ends: still means still
+    still_starts = member_sorted(frames, f32(f[:-1][seg.still()]))
+    still_ends = member_sorted(frames, f32(f[1:][seg.still()]))
+    slopes_right[still_starts] = 0.0
+    slopes_left[still_ends] = 0.0
+    p = Plan(kind, order, frames, values, slopes_left, slopes_right, interpolation, key_at,
+             np.ones(values.shape[1], bool), 0.0, 0.0, curve=truth.curve, forced=forced)
+    p.refined = refined
+    return p
+
+
+def _own_values(kind, own):
+    """(comparable, exact): a source key's values as the conversion would
+    write them, and whether they can be written as they are. Euler: both
+    the same. Axis-angle: a unit axis compares (Blender normalises it; a zero
+    axis is the identity, any value of ours will do), and only keys with a
+    unit axis are written back as they are."""
+    if kind != "AXIS_ANGLE":
+        return own, np.ones(len(own), bool)
+    n = np.linalg.norm(own[:, 1:], axis=1)
+    unit = own.copy()
+    unit[:, 1:] /= np.where(n > 0, n, 1.0)[:, None]
+    return unit, np.abs(n - 1.0) <= 1e-6
+
+
+def _follow_where_branches_differ(src, truth, frames, kind, order, reference, seg):
+    """Segments where the continuous conversion reaches a key on another
+    Euler or axis-angle branch than the key's own (a 2 pi wrap or the gimbal
+    flip the animator keyed) follow the source's playback instead."""
+    f = src.frames
+    _, _, values = _values(src, truth, frames, kind, order, reference)
+    is_key = member_sorted(frames, f32(f))
+    idx = np.searchsorted(f32(f), frames[is_key])
+    own, _ = _own_values(kind, src.values[idx])
+    off = np.any(np.abs(own - values[is_key]) > ANCHOR, axis=1)
+    rule = seg.rule.copy()
+    for k in idx[off]:
+        for s in (k - 1, k):
+            if 0 <= s < len(rule) and rule[s] not in (HOLD, STEP, CUT, SHAPED):
+                rule[s] = SPIN
+    seg.rule = rule
+    seg.linear = seg.linear & (rule != SPIN)
+    return seg
+
+
+def _moving_gaps(seg, f, frames):
+    """(M-1,) gaps between written frames that are not inside a hold, step or cut."""
+    if len(frames) < 2:
+        return np.zeros(0, bool)
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, max(len(f) - 2, 0))
+    return ~seg.still()[k] if len(seg.rule) else np.ones(len(mids), bool)
+
+
+def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
+    """Blender's Bezier F-curve value at x with handles at a third of the gaps:
+    the cubic Hermite of each channel. x within [frames[0], frames[-1]]."""
+    if seg is None:
+        seg = np.clip(np.searchsorted(frames, x, side="right") - 1, 0, len(frames) - 2)
+    x0, x1 = frames[seg], frames[seg + 1]
+    h = x1 - x0
+    s = ((x - x0) / h)[:, None]
+    y0, y1 = values[seg], values[seg + 1]
+    m0, m1 = slopes_right[seg] * h[:, None], slopes_left[seg + 1] * h[:, None]
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 +
+            (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * m1)
+
+
+def hermite_midpoints(frames, values, slopes_left, slopes_right):
+    """hermite() at the middle of every gap, in closed form: (y0 + y1)/2 + h (m0 - m1)/8."""
+    h = np.diff(frames)[:, None]
+    return 0.5 * (values[:-1] + values[1:]) + h * (slopes_right[:-1] - slopes_left[1:]) / 8.0
+
+
+def _midgap_errors(kind, order, frames, values, sl, sr, curve):
+    if len(frames) < 2:
+        return np.zeros(0)
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    got = rot.to_quats(kind, order, hermite_midpoints(frames, values, sl, sr))
+    return rot.rotation_angle(got, curve.evaluate(mids), unit=True)
+
+
+def subframes(frames, spacing=SUBFRAME):
+    """Sample frames at most `spacing` apart strictly inside each gap."""
+    gaps = np.diff(frames)
+    n = np.maximum(np.ceil(gaps / spacing).astype(int), 1)
+    seg = np.repeat(np.arange(len(gaps)), n - 1)
+    offs = np.arange(len(seg)) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1) + 1
+    x = frames[seg] + gaps[seg] * offs / n[seg]
+    return x, seg
+
+
+def _measure(p, truth, seg, src):
+    """EVERY_STEP: the largest deviation between what Blender will play and
+    the truth, at the middle of every moving gap (where a cubic Hermite
+    strays most), and where."""
+    err = _midgap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right, p.curve)
+    err = np.where(_moving_gaps(seg, src.frames, p.frames), err, 0.0)
+    if len(err):
+        worst = int(np.argmax(err))
+        p.max_deviation = float(err[worst])
+        p.deviation_frame = float(0.5 * (p.frames[worst] + p.frames[worst + 1]))
+        p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
+
+
+def _adapt(p, truth, seg, src):
+    """ADAPTIVE: the fewest candidates within the tolerance, piece by piece
+    between holds, steps and cuts (their keys are forced and nothing is
+    played between them but what their interpolation says)."""
+    moving = _moving_gaps(seg, src.frames, p.frames)
+    breaks = np.flatnonzero(~moving)                       # gaps that are still: pieces end there
+    bounds = np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [len(p.frames) - 1]])
+    kept, worst, where = [], 0.0, float(p.frames[0])
+    for a, b in zip(*bounds):
+        if b - a < 1:
+            kept.append(np.array([a]))
+            continue
+        sl = slice(a, b + 1)
+        fewest = getattr(p.curve, "fewest_keys", None)
+        call = fewest if fewest is not None else (lambda *args: reduce_numpy.fewest_keys(p.curve, *args))
+        idx, err = call(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl], p.forced[sl],
+                        p.tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
+        kept.append(np.asarray(idx) + a)
+        if err > worst:
+            worst = err
+            where = float(p.frames[a])
+    idx = np.unique(np.concatenate(kept))
+    p.keep(idx)
+    p.max_deviation = float(worst)
+    frame, err = _worst_subframe(p, truth, seg, src)
+    p.deviation_frame = frame if err > 0 else where
+    p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
+
+
+def _worst_subframe(p, truth, seg, src):
+    """Where (frame, radians) the kept keys stray most, every SUBFRAME."""
+    if len(p.frames) < 2:
+        return float(p.frames[0]), 0.0
+    x, s = subframes(p.frames)
+    if not len(x):
+        return float(p.frames[0]), 0.0
+    moving = _moving_gaps(seg, src.frames, p.frames)[s]
+    got = rot.to_quats(p.kind, p.order, hermite(p.frames, p.values, p.slopes_left, p.slopes_right, x, s))
+    err = np.where(moving, rot.rotation_angle(got, p.curve.evaluate(x), unit=True), 0.0)
+    worst = int(np.argmax(err))
+    return float(x[worst]), float(err[worst])
+
+
+def _cause(p, truth, seg, src, frame):
+    """Why Blender's playback strays from the curve where it strays most."""
+    f = src.frames
+    k = int(np.clip(np.searchsorted(f, frame, side="right") - 1, 0, max(len(f) - 2, 0)))
+    rule = seg.rule[k] if len(seg.rule) else CURVE
+    where = {SHAPED: "a shaped segment", SPIN: "a spin"}.get(rule, "the curve")
+    how = {"EULER": "Euler", "AXIS_ANGLE": "axis-angle"}.get(p.kind, "quaternion")
+    return f"{how} channels interpolated one by one, over {where} at frame {frame:g}"
+
+
+def _counts(seg, f, lo, hi, closed):
+    """What the conversion kept, over the segments inside [lo, hi]."""
+    if not len(seg.rule):
+        return {"steps": 0, "holds": 0, "cuts": 0, "shaped": 0, "spins": 0, "replaced": 0, "cycles": 0,
+                "curve_segments": 0}
+    inside = (f[1:] > lo + 1e-9) & (f[:-1] < hi - 1e-9)
+    r = seg.rule[inside]
+    return {"steps": int(np.sum(r == STEP)), "holds": int(np.sum(r == HOLD)), "cuts": int(np.sum(r == CUT)),
+            "shaped": int(np.sum(r == SHAPED)), "spins": int(np.sum(r == SPIN)),
+            "replaced": int(np.sum(seg.replaced[inside])) if seg.replaced is not None else 0,
+            "cycles": int(closed), "curve_segments": int(np.sum(r == CURVE))}
+
+
+def _check_locks(src, p, kind):
+    """Refuses a result that moves a locked channel (more than LOCKED) away
+    from what it plays now: at every written key and mid-gap."""
+    if not src.locks or kind != src.kind:
+        return
+    x = p.frames
+    mids = 0.5 * (x[:-1] + x[1:])
+    now = src.sample(np.concatenate([x, mids]))
+    ours = np.concatenate([p.values, hermite_midpoints(x, p.values, p.slopes_left, p.slopes_right)])
+    for c, lock in src.locks:
+        change = np.abs(ours[:, c] - now[:, c])
+        worst = int(np.argmax(change))
+        if change[worst] > LOCKED:
+            at = np.concatenate([x, mids])[worst]
+            angle = kind == "EULER" or (kind == "AXIS_ANGLE" and c == 0)
+            amount = f"{math.degrees(change[worst]):.3g} deg" if angle else f"{change[worst]:.3g}"
+            raise SourceError(f"{src.channel_names[c]} is locked ({lock}) and the converted curve would move it "
+                              f"by up to {amount} (at frame {at:g}): unlock it, or key the rotation so that "
+                              "the curve keeps it")
+
+
+def _channels_to_write(src, p, kind):
+    """(C,) channels to write: all, except a channel without a curve in the
+    source that the result keeps at its static value."""
+    write = np.ones(p.values.shape[1], bool)
+    if kind != src.kind:
+        return write
+    for c, ch in enumerate(src.channels):
+        if ch is None and np.all(np.abs(p.values[:, c] - src.static[c]) <= STATIC) and \
+                np.all(np.abs(p.slopes_left[:, c]) <= STATIC) and np.all(np.abs(p.slopes_right[:, c]) <= STATIC):
+            write[c] = False
+    return write
+
+
+# --- deviation between Blender's playback and the curve (tests and tools) ------------
+
+def deviation(plan, curve, spacing=SUBFRAME):
+    """Largest angle (radians) between Blender's evaluation of `plan` (its
+    per-channel Hermite) and the curve, sampled at most `spacing` frames
+    apart, and where."""
+    if len(plan.frames) < 2:
+        return 0.0, float(plan.frames[0]) if len(plan.frames) else 0.0
+    x, seg = subframes(plan.frames, spacing)
+    if not len(x):
+        return 0.0, float(plan.frames[0])
+    got = rot.to_quats(plan.kind, plan.order,
+                       hermite(plan.frames, plan.values, plan.slopes_left, plan.slopes_right, x, seg))
+    err = rot.rotation_angle(got, curve.evaluate(x), unit=True)
+    worst = int(np.argmax(err))
+    return float(err[worst]), float(x[worst])
+
+
+__all__ = ["PlanOptions", "Plan", "plan", "truth_curve", "candidate_frames", "hermite", "subframes", "deviation",
+           "playback", "SourceError"]

@@ -1,0 +1,229 @@
+"""ADAPTIVE's key reduction in NumPy, for when the compiled quatbezier is
+missing: `fewest_keys` takes what `quatbezier.Curve.fewest_keys` takes and
+gives what it gives (no bpy here).
+
+The fewest candidate keys such that Blender's Hermite between consecutive
+kept keys stays within the tolerance of the curve (docs/MATH.md, "Keys
+Blender plays"). A greedy walk from each kept key asks batched questions
+(every end up to a reach predicted from the previous step, then the ends
+between the last pass and the first fail), checked at candidates and
+midpoints (at most CHECK_POINTS of them); the result is then verified every
+`spacing` frames and split where it fails, which is what guarantees the
+tolerance. It may keep a few more keys than the native search, which checks
+every sample of every trial.
+"""
+import math
+
+import numpy as np
+
+from . import rotations as rot
+
+CHECK_POINTS = 16
+NEAR_ENDS = 12      # ends asked one by one before they are spaced out
+MAX_SAMPLES_PER_GAP = 1e7
+_KINDS = {"quaternion": "QUATERNION", "euler": "EULER", "axis_angle": "AXIS_ANGLE"}
+
+
+def _fmt(v):
+    v = float(v)
+    return repr(v).removesuffix(".0") if math.isfinite(v) and v.is_integer() else repr(v)
+
+
+def _hermite(F, V, SL, SR, i0, i1, x):
+    h = F[i1] - F[i0]
+    s = ((x - F[i0]) / h)[:, None]
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * V[i0] + (s3 - 2 * s2 + s) * SR[i0] * h[:, None] +
+            (-2 * s3 + 3 * s2) * V[i1] + (s3 - s2) * SL[i1] * h[:, None])
+
+
+class _Problem:
+    """One rotation's candidates and the truth at them and their midpoints."""
+
+    def __init__(self, curve, kind, order, F, V, SL, SR, tolerance):
+        self.kind, self.order = kind, order
+        self.F, self.V, self.SL, self.SR, self.tolerance = F, V, SL, SR, tolerance
+        self.curve = curve
+        t = np.empty((2 * len(F) - 1, 4))
+        t[0::2] = curve.evaluate(F)
+        t[1::2] = curve.evaluate(0.5 * (F[:-1] + F[1:]))
+        self.T = t
+
+    def errors(self, start, ends):
+        """Largest error of the Hermite from `start` to each of `ends`, at
+        candidates and midpoints between (at most CHECK_POINTS of them)."""
+        gj = np.asarray(ends)
+        gi = np.full(len(gj), start)
+        full = 2 * (gj - gi) - 1                     # interior candidates + midpoints
+        n = np.minimum(full, CHECK_POINTS)
+        owner = np.repeat(np.arange(len(gi)), n)
+        first = np.cumsum(n) - n
+        k = np.arange(owner.size) - first[owner]
+        nn, ff = n[owner], full[owner]
+        local = np.where(nn == ff, k + 1, 1 + (k * (ff - 1)) // np.maximum(nn - 1, 1))
+        F = self.F
+        c = gi[owner] + local // 2
+        x = np.where(local % 2 == 0, F[c], 0.5 * (F[c] + F[np.minimum(c + 1, len(F) - 1)]))
+        y = _hermite(F, self.V, self.SL, self.SR, gi[owner], gj[owner], x)
+        err = rot.rotation_angle(rot.to_quats(self.kind, self.order, y), self.T[2 * gi[owner] + local], unit=True)
+        return np.maximum.reduceat(err, first) if len(err) else np.zeros(0)
+
+
+def _walk(limit):
+    """Greedy walk over candidates 0..m-1 (limit[i]: farthest allowed end from
+    i). Yields (start, ends) questions, receives which ends pass; returns the
+    chosen indices."""
+    m = len(limit) + 1
+    chosen, i, reach = [0], 0, 4
+    while i < m - 1:
+        lim = int(limit[i])
+        good = i + 1                                   # a single gap: nothing shorter exists
+        while good < lim:
+            far = min(i + 2 * reach + 2, lim)
+            last_near = min(far, good + NEAR_ENDS)
+            ends = list(range(good + 1, last_near + 1))
+            step = NEAR_ENDS
+            while ends[-1] < far:                      # past NEAR_ENDS: spaced out geometrically
+                step *= 2
+                ends.append(min(good + step, far))
+            ends = np.array(ends)
+            ok = yield i, ends
+            fails = np.flatnonzero(~ok)
+            if not len(fails):
+                good = int(ends[-1])
+                if good == lim:
+                    break
+                reach *= 2                             # everything passed: look farther
+                continue
+            last_ok = int(ends[fails[0] - 1]) if fails[0] > 0 else good
+            bad = int(ends[fails[0]])
+            good = last_ok
+            if bad - good > 1:                         # search between the two
+                between = np.arange(good + 1, bad)
+                ok = yield i, between
+                fails = np.flatnonzero(~ok)
+                last = fails[0] - 1 if len(fails) else len(between) - 1
+                good = int(between[last]) if last >= 0 else good
+            break
+        reach = max(good - i, 1)
+        chosen.append(good)
+        i = good
+    return np.array(chosen)
+
+
+def _limits(forced):
+    """For each candidate, the next forced candidate after it (or the last)."""
+    m = len(forced)
+    idx = np.flatnonzero(forced)
+    nxt = np.searchsorted(idx, np.arange(m - 1), side="right")
+    return np.where(nxt < len(idx), idx[np.minimum(nxt, len(idx) - 1)], m - 1)
+
+
+def _subframes(frames, spacing):
+    gaps = np.diff(frames)
+    n = np.maximum(np.ceil(gaps / spacing).astype(int), 1)
+    seg = np.repeat(np.arange(len(gaps)), n - 1)
+    offs = np.arange(len(seg)) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1) + 1
+    return frames[seg] + gaps[seg] * offs / n[seg], seg
+
+
+def _verify_and_split(p, c, spacing):
+    """Checks every chosen segment every `spacing` frames; a failing segment
+    gets its middle candidate as an extra key, and only the two new halves
+    are checked again, until all pass (or are a single gap). Returns the
+    final choice and the largest error."""
+    worst = 0.0
+    todo = np.arange(len(c) - 1)                       # segments (c[s], c[s+1]) still to check
+    for _ in range(64):
+        if not len(todo):
+            break
+        f = p.F[c]
+        x, seg = _subframes(f, spacing)
+        keep = np.isin(seg, todo)
+        x, seg = x[keep], seg[keep]
+        if not len(x):
+            break
+        y = _hermite(f, p.V[c], p.SL[c], p.SR[c], seg, seg + 1, x)
+        err = rot.rotation_angle(rot.to_quats(p.kind, p.order, y), p.curve.evaluate(x), unit=True)
+        bad = np.unique(seg[err > p.tolerance])
+        bad = bad[c[bad + 1] - c[bad] > 1]
+        done = ~np.isin(seg, bad)                      # passed, or a single gap that fails (kept, reported)
+        if np.any(done):
+            worst = max(worst, float(err[done].max()))
+        if not len(bad):
+            break
+        mids = (c[bad] + c[bad + 1]) // 2
+        c = np.unique(np.concatenate([c, mids]))
+        todo = np.flatnonzero(np.isin(c[:-1], mids) | np.isin(c[1:], mids))
+    return c, worst
+
+
+def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, order, spacing):
+    """The native module's checks, with its words."""
+    if kind not in _KINDS:
+        raise ValueError(f"unknown channel kind '{kind}': expected 'quaternion', 'euler' or 'axis_angle'")
+    if _KINDS[kind] == "EULER" and order not in rot.EULER_ORDERS:
+        raise ValueError(f"unknown Euler order '{order}': expected one of XYZ, XZY, YXZ, YZX, ZXY, ZYX")
+    F = np.asarray(frames, dtype=float)
+    if F.ndim != 1:
+        raise ValueError(f"frames must have shape (M,), got {F.shape}")
+    m, width = len(F), rot.channels(_KINDS[kind])
+    arrays = []
+    for name, a in (("values", values), ("slopes_left", slopes_left), ("slopes_right", slopes_right)):
+        a = np.asarray(a, dtype=float)
+        if a.shape != (m, width):
+            raise ValueError(f"{name} must have shape ({m}, {width}) for {m} frames of {kind} channels, "
+                             f"got {a.shape}")
+        arrays.append(a)
+    forced = np.asarray(forced, dtype=bool)
+    if forced.shape != (m,):
+        raise ValueError(f"forced must be a ({m},) array of booleans")
+    if m == 0:
+        raise ValueError("no candidate keys: frames is empty")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a positive angle in radians, got {_fmt(tolerance)}")
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be a positive number of frames, got {_fmt(spacing)}")
+    for name, a in (("frames", F), *zip(("values", "slopes_left", "slopes_right"), arrays)):
+        bad = np.flatnonzero(~np.isfinite(a.ravel()))
+        if bad.size:
+            raise ValueError(f"{name}[{bad[0]}] is {_fmt(a.ravel()[bad[0]])}: times must be finite")
+    bad = np.flatnonzero(~(np.diff(F) > 0))
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise ValueError(f"frames must be strictly increasing: frames[{k}] = {_fmt(F[k])} is not after "
+                         f"frames[{k - 1}] = {_fmt(F[k - 1])}")
+    gaps = np.diff(F)
+    big = np.flatnonzero(~(np.ceil(gaps / spacing) <= MAX_SAMPLES_PER_GAP))
+    if big.size:
+        k = int(big[0])
+        raise ValueError(f"frames[{k}] to frames[{k + 1}] is {_fmt(gaps[k])} frames: more than "
+                         f"{int(MAX_SAMPLES_PER_GAP)} samples {_fmt(spacing)} frames apart")
+    return F, arrays, forced
+
+
+def fewest_keys(curve, frames, values, slopes_left, slopes_right, forced, tolerance, kind="quaternion",
+                order="XYZ", spacing=0.05):
+    """As quatbezier.Curve.fewest_keys on `curve`: (kept indices (K,), the
+    largest error in radians at every sample of the kept segments)."""
+    F, (V, SL, SR), forced = _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, order,
+                                    spacing)
+    m = len(F)
+    if m <= 2:
+        idx = np.arange(m)
+        if m < 2:
+            return idx, 0.0
+        x, seg = _subframes(F, spacing)
+        y = _hermite(F, V, SL, SR, seg, seg + 1, x)
+        big = _KINDS[kind]
+        err = rot.rotation_angle(rot.to_quats(big, order, y), curve.evaluate(x), unit=True) if len(x) else [0.0]
+        return idx, float(np.max(err))
+    p = _Problem(curve, _KINDS[kind], order if _KINDS[kind] == "EULER" else None, F, V, SL, SR, tolerance)
+    walker = _walk(_limits(forced))
+    try:
+        start, ends = next(walker)
+        while True:
+            start, ends = walker.send(p.errors(start, ends) <= tolerance)
+    except StopIteration as done:
+        chosen = done.value
+    return _verify_and_split(p, chosen, spacing)

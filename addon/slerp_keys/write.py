@@ -1,0 +1,288 @@
+"""Phase 3 of a conversion: the plans into Blender's curves, as one
+transaction (the only phase that changes bpy data).
+
+Everything written is first noted in a `Transaction`: the actions are
+copied before their first change, rotation modes and static values saved,
+created and removed curves listed, the source records kept; any failure
+puts all of it back. A conversion also leaves a record of its source in
+the action (record.py), which a re-run converts from and a restore gives
+back.
+"""
+import json
+
+import bpy
+import numpy as np
+
+from . import animdata, record
+from .gather import QUATERNION_TWIN
+from .source import f32, member_sorted
+
+# keys outside [start - this, end + this] are kept as they are
+RANGE_SLACK = 1e-3
+
+
+class Transaction:
+    """Everything the write phase changes, to put back if it fails."""
+
+    def __init__(self):
+        self.backups = {}    # action pointer -> Backup
+        self.touched = []    # (spot, data_path, index): curves whose keys were replaced
+        self.created = []    # (spot, fcurve)
+        self.removed = []    # (spot, data_path, index, group name)
+        self.modes = []      # (rna, {prop: value})
+        self.records = {}    # action pointer -> (action, the record property before, or None)
+
+    def _backup(self, spot):
+        key = spot.action.as_pointer()
+        if key not in self.backups:
+            self.backups[key] = animdata.Backup(spot)
+        return self.backups[key]
+
+    def touch(self, spot, fcurve):
+        self._backup(spot)
+        self.touched.append((spot, fcurve.data_path, fcurve.array_index))
+
+    def create(self, spot, path, index, group, cyclic=False, settings=None):
+        fc = spot.new(path, index, group)
+        self.created.append((spot, fc))
+        if settings:
+            for name in ("extrapolation", "auto_smoothing"):
+                if settings.get(name):
+                    setattr(fc, name, settings[name])
+        if cyclic:
+            fc.modifiers.new("CYCLES")
+        return fc
+
+    def remove(self, spot, fcurve):
+        self._backup(spot)
+        entry = (spot, fcurve.data_path, fcurve.array_index, fcurve.group.name if fcurve.group is not None else "")
+        spot.remove(fcurve)
+        self.removed.append(entry)      # only once it is really gone
+
+    def save_rotation_state(self, rna, is_bone):
+        props = ["rotation_mode", "rotation_quaternion", "rotation_euler", "rotation_axis_angle"]
+        if not is_bone:
+            props += ["delta_rotation_quaternion", "delta_rotation_euler"]
+        self.modes.append((rna, {p: (getattr(rna, p) if p == "rotation_mode" else tuple(getattr(rna, p)))
+                                 for p in props}))
+
+    def save_record(self, action):
+        key = action.as_pointer()
+        if key not in self.records:
+            old = action.get(record.PROPERTY)
+            self.records[key] = (action, old.to_dict() if old is not None else None)
+
+    def rollback(self):
+        for action, old in self.records.values():
+            if old is None:
+                if record.PROPERTY in action:
+                    del action[record.PROPERTY]
+            else:
+                action[record.PROPERTY] = old
+        for rna, values in reversed(self.modes):
+            rna.rotation_mode = values["rotation_mode"]
+            for p, v in values.items():
+                if p != "rotation_mode":
+                    setattr(rna, p, v)
+        for spot, fc in reversed(self.created):
+            spot.remove(fc)
+        for spot, path, index, group in reversed(self.removed):
+            old = self.backups[spot.action.as_pointer()].find(path, index)
+            fc = spot.new(path, index, group)
+            for attr in animdata.FCURVE_SETTINGS:
+                setattr(fc, attr, getattr(old, attr))
+            animdata.copy_modifiers(old, fc)
+            animdata.write_keys(fc, animdata.read_keys(old))
+        for spot, path, index in reversed(self.touched):
+            old = self.backups[spot.action.as_pointer()].find(path, index)
+            animdata.write_keys(spot.find(path, index), animdata.read_keys(old))
+
+    def close(self):
+        for backup in self.backups.values():
+            backup.discard()
+        self.backups.clear()
+
+
+def merge(kept, block, start, end):
+    """The kept keys outside [start, end] and the written block, sorted, as
+    arrays; attributes the block leaves out take add()'s defaults."""
+    if kept is None or len(kept["co"]) == 0:
+        return block
+    f = kept["co"][:, 0]
+    keep = (f < start - RANGE_SLACK) | (f > end + RANGE_SLACK)
+    if not np.any(keep):
+        return block
+    n_new = len(block["co"])
+    before, after = keep & (f < start), keep & (f > end)
+    defaults = animdata.new_key_defaults()
+    full = dict(block)
+    names = [n for n in kept if n in block or n in defaults]
+    for name in names:
+        if name not in full:
+            full[name] = np.full(n_new, defaults[name], kept[name].dtype)
+    return {name: np.concatenate([kept[name][before], np.asarray(full[name], kept[name].dtype), kept[name][after]])
+            for name in names}
+
+
+def key_types(job, p, width):
+    """(C, M) key types of the written keys: a source key keeps its own type
+    in each channel keyed there (in another representation: the type of the
+    first channel keyed there); every other key is marked added (GENERATED,
+    BREAKDOWN before 4.2), which is how a re-run tells them apart."""
+    src = job.source
+    types = np.full((width, len(p.frames)), animdata.KEY_TYPE_ADDED, np.int32)
+    same = p.kind == src.kind
+    for c, ch in enumerate(src.channels):
+        if ch is None or not len(ch):
+            continue
+        kf = f32(ch.frames)
+        at = member_sorted(p.frames, kf)
+        if not np.any(at):
+            continue
+        t = ch.keys["type"][np.searchsorted(kf, p.frames[at])]
+        if same:
+            types[c, at] = t
+        else:
+            free = types[:, at] == animdata.KEY_TYPE_ADDED
+            types[:, at] = np.where(free, t, types[:, at])
+    return types
+
+
+def write_job(job, p, out_prop, tx, report):
+    """Writes one plan into the curves of `out_prop`; report(n) after each channel."""
+    spot = job.spot
+    width = p.values.shape[1]
+    out_path = job.target.base + out_prop
+    types = key_types(job, p, width)
+    handles = p.handle_types()
+    cyclic = job.source.period is not None
+    same_prop = out_prop == job.prop
+    arrays = {}           # by the kept neighbours' frames: usually the same for every channel
+    for c in range(width):
+        fc = spot.find(out_path, c)
+        source_channel = job.source.channels[c] if same_prop else None
+        if not p.write[c]:
+            # no curve before, none needed now; one a previous conversion made goes
+            if fc is not None:
+                tx.remove(spot, fc)
+            continue
+        if fc is None:
+            settings = job.settings[c] if same_prop and c < len(job.settings) else None
+            fc = tx.create(spot, out_path, c, job.group, cyclic, settings)
+        else:
+            tx.touch(spot, fc)
+        kept = source_channel.keys if source_channel is not None else None
+        around = _neighbours(kept, p.start, p.end)
+        if around not in arrays:
+            arrays[around] = p.channel_arrays(*around)
+        co, left, right = arrays[around]
+        block = {"co": co[c], "handle_left": left[c], "handle_right": right[c], "interpolation": p.interpolation,
+                 "handle_left_type": handles, "handle_right_type": handles, "type": types[c]}
+        animdata.write_keys(fc, merge(kept, block, p.start, p.end))
+        report(c)
+
+
+def _neighbours(kept, start, end):
+    """Frames of the kept keys just before and after the written block."""
+    if kept is None or len(kept["co"]) == 0:
+        return None, None
+    f = kept["co"][:, 0].astype(float)
+    before = f[f < start - RANGE_SLACK]
+    after = f[f > end + RANGE_SLACK]
+    return (before.max() if len(before) else None), (after.min() if len(after) else None)
+
+
+def set_rotation_mode(job, mode, tx):
+    """Puts a target in `mode` once (Blender converts the static rotation, so
+    the target keeps its pose), saving what it was."""
+    rna = job.target.rna
+    if rna.rotation_mode == mode:
+        return
+    tx.save_rotation_state(rna, job.target.is_bone)
+    delta = None
+    if not job.target.is_bone and mode == "QUATERNION" and rna.rotation_mode not in ("QUATERNION", "AXIS_ANGLE"):
+        from . import rotations as rot
+        delta = rot.quat_from_euler(np.array([tuple(rna.delta_rotation_euler)]), rna.rotation_mode)[0]
+    rna.rotation_mode = mode
+    if delta is not None:
+        rna.delta_rotation_quaternion = delta
+
+
+def remove_curves(job, prop, tx, width=4):
+    for i in range(width):
+        fc = job.spot.find(job.target.base + prop, i)
+        if fc is not None:
+            tx.remove(job.spot, fc)
+
+
+def save_record(job, p, out_prop, out_mode, options, summary, tx):
+    """The record of this conversion's source, in the action (replacing the
+    record of an earlier conversion of the same rotation)."""
+    action = job.spot.action
+    tx.save_record(action)
+    slot = job.spot.slot.identifier if job.spot.slot is not None else ""
+    entries = action.get(record.PROPERTY)
+    if entries is None:
+        action[record.PROPERTY] = {}
+        entries = action[record.PROPERTY]
+    if job.record is not None:
+        old = record.entry_key(slot, job.target.base, job.current_prop)
+        if old in entries:
+            del entries[old]
+    info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
+            "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
+            "group": job.group, "settings": job.settings or [None] * len(job.source.channels)}
+    entries[record.entry_key(slot, job.target.base, out_prop)] = record.encode(info, job.source, p.frames,
+                                                                                 p.values)
+
+
+def drop_record(job, tx):
+    action = job.spot.action
+    tx.save_record(action)
+    entries = action.get(record.PROPERTY)
+    slot = job.spot.slot.identifier if job.spot.slot is not None else ""
+    key = record.entry_key(slot, job.target.base, job.current_prop)
+    if entries is not None and key in entries:
+        del entries[key]
+        if not len(entries):
+            del action[record.PROPERTY]
+
+
+def restore_job(job, tx):
+    """Gives a recorded source back: its keys (as they are now, edits
+    included) with their own interpolation and handles, in its own rotation
+    mode, and drops the record."""
+    src = job.source
+    rec = job.record
+    if job.current_prop != job.prop:
+        remove_curves(job, job.current_prop, tx)
+    set_rotation_mode(job, rec.mode, tx)
+    path = job.target.base + job.prop
+    for c, ch in enumerate(src.channels):
+        fc = job.spot.find(path, c)
+        if ch is None:
+            if fc is not None:
+                tx.remove(job.spot, fc)      # made by the conversion: the source had none
+            continue
+        if fc is None:
+            fc = tx.create(job.spot, path, c, rec.group, ch.cyclic, rec.settings[c])
+        else:
+            tx.touch(job.spot, fc)
+        keys = {name: ch.keys[name] for name in animdata.ALL_ATTRS if name in ch.keys}
+        keys["type"] = rec_types(rec, c, ch)
+        animdata.write_keys(fc, keys)
+        if ch.moved is not None and np.any(ch.moved):
+            animdata.set_handles(fc, ch.moved, ch.keys["handle_left"], ch.keys["handle_right"])
+    drop_record(job, tx)
+
+
+def rec_types(rec, c, ch):
+    return np.asarray(ch.keys["type"], np.int32)
+
+
+def options_json(options):
+    return json.loads(json.dumps(options.as_dict()))
+
+
+__all__ = ["Transaction", "write_job", "set_rotation_mode", "remove_curves", "save_record", "restore_job",
+           "QUATERNION_TWIN", "bpy"]
