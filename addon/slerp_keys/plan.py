@@ -205,11 +205,10 @@ def truth_curve(src, opts, curves, seg=None):
     # kept segments: Blender's playback, sampled with its velocity; a curve
     # segment next to one meets its key with the source's own velocity on
     # the curve's side (C1 where the source is, a corner where it has one)
-    pieces = {}
     kept = seg.kept()
-    for k in np.flatnonzero(kept):
-        x, kq, wl, wr = kept_samples(src, f[k], f[k + 1], curves)
-        pieces[k] = (x, kq, wl, wr)
+    which = np.flatnonzero(kept)
+    pieces = dict(zip(which.tolist(), kept_samples(src, f[which], f[which + 1], curves)))
+    for k, (x, kq, wl, wr) in pieces.items():
         vr[k], vl[k + 1] = wr[0], wl[-1]
     for k in np.flatnonzero(kept):
         if k > 0 and not kept[k - 1] and np.isnan(vl[k, 0]):
@@ -302,8 +301,13 @@ def candidate_frames(src, seg, opts, lo, hi):
     frames = union_sorted(grid, keys, ends)
     is_key = member_sorted(frames, keys)
     forced = is_key if opts.keep_source_keys else np.zeros(len(frames), bool)
-    # the keys of holds, steps and cuts are always written
-    still_keys = f32(np.concatenate([f[:-1][still], f[1:][still]]))
+    # the keys of steps and cuts are always written, and the first and last
+    # key of a run of holds (the keys inside it only where source keys are kept)
+    jumps = (seg.rule == STEP) | (seg.rule == CUT)
+    hold = seg.rule == HOLD
+    run_start = hold & ~np.concatenate([[False], hold[:-1]])
+    run_end = hold & ~np.concatenate([hold[1:], [False]])
+    still_keys = f32(np.concatenate([f[:-1][jumps], f[1:][jumps], f[:-1][run_start], f[1:][run_end]]))
     forced = forced | member_sorted(frames, union_sorted(still_keys))
     forced[[0, -1]] = True
     return frames, forced, merged
@@ -330,12 +334,10 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
         if reference is None:
             reference = _reference(src, out_kind, out_order, lo)
         frames, forced, merged = candidate_frames(src, seg, opts, lo, hi)
-        result = _keys_for(src, truth, frames, forced, out_kind, out_order, reference, opts)
+        result = _keys_for(src, truth, frames, forced, out_kind, out_order, reference, opts, strict=attempt == 0)
         if result is not None:
             break
         seg = _follow_where_branches_differ(src, truth, frames, out_kind, out_order, reference, seg)
-    if result is None:
-        raise SourceError("the converted curve cannot reach its Euler keys on their own branches")
     p = result
     p.start, p.end, p.merged, p.candidates = lo, hi, merged, len(p.frames)
     p.tolerance = opts.tolerance
@@ -366,10 +368,11 @@ def _values(src, truth, frames, kind, order, reference):
     return q, omega, values
 
 
-def _keys_for(src, truth, frames, forced, kind, order, reference, opts):
-    """Values, slopes and interpolation at `frames`, refined mid-gap for
-    EVERY_STEP; None if the result would not land on an Euler or axis-angle
-    source key's own values (its branch differs: see _follow_...)."""
+def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=True):
+    """Values, slopes and interpolation at `frames`, refined mid-gap where
+    Blender's cubic strays; None if `strict` and the result would not land on
+    an Euler or axis-angle source key's own values (its branch differs: see
+    _follow_...; not strict: such keys get our values, the same orientation)."""
     seg = truth.segments
     f = src.frames
     anchored = kind == src.kind and kind != "QUATERNION"
@@ -380,9 +383,11 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts):
         is_key = member_sorted(frames, f32(f))
         key_at[is_key] = np.searchsorted(f32(f), frames[is_key])
         if anchored and np.any(is_key):
-            own, exact = _own_values(kind, src.values[key_at[is_key]])
-            if np.any(np.abs(own - values[is_key]) > ANCHOR):
+            own, exact, defined = _own_values(kind, src.values[key_at[is_key]])
+            same, turns = _compare_keys(own, values[is_key], defined)
+            if np.any(turns) and strict:
                 return None
+            exact &= same
             values[is_key] = np.where(exact[:, None], src.values[key_at[is_key]], values[is_key])
         slopes_right = rot.channel_rates(kind, order, values, omega)
         slopes_left = slopes_right.copy()
@@ -417,29 +422,46 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts):
 
 
 def _own_values(kind, own):
-    """(comparable, exact): a source key's values as the conversion would
-    write them, and whether they can be written as they are. Euler: both
-    the same. Axis-angle: a unit axis compares (Blender normalises it; a zero
-    axis is the identity, any value of ours will do), and only keys with a
-    unit axis are written back as they are."""
+    """(comparable, exact, defined): a source key's values as the conversion
+    would write them, whether they can be written back as they are, and
+    whether the comparison means anything. Euler: the same values, always.
+    Axis-angle: a unit axis compares (Blender normalises it), only keys with
+    a unit axis are written back as they are, and a key that is the identity
+    (zero angle or zero axis) has no axis to compare."""
+    ones = np.ones(len(own), bool)
     if kind != "AXIS_ANGLE":
-        return own, np.ones(len(own), bool)
+        return own, ones, ones
     n = np.linalg.norm(own[:, 1:], axis=1)
     unit = own.copy()
     unit[:, 1:] /= np.where(n > 0, n, 1.0)[:, None]
-    return unit, np.abs(n - 1.0) <= 1e-6
+    defined = (n > 0) & (np.abs(np.sin(own[:, 0] / 2)) > 1e-9)
+    return unit, np.abs(n - 1.0) <= 1e-6, defined
+
+
+def _compare_keys(own, ours, defined):
+    """(same, turns) per source key: our values are its own (written back
+    exactly), or differ from them by whole turns in some channel (our path
+    turned another number of times than the animator's: that segment must
+    follow the source). Any other difference is the same orientation on the
+    other branch (Euler's (a + pi, pi - b, c + pi), axis-angle's (-angle,
+    -axis)): ours are kept, continuous with the curve."""
+    diff = own - ours
+    same = np.all(np.abs(diff) <= ANCHOR, axis=1) | ~defined
+    wrapped = (diff + np.pi) % (2 * np.pi) - np.pi
+    turns = ~same & np.all(np.abs(wrapped) <= ANCHOR, axis=1)
+    return same, turns
 
 
 def _follow_where_branches_differ(src, truth, frames, kind, order, reference, seg):
-    """Segments where the continuous conversion reaches a key on another
-    Euler or axis-angle branch than the key's own (a 2 pi wrap or the gimbal
-    flip the animator keyed) follow the source's playback instead."""
+    """Segments where the continuous conversion reaches a key whole turns
+    away from the key's own values (the animator's path turned another number
+    of times) follow the source's playback instead."""
     f = src.frames
     _, _, values = _values(src, truth, frames, kind, order, reference)
     is_key = member_sorted(frames, f32(f))
     idx = np.searchsorted(f32(f), frames[is_key])
-    own, _ = _own_values(kind, src.values[idx])
-    off = np.any(np.abs(own - values[is_key]) > ANCHOR, axis=1)
+    own, _, defined = _own_values(kind, src.values[idx])
+    _, off = _compare_keys(own, values[is_key], defined)
     rule = seg.rule.copy()
     for k in idx[off]:
         for s in (k - 1, k):
@@ -457,6 +479,16 @@ def _moving_gaps(seg, f, frames):
     mids = 0.5 * (frames[:-1] + frames[1:])
     k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, max(len(f) - 2, 0))
     return ~seg.still()[k] if len(seg.rule) else np.ones(len(mids), bool)
+
+
+def _jump_gaps(seg, f, frames):
+    """(M-1,) gaps between written frames inside a step or a cut: Blender
+    plays their first key's CONSTANT interpolation there, not a cubic."""
+    if len(frames) < 2 or not len(seg.rule):
+        return np.zeros(max(len(frames) - 1, 0), bool)
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, len(f) - 2)
+    return (seg.rule[k] == STEP) | (seg.rule[k] == CUT)
 
 
 def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
@@ -503,7 +535,7 @@ def _measure(p, truth, seg, src):
     the truth, at the middle of every moving gap (where a cubic Hermite
     strays most), and where."""
     err = _midgap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right, p.curve)
-    err = np.where(_moving_gaps(seg, src.frames, p.frames), err, 0.0)
+    err = np.where(~_jump_gaps(seg, src.frames, p.frames), err, 0.0)
     if len(err):
         worst = int(np.argmax(err))
         p.max_deviation = float(err[worst])
@@ -515,8 +547,7 @@ def _adapt(p, truth, seg, src):
     """ADAPTIVE: the fewest candidates within the tolerance, piece by piece
     between holds, steps and cuts (their keys are forced and nothing is
     played between them but what their interpolation says)."""
-    moving = _moving_gaps(seg, src.frames, p.frames)
-    breaks = np.flatnonzero(~moving)                       # gaps that are still: pieces end there
+    breaks = np.flatnonzero(_jump_gaps(seg, src.frames, p.frames))   # steps and cuts: pieces end there
     bounds = np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [len(p.frames) - 1]])
     kept, worst, where = [], 0.0, float(p.frames[0])
     for a, b in zip(*bounds):
@@ -547,7 +578,7 @@ def _worst_subframe(p, truth, seg, src):
     x, s = subframes(p.frames)
     if not len(x):
         return float(p.frames[0]), 0.0
-    moving = _moving_gaps(seg, src.frames, p.frames)[s]
+    moving = ~_jump_gaps(seg, src.frames, p.frames)[s]
     got = rot.to_quats(p.kind, p.order, hermite(p.frames, p.values, p.slopes_left, p.slopes_right, x, s))
     err = np.where(moving, rot.rotation_angle(got, p.curve.evaluate(x), unit=True), 0.0)
     worst = int(np.argmax(err))

@@ -360,31 +360,64 @@ KEPT_ACCURACY = 1e-5         # radians, 0.0006 degrees: above the velocity noise
 KEPT_DEPTH = 7
 
 
-def kept_samples(src, a, b, curves):
-    """Samples of the playback over [a, b] such that the spherical Hermite
-    through them (a Bezier curve with their velocities, quatbezier) follows
-    the playback within KEPT_ACCURACY at every sub-segment's middle."""
-    n = max(int(math.ceil((b - a) / KEPT_SPACING * (1.0 - 1e-9))), 1)
-    x = a + (b - a) * np.arange(n + 1) / n
+def kept_samples(src, starts, ends, curves):
+    """Samples of the playback over each kept segment [starts[i], ends[i]]
+    such that the spherical Hermite through them (a Bezier curve with their
+    velocities, quatbezier) follows the playback within KEPT_ACCURACY at every
+    sub-segment's middle. All segments are sampled and refined together.
+    Returns per segment (frames, quats, velocity_left, velocity_right); the
+    first and last frames are the segment's keys, their outer velocities
+    are the one-sided ones from inside the segment."""
+    starts, ends = np.asarray(starts, float), np.asarray(ends, float)
+    if not len(starts):
+        return []
+    counts = np.maximum(np.ceil((ends - starts) / KEPT_SPACING * (1.0 - 1e-9)).astype(int), 1)
+    xs = [a + (b - a) * np.arange(n + 1) / n for a, b, n in zip(starts, ends, counts)]
+    x, owner = np.concatenate(xs), np.repeat(np.arange(len(xs)), [len(v) for v in xs])
     for _ in range(KEPT_DEPTH):
-        q, wl, wr = _sampled(src, x)
+        q, wl, wr = _sampled(src, x, owner)
+        inner = owner[:-1] == owner[1:]                     # sub-segments, not the gaps between segments
+        c = _check_curve(curves, x, q, wl, wr, inner)
         mids = 0.5 * (x[:-1] + x[1:])
-        c = curves.Curve(x, q, "bezier", velocity_left=wl, velocity_right=wr)
-        err = rot.rotation_angle(c.evaluate(mids), playback(src, mids), unit=True)
-        bad = err > KEPT_ACCURACY
-        new = mids[bad]
-        new = new[(new > x[:-1][bad]) & (new < x[1:][bad])]
-        if not len(new):
+        err = np.where(inner, rot.rotation_angle(c.evaluate(mids), playback(src, mids), unit=True), 0.0)
+        bad = (err > KEPT_ACCURACY) & (mids > x[:-1]) & (mids < x[1:])
+        if not np.any(bad):
             break
-        x = union_sorted(x, new)
-    q, wl, wr = _sampled(src, x)
-    return x, q, wl, wr
+        x = np.insert(x, np.flatnonzero(bad) + 1, mids[bad])
+        owner = np.insert(owner, np.flatnonzero(bad) + 1, owner[:-1][bad])
+    q, wl, wr = _sampled(src, x, owner)
+    cuts = np.flatnonzero(np.diff(owner)) + 1
+    return [(fx, fq, fl, fr) for fx, fq, fl, fr in zip(np.split(x, cuts), np.split(q, cuts),
+                                                       np.split(wl, cuts), np.split(wr, cuts))]
 
 
-def _sampled(src, x):
-    q = rot.quat_continuous(playback(src, x), playback(src, x[:1])[0])
-    w = playback_velocity(src, x)
-    wl, wr = w.copy(), w.copy()
-    wr[0] = playback_velocity(src, x[:1], +1)[0]          # one-sided at the segment's keys
-    wl[-1] = playback_velocity(src, x[-1:], -1)[0]
-    return q, wl, wr
+def _check_curve(curves, x, q, wl, wr, inner):
+    """One curve through the samples of every segment: Bezier with their
+    velocities inside a segment, constant between segments; a key two
+    segments share is one knot, arriving with the first's velocity and
+    leaving with the second's."""
+    shared = (x[1:] == x[:-1]) & ~inner
+    keep = np.concatenate([[True], ~shared])
+    vl = wl.copy()
+    vr = wr.copy()
+    vr[:-1][shared] = wr[1:][shared]              # the leaving velocity of the later segment
+    kinds = np.where(inner, 2, 0)[~shared].astype(np.uint8)
+    return curves.Curve(x[keep], q[keep], "bezier", segments=kinds, velocity_left=vl[keep],
+                        velocity_right=vr[keep])
+
+
+def _sampled(src, x, owner):
+    """Playback orientations (continuous) and velocities at samples x of the
+    segments `owner`: central differences inside, one-sided at a segment's
+    first sample (from the right) and last (from the left)."""
+    q = playback(src, x)
+    q = rot.quat_continuous(q, q[0])
+    first = np.concatenate([[True], owner[1:] != owner[:-1]])
+    last = np.concatenate([owner[1:] != owner[:-1], [True]])
+    w = np.empty((len(x), 3))
+    mid = ~first & ~last
+    if np.any(mid):
+        w[mid] = playback_velocity(src, x[mid])
+    w[first] = playback_velocity(src, x[first], +1)
+    w[last] = playback_velocity(src, x[last], -1)
+    return q, w.copy(), w.copy()

@@ -21,13 +21,17 @@ import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 ADDON_DIR = pathlib.Path(os.environ.get("SLERP_KEYS_ADDON_DIR", REPO / "build" / "stage"))
-for p in (str(ADDON_DIR), str(REPO / "demo")):
+for p in (str(ADDON_DIR), str(REPO / "demo"), str(REPO / "tests" / "native")):
     if p not in sys.path:
         sys.path.insert(0, p)
 
+import reference  # noqa: E402  (tests/native/reference.py: MATH.md in plain NumPy, no code shared with the add-on)
 import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
 from slerp_keys import api  # noqa: E402,F401  (re-exported to the tests)
+
+#: which curve module the tests expect the add-on to load: "native" unless the test command says otherwise
+EXPECTED_BACKEND = os.environ.get("SLERP_KEYS_EXPECT_BACKEND", "native")
 
 SLOTTED = bpy.app.version >= (4, 4, 0)
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
@@ -37,6 +41,15 @@ DEG = math.pi / 180
 def pytest_report_header(config):
     return (f"Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, add-on from {ADDON_DIR}, "
             f"curves: {slerp_keys.native.describe()}")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def backend():
+    """Every Blender test runs with the backend the test command expects."""
+    native = slerp_keys.native.is_native()
+    assert native == (EXPECTED_BACKEND == "native"), (
+        f"the add-on runs {slerp_keys.native.describe()} but the tests expect {EXPECTED_BACKEND}: "
+        f"{slerp_keys.native.notice()}")
 
 
 @pytest.fixture(autouse=True)
@@ -189,11 +202,33 @@ def assert_unchanged(before, after, ignore=()):
         assert _same(a[k], b[k]), f"{k} changed:\n  before {b[k]}\n  after  {a[k]}"
 
 
-def reference_curve(frames, quats, interpolation):
-    """The curve the written keys must follow, built independently from the
-    source keys with the compiled module."""
-    return slerp_keys.native.curves().Curve(np.asarray(frames, float), np.asarray(quats, float),
-                                            interpolation.lower())
+class Oracle:
+    """The curve the written keys must follow, built from the source keys by
+    the independent reference (tests/native/reference.py), not by the add-on."""
+
+    def __init__(self, frames, quats, kinds, velocity_left=None, velocity_right=None, ends="natural"):
+        self.args = (np.asarray(frames, float), np.asarray(quats, float), list(kinds), velocity_left,
+                     velocity_right, ends)
+
+    def evaluate(self, times):
+        t, q, kinds, vl, vr, ends = self.args
+        return reference.shaped_evaluate(t, q, np.asarray(times, float), kinds, vl, vr, ends)
+
+
+def reference_curve(frames, quats, interpolation, ends="ease"):
+    """The oracle for keys keyed the ordinary way (automatic Bezier handles,
+    constant extrapolation): the chosen curve through them, at rest at the
+    ends (EASE) or mirrored (NATURAL), and still over holds (two consecutive
+    keys one orientation, within 1e-6 rad), at rest on both sides of them.
+    FROM_KEYS on Bezier keys is BEZIER."""
+    mode = {"FROM_KEYS": "bezier"}.get(interpolation, interpolation.lower())
+    q = np.asarray(quats, float)
+    hold = angle_between(q[:-1], q[1:]) <= 1e-6
+    kinds = np.where(hold, "slerp", mode)
+    vl, vr = np.full((len(q), 3), np.nan), np.full((len(q), 3), np.nan)
+    vl[np.flatnonzero(hold)] = 0.0
+    vr[np.flatnonzero(hold) + 1] = 0.0
+    return Oracle(frames, quats, kinds, vl, vr, ends=ends.lower())
 
 
 def source_copy(owner):

@@ -8,7 +8,7 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import (api, assert_rotations_close, assert_unchanged, find, key_frames, reference_curve,
+from conftest import (Oracle, api, assert_rotations_close, assert_unchanged, find, key_frames, reference_curve,
                       rotation_at, scenes, snapshot)
 from slerp_keys import animdata
 
@@ -65,14 +65,20 @@ def test_channels_keyed_at_different_and_nearly_equal_frames():
     ob.keyframe_insert("rotation_euler", index=1, frame=8)       # only Y keyed here
     ob.keyframe_insert("rotation_euler", index=0, frame=15)
     ob.keyframe_insert("rotation_euler", index=2, frame=15)
-    frames = np.array([1.0, 8.0, 15.0])
+    frames = np.array([1.0, 1.004, 8.0, 15.0])
     source = rotation_at(ob, "rotation_euler", frames)             # Blender's values there, all channels
-    summary = api.convert([ob])
+    summary = api.convert([ob], interpolation="BEZIER")
     assert summary["status"] == "FINISHED"
-    assert summary["keys_read"] == 3, "1 and 1.004 are one key; 8 is a key of the rotation"
+    assert summary["keys_read"] == 4, "1 and 1.004 are a cut (two keys); 8 is a key of the rotation"
+    assert summary["kept"]["cuts"] == 1
     written = key_frames(ob, "rotation_euler")
-    curve = reference_curve(frames, source, "BEZIER")
-    assert_rotations_close(rotation_at(ob, "rotation_euler", written), curve.evaluate(written), 1e-5, written, "")
+    # each side of the cut on its own: from 1.004 the curve through the later keys, moving out of
+    # the cut (a run end inside the animation: NATURAL), at rest at the last key (EASE)
+    after = written[written >= 1.004]
+    vl = np.full((3, 3), np.nan)
+    vl[-1] = 0.0
+    curve = Oracle(frames[1:], source[1:], ["bezier", "bezier"], velocity_left=vl)
+    assert_rotations_close(rotation_at(ob, "rotation_euler", after), curve.evaluate(after), 1e-5, after, "")
     # every channel now has keys at the same frames
     assert all(len(find(ob, "rotation_euler", i).keyframe_points) == len(written) for i in range(3))
 
@@ -194,6 +200,8 @@ def test_a_failure_while_writing_restores_everything(monkeypatch):
     calls = []
 
     def failing(fcurve, keys):
+        if fcurve.id_data.name.startswith(".slerp_keys"):      # the run's scratch curves: not the scene
+            return real(fcurve, keys)
         calls.append(fcurve.data_path)
         if len(calls) == 9:        # somewhere in the middle of the second target
             raise RuntimeError("disk on fire")
@@ -231,7 +239,7 @@ def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"interpolation": "CUBIC"}, r"interpolation must be one of 'SLERP', 'BEZIER', 'SQUAD', got 'CUBIC'"),
+    ({"interpolation": "CUBIC"}, r"interpolation must be one of 'FROM_KEYS', 'SLERP', 'BEZIER', 'SQUAD', got 'CUBIC'"),
     ({"frame_step": 0.001}, r"frame_step must be a number of frames of at least 0.01, got 0.001"),
     ({"frame_step": float("nan")}, r"frame_step must be"),
     ({"frame_range": "CUSTOM"}, r"frame_range 'CUSTOM' needs a finite frame_start, got None"),
@@ -299,13 +307,13 @@ def test_spins_beyond_180_degrees_in_euler_keys_are_kept():
         for k in fc.keyframe_points:
             k.interpolation = "LINEAR"
     summary = api.convert([ob], interpolation="SLERP")
-    assert summary["converted"][0]["spin_samples"] >= 7      # 720 degrees in pieces of at most 90
+    assert summary["converted"][0]["spins"] == 1               # 720 degrees between two keys
     z = find(ob, "rotation_euler", 2)
     zs = np.array([z.evaluate(f) for f in np.arange(1, 21.01, 0.5)])
     np.testing.assert_allclose(zs[[0, 20, 40]], np.radians([0, 720, 730]), atol=1e-5)
     assert np.all(np.diff(zs) > 0), "the spin keeps turning one way"
-    # the 10 degrees after frame 11 were not inflated into anything bigger
-    assert summary["converted"][0]["spin_samples"] <= 8
+    # it plays as before, at the source's own speed (LINEAR keys: 72 degrees a frame)
+    np.testing.assert_allclose(zs[:21], np.radians(np.linspace(0, 720, 21)), atol=1e-4)
 
 
 def test_the_action_index_stays_current_through_new_and_remove():

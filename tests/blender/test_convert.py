@@ -59,7 +59,7 @@ def test_every_source_type_and_mode_on_objects(mode, kind, order):
     summary = api.convert([ob], interpolation=mode)
     assert summary["status"] == "FINISHED", summary
     assert summary["rotations"] == 1 and summary["keys_read"] == len(keys)
-    assert summary["converted"][0]["spin_samples"] == 0  # ordinary keys: the curve through them
+    assert summary["converted"][0]["spins"] == 0  # ordinary keys: the curve through them
     frames, curve = check_follows_curve(ob, prop, kind, keys, mode, order)
     # a key every frame from the first to the last key, plus the fractional source key,
     # plus any key added where per-channel interpolation could not follow the curve
@@ -185,15 +185,18 @@ def test_custom_range_keeps_keys_outside():
 
 
 def test_scene_range_holds_the_ends():
+    """Past the first and last key Blender's constant extrapolation holds the
+    end pose: a range wider than the keys writes nothing there, and the
+    hold is exact."""
     ob, prop, keys = keyed_object("QUATERNION")
     bpy.context.scene.frame_start, bpy.context.scene.frame_end = 0, 45   # keys run from 1 to 33.5
+    outside = np.array([0.0, 0.5, 1.0, 33.5, 40.0, 45.0])
+    before = rotation_at(ob, prop, outside)
     summary = api.convert([ob], frame_range="SCENE", frame_step=2)
     frames = key_frames(ob, prop)
-    assert frames[0] == 0 and frames[-1] == 45
-    vals = rotation_at(ob, prop, np.array([0.0, 0.5, 1.0, 40.0, 45.0]))
-    assert_rotations_close(vals[:3], source_quats("QUATERNION", keys)[[0, 0, 0]], 1e-5, [0, 0.5, 1], "held start")
-    assert_rotations_close(vals[3:], source_quats("QUATERNION", keys)[[-1, -1]], 1e-5, [40, 45], "held end")
-    assert summary["status"] == "FINISHED"
+    assert frames[0] == 1 and frames[-1] == 33.5
+    assert_rotations_close(rotation_at(ob, prop, outside), before, 1e-6, outside, "held ends")
+    assert summary["status"] == "FINISHED" and summary["converted"][0]["frame_start"] == 1
 
 
 def test_written_keys_are_bezier_with_handles_blender_keeps():
@@ -241,21 +244,32 @@ def test_mocap_armature_with_quaternions(name):
 def test_mocap_objects_with_delta_euler(name):
     """Blender's BVH importer writes delta_rotation_euler keys. Where its Euler
     values wrap between two frames, Blender's own interpolation of them spins
-    through that frame, and the conversion keeps the spin (MATH.md): the
-    reference curve then runs through the source keys and the spin samples,
-    both valued from the original curves."""
+    through that frame, and the conversion keeps the spin as Blender plays
+    it (MATH.md, "Spins"): against the original curves (a copy of them),
+    every source pose is exact and every spin follows the playback."""
     objects = scenes.import_mocap(name, "OBJECT", "NATIVE")
     animated = [ob for ob in objects if ob.animation_data and ob.animation_data.action]
     copies = {ob.name: source_copy(ob) for ob in animated}
     sources = {ob.name: key_frames(ob, "delta_rotation_euler") for ob in animated}
-    summary = api.convert(objects)
+    summary = api.convert(objects, density="EVERY_STEP")
     assert summary["status"] == "FINISHED" and summary["rotations"] == len(animated) > 10
-    spins = {c["target"]: c["spin_frames"] for c in summary["converted"]}
+    assert summary["kept"]["spins"] > 0 or name == "freebvh.bvh"       # freebvh's Euler values never wrap
     for ob in animated:
-        knots = np.union1d(sources[ob.name], spins[ob.name])
-        curve = reference_curve(knots, rotation_from_copy(copies[ob.name], ob, "delta_rotation_euler", knots),
-                                "BEZIER")
+        f = sources[ob.name]
         written = key_frames(ob, "delta_rotation_euler")
-        assert set(sources[ob.name]) <= set(written)
-        assert_rotations_close(rotation_at(ob, "delta_rotation_euler", written), curve.evaluate(written), 1e-5,
-                               written, ob.name)
+        assert set(f) <= set(written)
+        order = ob.rotation_mode
+        assert_rotations_close(rotation_at(ob, "delta_rotation_euler", f, order),
+                               rotation_from_copy(copies[ob.name], ob, "delta_rotation_euler", f, order), 1e-5, f,
+                               ob.name)
+        # where the source path turns half a revolution between two keys, it plays as before
+        src = rotation_from_copy(copies[ob.name], ob, "delta_rotation_euler", np.linspace(f[0], f[-1], 4 * len(f)),
+                                 order)
+        steps = np.degrees(np.abs(np.diff(np.unwrap(np.arctan2(src[:, 3], src[:, 0]) * 2))))
+        spin = np.flatnonzero(steps > 90)
+        for s_ in spin[:5]:
+            t = np.linspace(f[0], f[-1], 4 * len(f))[s_:s_ + 2]
+            x = np.linspace(t[0], t[1], 9)
+            assert_rotations_close(rotation_at(ob, "delta_rotation_euler", x, order),
+                                   rotation_from_copy(copies[ob.name], ob, "delta_rotation_euler", x, order),
+                                   np.radians(0.01), x, f"{ob.name}: a spin")

@@ -55,8 +55,14 @@ def test_properties_and_defaults(registered):
     op = bpy.types.ANIM_OT_slerp_keys
     assert op.bl_idname == "anim.slerp_keys" and op.bl_label == "Slerp Rotation Keys"
     assert op.bl_options == {"REGISTER", "UNDO"}
-    assert props["interpolation"].default == "BEZIER"
-    assert {e.identifier for e in props["interpolation"].enum_items} == {"SLERP", "BEZIER", "SQUAD"}
+    assert props["interpolation"].default == "FROM_KEYS"
+    assert {e.identifier for e in props["interpolation"].enum_items} == {"FROM_KEYS", "SLERP", "BEZIER", "SQUAD"}
+    assert props["shaped_segments"].default == "KEEP" and props["ends"].default == "EASE"
+    assert {e.identifier for e in props["shaped_segments"].enum_items} == {"KEEP", "REPLACE"}
+    assert {e.identifier for e in props["ends"].enum_items} == {"EASE", "NATURAL"}
+    restore = bpy.types.ANIM_OT_slerp_keys_restore
+    assert restore.bl_idname == "anim.slerp_keys_restore" and restore.bl_label == "Restore Source Keys"
+    assert restore.bl_options == {"REGISTER", "UNDO"}
     assert props["frame_step"].default == 1.0 and props["frame_step"].hard_min == pytest.approx(0.01)
     assert props["frame_range"].default == "KEYS"
     assert {e.identifier for e in props["frame_range"].enum_items} == {"KEYS", "SCENE", "CUSTOM"}
@@ -78,7 +84,7 @@ def test_only_the_selected_objects_are_converted(registered, capfd):
     assert len(key_frames(a, "rotation_quaternion")) == 20
     assert_unchanged(before, snapshot(), ignore=[("A", "rotation_quaternion")])
     out = capfd.readouterr().out
-    assert "Info: Slerp Keys (Bezier): 1 target, 1 rotation, 3 keys read, 20 keys written in" in out
+    assert "Info: Slerp Keys (From Keys): 1 target, 1 rotation, 3 keys read, 20 keys written in" in out
 
 
 def test_options_reach_the_conversion(registered):
@@ -126,7 +132,7 @@ def test_skips_are_reported_as_warnings(registered, capfd):
     assert bpy.ops.anim.slerp_keys() == {"FINISHED"}
     out = capfd.readouterr().out
     assert "Warning: Bad rotation_quaternion skipped: F-curve rotation_quaternion[1] (X) is locked" in out
-    assert "Info: Slerp Keys (Bezier): 1 target" in out
+    assert "Info: Slerp Keys (From Keys): 1 target" in out
 
 
 def test_poll_explains_itself(registered):

@@ -1,6 +1,6 @@
-"""Issue 6: keys Blender plays exactly between frames (EVERY_STEP with exact
-handles) and the fewest keys within a tolerance (ADAPTIVE), measured with
-Blender's own evaluation every 0.05 frame."""
+"""Keys Blender plays exactly between frames (EVERY_STEP with exact handles)
+and the fewest keys within a tolerance (ADAPTIVE), measured with Blender's
+own evaluation every 0.05 frame against the independent reference curve."""
 import math
 
 import bpy
@@ -35,10 +35,10 @@ def angular_speed_jumps(target, prop, frames, order=None, h=1e-3):
     return np.abs(left - right), np.maximum(left, right)
 
 
-def keyed(kind, order="XYZ", keys=None, bone=False):
-    """An object or pose bone with modest keys of the given kind."""
+def keyed(kind, order="XYZ", bone=False, frames=(1, 9, 16, 31, 38, 52)):
+    """An object or pose bone with modest keys of the given kind at `frames`."""
     rng = np.random.default_rng(11)
-    frames = np.array([1, 9, 16, 31, 38, 52])
+    frames = np.asarray(frames)
     if kind == "QUATERNION":
         vals, prop, mode = [tuple(rng.normal(size=4)) for _ in frames], "rotation_quaternion", "QUATERNION"
     elif kind == "EULER":
@@ -70,34 +70,31 @@ def keyed(kind, order="XYZ", keys=None, bone=False):
 @pytest.mark.parametrize("bone", [False, True], ids=["object", "bone"])
 def test_every_step_follows_the_curve_between_frames(mode, kind, order, bone):
     target, prop, frames, source = keyed(kind, order or "XYZ", bone=bone)
-    summary = api.convert([target], interpolation=mode)
-    assert summary["converted"][0]["spin_samples"] == 0
+    summary = api.convert([target], interpolation=mode, density="EVERY_STEP")
+    assert summary["converted"][0]["spins"] == 0
     curve = reference_curve(frames, source, mode)
     dev, at = max_deviation(target, prop, curve, order)
     assert dev < 0.01, f"{mode} {kind} {order}: {dev:.4f} deg off at frame {at:.2f}"
-    # the reported figure (mid-gap) is a measurement of the same thing
-    assert summary["max_deviation_deg"] <= dev + 1e-4
+    # the reported figure (the middle of every gap, where a cubic strays most) measures the same thing
+    reported = summary["max_deviation_deg"]
+    assert dev - 0.002 <= reported <= dev + 1e-4, (reported, dev)
 
 
 @pytest.mark.parametrize("mode", ["BEZIER", "SQUAD"])
 def test_angular_velocity_is_continuous_across_written_keys(mode):
     target, prop, frames, source = keyed("QUATERNION")
-    if mode == "SQUAD":   # squad is C1 only for evenly spaced keys: key it so
+    if mode == "SQUAD":   # squad is C1 only for evenly spaced keys: key them so
         bpy.data.objects.remove(target)
-        target, prop, frames, source = keyed("QUATERNION")
-    api.convert([target], interpolation=mode)
+        target, prop, frames, source = keyed("QUATERNION", frames=np.arange(1, 61, 10))
+    api.convert([target], interpolation=mode, density="EVERY_STEP")
     written = key_frames(target, prop)[1:-1]
     jumps, speed = angular_speed_jumps(target, prop, written)
-    if mode == "BEZIER":
-        assert np.max(jumps / (speed + 1e-9)) < 0.01, "the angular speed jumps at a written key"
-    else:   # away from the uneven source keys squad is smooth too
-        between = ~np.isin(written, frames)
-        assert np.max((jumps / (speed + 1e-9))[between]) < 0.01
+    assert np.max(jumps / (speed + 1e-9)) < 0.01, "the angular speed jumps at a written key"
 
 
 def test_slerp_has_corners_only_at_source_keys():
     target, prop, frames, source = keyed("QUATERNION")
-    api.convert([target], interpolation="SLERP")
+    api.convert([target], interpolation="SLERP", density="EVERY_STEP")
     written = key_frames(target, prop)[1:-1]
     jumps, speed = angular_speed_jumps(target, prop, written)
     at_source = np.isin(written, frames)
@@ -113,30 +110,32 @@ def test_demo_tumbler_and_mocap_rig_stay_under_a_hundredth_of_a_degree():
     bones = list(arm.pose.bones)
     src = {pb.name: (key_frames(pb, "rotation_quaternion"),
                      rotation_at(pb, "rotation_quaternion", key_frames(pb, "rotation_quaternion"))) for pb in bones}
-    api.convert([tumbler])
-    api.convert(bones)
+    api.convert([tumbler], interpolation="BEZIER", density="EVERY_STEP")
+    api.convert(bones, interpolation="BEZIER", density="EVERY_STEP")
     dev, at = max_deviation(tumbler, "rotation_quaternion", reference_curve(f, q, "BEZIER"))
     assert dev < 0.01, f"tumbler: {dev:.4f} deg at frame {at}"
-    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER"))[0] for pb in bones)
+    # motion capture is keyed LINEAR: its ends are not Blender's flat automatic ones (NATURAL)
+    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER", "NATURAL"))[0]
+                for pb in bones)
     assert worst < 0.01, f"mocap rig: {worst:.4f} deg"
 
 
 @pytest.mark.parametrize("mode", MODES)
-def test_demo_spinner_keeps_its_720_degrees_between_frames(mode):
+def test_demo_spinner_plays_its_720_degrees_as_before(mode):
+    """A spin (more than half a turn between keys) follows the source's own
+    playback whatever the interpolation (MATH.md, "Spins"): here LINEAR Euler
+    keys, whose path is known exactly."""
     spinner = scenes.spinner(order="XYZ")
     for i in range(3):
         for k in find(spinner, "rotation_euler", i).keyframe_points:
-            k.interpolation = "LINEAR"       # the source path is then known exactly here
+            k.interpolation = "LINEAR"
     keys = [(1, (0.0, 0.0, 0.0)), (40, (0.4, 0.2, math.radians(360))), (80, (0.0, 0.5, math.radians(720)))]
-    summary = api.convert([spinner], interpolation=mode)
-    written = key_frames(spinner, "rotation_euler")
-    spins = written[np.abs(written - np.round(written)) > 1e-4]     # the samples added off the frame grid
-    assert summary["converted"][0]["spin_samples"] == len(spins) >= 6
-    knots = np.union1d([f for f, _ in keys], spins)
-    path = np.stack([np.interp(knots, [f for f, _ in keys], [e[c] for _, e in keys]) for c in range(3)], axis=1)
-    curve = reference_curve(knots, to_quats(path, "EULER", "XYZ"), mode)
-    dev, at = max_deviation(spinner, "rotation_euler", curve, "XYZ")
-    assert dev < 0.01, f"{mode}: {dev:.4f} deg at frame {at:.2f}"
+    summary = api.convert([spinner], interpolation=mode, density="EVERY_STEP")
+    assert summary["converted"][0]["spins"] == 2
+    x = subframes(key_frames(spinner, "rotation_euler"))
+    path = np.stack([np.interp(x, [f for f, _ in keys], [e[c] for _, e in keys]) for c in range(3)], axis=1)
+    err = angle_between(rotation_at(spinner, "rotation_euler", x, "XYZ"), to_quats(path, "EULER", "XYZ"))
+    assert np.degrees(err.max()) < 0.01, f"{mode}: {np.degrees(err.max()):.4f} deg at frame {x[np.argmax(err)]:.2f}"
     z = np.array([find(spinner, "rotation_euler", 2).evaluate(f) for f in (1, 40, 80)])
     np.testing.assert_allclose(z, np.radians([0, 360, 720]), atol=1e-5)
 
@@ -150,7 +149,7 @@ def test_demo_spinner_keeps_its_720_degrees_between_frames(mode):
 def test_adaptive_stays_within_tolerance_with_fewer_keys(mode, kind, order, bone):
     twin, _, _, _ = keyed(kind, order or "XYZ", bone=bone)       # the same keys, for EVERY_STEP
     target, prop, frames, source = keyed(kind, order or "XYZ", bone=bone)
-    every = api.convert([twin], interpolation=mode)["keys_written"]
+    every = api.convert([twin], interpolation=mode, density="EVERY_STEP")["keys_written"]
     summary = api.convert([target], interpolation=mode, density="ADAPTIVE", tolerance=0.1)
     written = key_frames(target, prop)
     assert len(written) * 2 <= every, f"{len(written)} keys, EVERY_STEP writes {every}"
@@ -174,7 +173,7 @@ def test_adaptive_on_the_sparse_demo_scene_writes_a_quarter_of_the_keys():
     few = scenes.tumbler("Few", location=(2, 0, 0))
     f = key_frames(few, "rotation_quaternion")
     q = rotation_at(few, "rotation_quaternion", f)
-    n_every = api.convert([every])["keys_written"]
+    n_every = api.convert([every], density="EVERY_STEP")["keys_written"]
     summary = api.convert([few], density="ADAPTIVE", tolerance=0.1)
     assert summary["keys_written"] * 4 <= n_every, (summary["keys_written"], n_every)
     dev, _ = max_deviation(few, "rotation_quaternion", reference_curve(f, q, "BEZIER"))
@@ -186,10 +185,11 @@ def test_adaptive_key_reduction_on_mocap():
     bones = list(arm.pose.bones)
     src = {pb.name: (key_frames(pb, "rotation_quaternion"),
                      rotation_at(pb, "rotation_quaternion", key_frames(pb, "rotation_quaternion"))) for pb in bones}
-    summary = api.convert(bones, density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
+    summary = api.convert(bones, interpolation="BEZIER", density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
     assert summary["keys_read"] == 19 * 455
-    assert summary["keys_written"] <= 0.30 * summary["keys_read"], summary["keys_written"]
+    # 947 keys (11%) here: the bound leaves room for the search, not for a search that stopped reducing
+    assert summary["keys_written"] <= 0.13 * summary["keys_read"], summary["keys_written"]
     assert summary["max_deviation_deg"] <= 0.5
-    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER"))[0]
+    worst = max(max_deviation(pb, "rotation_quaternion", reference_curve(*src[pb.name], "BEZIER", "NATURAL"))[0]
                 for pb in bones)
     assert worst <= 0.5, f"{worst:.4f} deg"

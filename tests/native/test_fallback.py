@@ -10,8 +10,8 @@ import quatbezier as qb
 from qbtest import random_keys, rotation_angle
 from test_api import BAD_KEYS, FUNCS, Q, T
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "addon" / "slerp_keys"))
-import curves_numpy as fb  # noqa: E402
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "addon"))
+from slerp_keys import curves_numpy as fb  # noqa: E402
 
 MODES = ("slerp", "bezier", "squad")
 
