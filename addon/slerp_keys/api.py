@@ -210,6 +210,7 @@ def _write_all(run):
     tx = write.Transaction()
     total_channels = sum(p.values.shape[1] for _, p, _, _ in run.planned)
     per_channel = len(run.planned) / max(1, total_channels)
+    statics = {id(job): write.static_rotations(job) for job, *_ in run.planned}
     try:
         for job, p, out_prop, out_kind in run.planned:
             mode = "QUATERNION" if out_kind == "QUATERNION" else job.mode
@@ -223,7 +224,8 @@ def _write_all(run):
                     if fc is not None:
                         tx.remove(job.spot, fc)
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
-                              run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx)
+                              run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx,
+                              statics[id(job)])
     except Exception as e:
         tx.rollback()
         raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "

@@ -24,8 +24,8 @@ from typing import Optional
 import numpy as np
 
 from . import reduce_numpy, rotations as rot
-from .source import (CURVE, CUT, HOLD, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32, kept_samples,
-                     member_sorted, playback, playback_velocity, union_sorted)
+from .source import (CURVE, CUT, HOLD, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32,
+                     kept_samples, member_sorted, playback, playback_velocity, union_sorted)
 
 # Sub-frame spacing at which deviations are measured (every 0.05 frame).
 SUBFRAME = 0.05
@@ -43,6 +43,10 @@ ANCHOR = 1e-4
 STATIC = 1e-9
 # A locked channel may move this much (radians or channel units).
 LOCKED = 1e-6
+# How much closer than the tolerance ADAPTIVE keeps its keys to the truth over
+# kept segments, where the truth is the playback sampled (source.KEPT_ACCURACY
+# at the middle of its samples, a little more between them).
+KEPT_MARGIN = 3 * KEPT_ACCURACY
 
 # DNA values of the interpolation and handle types the writer sets.
 IPO_CONSTANT, IPO_BEZIER = 0, 2
@@ -398,6 +402,12 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         if depth == REFINE_DEPTH or len(frames) < 2:
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
+        kept = _kept_gaps(seg, f, frames)
+        if np.any(kept):
+            # a kept segment plays an easing, whose curvature may jump inside a
+            # gap (CUBIC in-out at its middle): every 0.05 frame there, not the middle only
+            err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve,
+                                              kept))
         bad = (err > REFINE_ABOVE) & moving
         mids = f32(0.5 * (frames[:-1] + frames[1:])[bad])
         mids = mids[(mids > frames[:-1][bad]) & (mids < frames[1:][bad])]   # float32 may not split it
@@ -481,6 +491,28 @@ def _moving_gaps(seg, f, frames):
     return ~seg.still()[k] if len(seg.rule) else np.ones(len(mids), bool)
 
 
+def _kept_gaps(seg, f, frames):
+    """(M-1,) gaps between written frames inside a SHAPED or SPIN segment."""
+    if len(frames) < 2 or not len(seg.rule):
+        return np.zeros(max(len(frames) - 1, 0), bool)
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, len(f) - 2)
+    return seg.kept()[k]
+
+
+def _gap_errors(kind, order, frames, values, sl, sr, curve, which):
+    """(M-1,) the largest error of the Hermite in each gap of `which`, every
+    SUBFRAME (0 elsewhere)."""
+    out = np.zeros(len(frames) - 1)
+    x, s = subframes(frames)
+    pick = which[s]
+    x, s = x[pick], s[pick]
+    if len(x):
+        got = rot.to_quats(kind, order, hermite(frames, values, sl, sr, x, s))
+        np.maximum.at(out, s, rot.rotation_angle(got, curve.evaluate(x), unit=True))
+    return out
+
+
 def _jump_gaps(seg, f, frames):
     """(M-1,) gaps between written frames inside a step or a cut: Blender
     plays their first key's CONSTANT interpolation there, not a cubic."""
@@ -535,6 +567,10 @@ def _measure(p, truth, seg, src):
     the truth, at the middle of every moving gap (where a cubic Hermite
     strays most), and where."""
     err = _midgap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right, p.curve)
+    kept = _kept_gaps(seg, src.frames, p.frames)
+    if np.any(kept):
+        err = np.maximum(err, _gap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right,
+                                          p.curve, kept))
     err = np.where(~_jump_gaps(seg, src.frames, p.frames), err, 0.0)
     if len(err):
         worst = int(np.argmax(err))
@@ -550,6 +586,12 @@ def _adapt(p, truth, seg, src):
     breaks = np.flatnonzero(_jump_gaps(seg, src.frames, p.frames))   # steps and cuts: pieces end there
     bounds = np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [len(p.frames) - 1]])
     kept, worst, where = [], 0.0, float(p.frames[0])
+    # over kept segments the truth is the playback to within its sampling: keep
+    # the keys that much closer to it, so that they hold the tolerance against
+    # what Blender played before
+    tolerance = p.tolerance
+    if np.any(seg.kept()):
+        tolerance = max(0.5 * tolerance, tolerance - KEPT_MARGIN)
     for a, b in zip(*bounds):
         if b - a < 1:
             kept.append(np.array([a]))
@@ -558,7 +600,7 @@ def _adapt(p, truth, seg, src):
         fewest = getattr(p.curve, "fewest_keys", None)
         call = fewest if fewest is not None else (lambda *args: reduce_numpy.fewest_keys(p.curve, *args))
         idx, err = call(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl], p.forced[sl],
-                        p.tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
+                        tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
         kept.append(np.asarray(idx) + a)
         if err > worst:
             worst = err

@@ -53,6 +53,7 @@ class Record:
     channels: list             # per source channel: None or dict of key arrays (as animdata.read_keys)
     settings: list             # per source channel: None or {"extrapolation", "cyclic", "auto_smoothing"}
     moved: list                # per source channel: None or (n,) bool
+    statics: dict              # the target's static rotation values before the conversion, by property
     frames: np.ndarray         # (K,) the rotation's source key frames
     values: np.ndarray         # (K, C) the source's values there
     written: np.ndarray        # (K, C_out) what the conversion wrote there (NaN outside the span)
@@ -82,6 +83,7 @@ def encode(info, src, plan_frames, plan_values, written_frames_mask=None):
         "start": float(info["start"]), "end": float(info["end"]),
         "options": json.dumps(info["options"], sort_keys=True), "summary": json.dumps(info["summary"], default=str),
         "static": np.asarray(src.static, float), "group": info["group"],
+        "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
         "frames": np.asarray(src.frames, float), "values": np.asarray(src.values, float).ravel(),
         "written": written.ravel(), "width": int(plan_values.shape[1]),
     }
@@ -139,6 +141,7 @@ def decode(entry):
         out_prop=str(entry["out_prop"]), out_mode=str(entry["out_mode"]), start=float(entry["start"]),
         end=float(entry["end"]), options=json.loads(entry["options"]), summary=json.loads(entry["summary"]),
         static=static, group=str(entry["group"]), channels=channels, settings=settings, moved=moved,
+        statics={name: _array(v) for name, v in entry.get("statics", {}).items()},
         frames=frames, values=_array(entry["values"]).reshape(len(frames), width),
         written=_array(entry["written"]).reshape(len(frames), out_width))
 

@@ -215,7 +215,15 @@ def remove_curves(job, prop, tx, width=4):
             tx.remove(job.spot, fc)
 
 
-def save_record(job, p, out_prop, out_mode, options, summary, tx):
+STATIC_PROPS = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")
+
+
+def static_rotations(job):
+    """The target's static rotation values now (what a restore puts back)."""
+    return {name: tuple(getattr(job.target.rna, name)) for name in STATIC_PROPS}
+
+
+def save_record(job, p, out_prop, out_mode, options, summary, tx, statics):
     """The record of this conversion's source, in the action (replacing the
     record of an earlier conversion of the same rotation)."""
     action = job.spot.action
@@ -231,7 +239,8 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx):
             del entries[old]
     info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
-            "group": job.group, "settings": job.settings or [None] * len(job.source.channels)}
+            "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
+            "statics": job.record.statics if job.record is not None else statics}
     entries[record.entry_key(slot, job.target.base, out_prop)] = record.encode(info, job.source, p.frames,
                                                                                  p.values)
 
@@ -256,7 +265,11 @@ def restore_job(job, tx):
     rec = job.record
     if job.current_prop != job.prop:
         remove_curves(job, job.current_prop, tx)
-    set_rotation_mode(job, rec.mode, tx)
+    tx.save_rotation_state(job.target.rna, job.target.is_bone)
+    job.target.rna.rotation_mode = rec.mode
+    for name, values in rec.statics.items():         # as they were before the conversion switched modes
+        if len(values):
+            setattr(job.target.rna, name, values)
     path = job.target.base + job.prop
     for c, ch in enumerate(src.channels):
         fc = job.spot.find(path, c)

@@ -1,0 +1,172 @@
+"""Re-runs, redo with other options and restore: a conversion leaves a record
+of its source in the action, so a second run converts from the source (no
+drift), other options give what they give on the original scene, edits to
+source keys are kept, and `anim.slerp_keys_restore` gives the source back,
+also after saving and reloading."""
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import (angle_between, api, assert_unchanged, find, key_frames, rotation_at, scenes, snapshot)
+
+DEG = math.pi / 180
+
+
+def prop_of(ob):
+    return {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(ob.rotation_mode,
+                                                                                          "rotation_euler")
+
+
+def plays(target, t):
+    return rotation_at(target, prop_of(target), t)
+
+
+def worst(a, b):
+    return float(np.degrees(angle_between(a, b).max()))
+
+
+def every_frame(target):
+    f = key_frames(target, prop_of(target))
+    return np.arange(f[0], f[-1] + 1e-9, 0.05)
+
+
+BUILDERS = {"hand-keyed": lambda: scenes.tumbler(), "spin": lambda: scenes.spinner(),
+            "cycle": lambda: scenes.walk_cycle(), "eased": lambda: scenes.eased(), "steps": lambda: scenes.stepped()}
+
+
+@pytest.mark.parametrize("name", sorted(BUILDERS))
+@pytest.mark.parametrize("density, bound", [("EVERY_STEP", 0.01), ("ADAPTIVE", 0.1)])
+def test_running_again_does_not_drift(name, density, bound):
+    ob = BUILDERS[name]()
+    t = every_frame(ob)
+    api.convert([ob], interpolation="BEZIER", density=density)
+    first, n = plays(ob, t), len(key_frames(ob, prop_of(ob)))
+    for run in range(3):
+        api.convert([ob], interpolation="BEZIER", density=density)
+        assert worst(plays(ob, t), first) <= bound, f"run {run + 2}"
+        assert len(key_frames(ob, prop_of(ob))) <= n, "keys grow with every run"
+
+
+def test_mocap_with_the_source_keys_free_stays_within_its_tolerance_over_three_runs():
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    bones = list(arm.pose.bones)
+    keys = {pb.name: key_frames(pb, "rotation_quaternion") for pb in bones}
+    poses = {pb.name: plays(pb, keys[pb.name]) for pb in bones}
+    for run in range(3):
+        s = api.convert(bones, interpolation="BEZIER", density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
+        assert s["keys_read"] == 19 * 455, "a re-run reads the recorded source, not the reduced keys"
+        drift = max(worst(plays(pb, keys[pb.name]), poses[pb.name]) for pb in bones)
+        assert drift <= 0.5 + 1e-6, f"run {run + 1}: {drift:.3f} deg from the motion capture"
+
+
+@pytest.mark.parametrize("first, second", [
+    (dict(interpolation="BEZIER"), dict(interpolation="SLERP")),
+    (dict(density="ADAPTIVE", tolerance=0.5), dict(density="ADAPTIVE", tolerance=0.05)),
+    (dict(frame_range="CUSTOM", frame_start=10, frame_end=60), dict(interpolation="SQUAD")),
+    (dict(output="QUATERNION"), dict(output="KEEP", interpolation="SLERP")),
+    (dict(interpolation="SQUAD"), dict(output="QUATERNION")),
+])
+@pytest.mark.parametrize("name", ["hand-keyed", "spin", "eased"])
+def test_other_options_give_what_they_give_on_the_original(first, second, name):
+    if name == "hand-keyed" and "frame_start" in first:
+        first = dict(first, frame_start=30, frame_end=100)
+    fresh = BUILDERS[name]()
+    fresh.name = "Fresh"
+    ob = BUILDERS[name]()
+    api.convert([ob], **first)
+    api.convert([ob], **second)
+    api.convert([fresh], **second)
+    assert ob.rotation_mode == fresh.rotation_mode
+    t = every_frame(fresh)
+    assert worst(plays(ob, t), plays(fresh, t)) <= 1e-5 / DEG
+    np.testing.assert_array_equal(key_frames(ob, prop_of(ob)), key_frames(fresh, prop_of(fresh)))
+
+
+def test_an_edited_source_key_converts_as_if_it_had_been_keyed_so():
+    ob = scenes.tumbler()
+    api.convert([ob], interpolation="BEZIER")
+    # the animator moves the key at 50 to 55 and changes its pose, in every channel (the
+    # added key at 55 goes, as Blender's transform merges a moved key with the one it lands on)
+    edited = (0.1, -0.5, -0.5, 0.7)
+    for i, fc in enumerate(scenes.curves_of(ob, "rotation_quaternion")):
+        fc.keyframe_points.remove(next(k for k in fc.keyframe_points if k.co[0] == 55))
+        for k in fc.keyframe_points:
+            if k.co[0] == 50:
+                k.co = (55, edited[i])
+                k.handle_left.x += 5
+                k.handle_right.x += 5
+        fc.update()
+    api.convert([ob], interpolation="SLERP")
+    twin = scenes.add_empty("Twin", "QUATERNION")
+    for f, q in ((1, (1.0, 0, 0, 0)), (25, (0.7071068, 0, 0.7071068, 0)), (55, edited),
+                 (120, (0.0, 0.0, 0.7071068, 0.7071068)), (140, (0.2705981, 0.6532815, -0.2705981, 0.6532815))):
+        scenes.key(twin, "rotation_quaternion", f, q)
+    api.convert([twin], interpolation="SLERP")
+    t = every_frame(twin)
+    assert worst(plays(ob, t), plays(twin, t)) <= 1e-5 / DEG
+
+
+@pytest.mark.parametrize("name", sorted(BUILDERS))
+@pytest.mark.parametrize("options", [dict(interpolation="BEZIER"), dict(output="QUATERNION"),
+                                     dict(density="ADAPTIVE", keep_source_keys=False)])
+def test_restore_gives_the_source_back_exactly(name, options):
+    ob = BUILDERS[name]()
+    before = snapshot()
+    mode = ob.rotation_mode
+    api.convert([ob], **options)
+    api.convert([ob], **options)
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED" and s["restored"][0]["rotation_mode"] == mode
+    assert ob.rotation_mode == mode
+    assert_unchanged(before, snapshot())
+    assert "slerp_keys" not in ob.animation_data.action, "the record stays after a restore"
+
+
+def test_restore_keeps_the_edits_and_the_original_keys_character():
+    ob = scenes.eased(interpolation="ELASTIC")
+    api.convert([ob], interpolation="BEZIER")
+    fc = find(ob, "rotation_euler", 2)
+    for k in fc.keyframe_points:
+        if k.co[0] == 40:
+            k.co.y = 2.0            # an edited source key
+    fc.update()
+    api.restore([ob])
+    kp = find(ob, "rotation_euler", 2).keyframe_points
+    assert [k.co[0] for k in kp] == [1, 10, 40, 50]
+    assert [k.interpolation for k in kp] == ["BEZIER", "ELASTIC", "BEZIER", "BEZIER"]
+    assert kp[1].easing == "EASE_OUT" and kp[2].co[1] == pytest.approx(2.0)
+    assert {k.handle_left_type for k in kp} == {"AUTO_CLAMPED"}
+
+
+def test_restore_after_saving_and_reloading(tmp_path):
+    obs = [scenes.tumbler(), scenes.spinner(), scenes.eased(), scenes.walk_cycle()]
+    names = [ob.name for ob in obs]
+    path = str(tmp_path / "original.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    original = snapshot()
+    api.convert(obs, interpolation="SQUAD", density="ADAPTIVE")
+    converted = str(tmp_path / "converted.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=converted)
+    bpy.ops.wm.open_mainfile(filepath=converted)
+    s = api.restore([bpy.data.objects[n] for n in names])
+    assert s["status"] == "FINISHED" and len(s["restored"]) == 4
+    assert_unchanged(original, snapshot())
+
+
+def test_restore_without_a_record_says_so():
+    ob = scenes.tumbler()
+    s = api.restore([ob])
+    assert s["status"] == "CANCELLED" and "no converted rotation" in s["message"]
+
+
+def test_the_record_is_a_custom_property_of_the_action():
+    """So it is saved with the file and undone with the curves."""
+    ob = scenes.tumbler()
+    api.convert([ob])
+    assert "slerp_keys" in ob.animation_data.action
+    entries = ob.animation_data.action["slerp_keys"]
+    entry = entries[list(entries.keys())[0]]
+    assert entry["prop"] == "rotation_quaternion" and entry["mode"] == "QUATERNION"
+    assert len(entry["frames"]) == 5
