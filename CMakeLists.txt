@@ -5,7 +5,8 @@
 # Options: QUATBEZIER_BUILD_PYTHON (module `quatbezier`), QUATBEZIER_BUILD_TESTS
 # (GoogleTest), QUATBEZIER_SANITIZE (AddressSanitizer + UBSan on the core and
 # the tests). Release is the default build type: the module is always built
-# optimised unless a build type is asked for.
+# optimised unless a build type is asked for. The module needs pybind11 >= 2.13:
+#   cmake -S . -B build -Dpybind11_DIR="$(python3 build_addon.py --pybind11-cmakedir)"
 cmake_minimum_required(VERSION 3.16)
 
 file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/VERSION" SLERP_KEYS_VERSION LIMIT_COUNT 1)
@@ -59,7 +60,14 @@ endif()
 
 if(QUATBEZIER_BUILD_PYTHON)
   find_package(Python 3.8 REQUIRED COMPONENTS Interpreter Development.Module)
-  find_package(pybind11 2.10 CONFIG REQUIRED)
+  # PyPI's pybind11, the version build_addon.py pins (2.13 is the first for
+  # Python 3.13 and NumPy 2; Debian 12's 2.10 is too old):
+  #   -Dpybind11_DIR="$(python3 build_addon.py --pybind11-cmakedir)"
+  find_package(pybind11 2.13 CONFIG)
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "pybind11 2.13 or newer not found (Debian 12's 2.10 is too old): configure with "
+                        "-Dpybind11_DIR=\"$(python3 build_addon.py --pybind11-cmakedir)\"")
+  endif()
   pybind11_add_module(quatbezier native/python/quatbezier_module.cpp)
   target_link_libraries(quatbezier PRIVATE quatbezier_core)
   target_compile_options(quatbezier PRIVATE ${QB_WARNINGS} ${QB_FLAGS})
