@@ -296,13 +296,7 @@ PYBIND11_MODULE(quatbezier, m) {
              "Returns (kept indices (K,) int64, largest error in radians).")
         .def_property_readonly("key_times",
                                [](const qb::Curve& c) {
-                                   // A shape vector, not a count: pybind11 2.10 takes
-                                   // a count's strides from the dtype's item size as
-                                   // NumPy 1 laid it out (0 under NumPy 2).
-                                   Array out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(c.size())});
-                                   std::copy(c.key_times().begin(), c.key_times().end(),
-                                             out.mutable_data());
-                                   return out;
+                                   return Array(static_cast<py::ssize_t>(c.size()), c.key_times().data());
                                })
         .def_property_readonly(
             "key_quats", [](const qb::Curve& c) { return rows_copy(c.keys()); },
