@@ -51,7 +51,7 @@ VERSION = (ROOT / "VERSION").read_text().strip()
 # Blender releases the tests install the zip into (extension route) -- the
 # manifest's bounds say exactly that.
 TESTED_EXTENSION_MIN = "4.5.0"
-TESTED_EXTENSION_MAX = "5.1.0"   # exclusive: 5.0.x tested; 5.1 moved to Python 3.13
+TESTED_EXTENSION_MAX = "5.4.0"   # exclusive: 4.5 LTS, 5.0, 5.2 LTS and 5.3 tested
 # The CPython minor versions of the supported Blender releases, and which
 # releases each serves: one module per entry goes into the zip.
 SUPPORTED_PYTHONS = {"3.11": "Blender 4.1 to 5.0 and Debian 12's Blender 3.4",
@@ -362,9 +362,8 @@ def _run(cmd, what):
 
 def manifest_text(platform_tag):
     text = (ADDON / "blender_manifest.toml").read_text()
-    text = re.sub(r"(?m)^# platforms and blender_version_max.*\n", "", text)
-    text = re.sub(r'(?m)^blender_version_min = .*$', f'blender_version_min = "{TESTED_EXTENSION_MIN}"\n'
-                  f'blender_version_max = "{TESTED_EXTENSION_MAX}"', text)
+    text = re.sub(r'(?m)^blender_version_min = .*$', f'blender_version_min = "{TESTED_EXTENSION_MIN}"', text)
+    text = re.sub(r'(?m)^blender_version_max = .*$', f'blender_version_max = "{TESTED_EXTENSION_MAX}"', text)
     return text.rstrip("\n") + f'\n\nplatforms = ["{platform_tag}"]\n'
 
 

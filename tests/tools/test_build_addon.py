@@ -209,8 +209,12 @@ def test_zip_holds_the_addon_module_record_and_manifest():
     assert manifest["id"] == "slerp_keys" and manifest["type"] == "add-on" and manifest["version"] == VERSION
     assert len(manifest["tagline"]) <= 64 and manifest["tagline"][-1] not in ".!?"
     assert manifest["platforms"] == ["linux-x64"]
-    assert (manifest["blender_version_min"], manifest["blender_version_max"]) == ("4.5.0", "5.1.0")
-    assert (build_addon.TESTED_EXTENSION_MIN, build_addon.TESTED_EXTENSION_MAX) == ("4.5.0", "5.1.0")
+    # 4.5 LTS up to, not including, 5.4: every release the tests install into (extension route)
+    assert (manifest["blender_version_min"], manifest["blender_version_max"]) == ("4.5.0", "5.4.0")
+    assert (build_addon.TESTED_EXTENSION_MIN, build_addon.TESTED_EXTENSION_MAX) == ("4.5.0", "5.4.0")
+    source = tomllib.loads((ROOT / "addon" / "slerp_keys" / "blender_manifest.toml").read_text())
+    assert (source["blender_version_min"], source["blender_version_max"]) == ("4.5.0", "5.4.0")
+    assert zf.read("slerp_keys/blender_manifest.toml").decode().count("blender_version_max") == 1
 
 
 def test_versions_agree():
