@@ -50,6 +50,16 @@ report["operator_registered"] = hasattr(bpy.types, "ANIM_OT_slerp_keys")
 pkg = sys.modules[module]
 report["backend"] = pkg.native.describe()
 report["addon_file"] = pkg.__file__
+# which compiled module this Blender loaded, if any: file, bytes, and the ABI it runs
+import hashlib  # noqa: E402
+import sysconfig  # noqa: E402
+report["python"] = "%d.%d" % sys.version_info[:2]
+report["ext_suffix"] = sysconfig.get_config_var("EXT_SUFFIX")
+report["native"] = pkg.native.is_native()
+if report["native"]:
+    report["native_file"] = pkg.native.curves().__file__
+    with open(report["native_file"], "rb") as fh:
+        report["native_sha256"] = hashlib.sha256(fh.read()).hexdigest()
 
 # a scene, as a user would have it: one object with quaternion keys, selected
 scene = bpy.context.scene

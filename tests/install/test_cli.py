@@ -1,5 +1,7 @@
 """The command line in every Blender: exit status, one-line errors, the
-input never overwritten unless asked, and the result saved."""
+input never overwritten unless asked, and the result saved -- computed by the
+staged add-on's compiled module for that Blender's Python, never the NumPy
+fallback."""
 import hashlib
 import json
 import subprocess
@@ -18,7 +20,14 @@ def cli(kind, exe, blend, args, tmp_path):
         cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(CLI), "--", *args]
     else:
         cmd = [exe, str(CLI), "--input", str(blend), *args]
-    return subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path, timeout=300)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path, timeout=300)
+    assert "NumPy fallback" not in res.stdout + res.stderr, res.stdout[-2000:]
+    return res
+
+
+def assert_native(summary_json):
+    backend = json.loads(summary_json.read_text())["backend"]
+    assert backend.endswith("(native)"), f"the CLI ran on {backend}"
 
 
 def counts(kind, exe, blend, tmp_path):
@@ -100,6 +109,7 @@ def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert "Slerp Keys (Squad): 4 targets, 4 rotations" in res.stdout and f"Saved {out}" in res.stdout
     assert digest(blend) == before
+    assert_native(tmp_path / "summary.json")
     c = counts(kind, exe, out, tmp_path)["counts"]
     spins = spin_samples(tmp_path / "summary.json", "Spinner")
     assert spins >= 6, "the 720 degree spin is kept by samples every 90 degrees at most"
@@ -114,6 +124,7 @@ def test_bones_options_and_quaternion_output(blender, tmp_path):
                                  "--frame-step", "2", "--output", str(out),
                                  "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert_native(tmp_path / "summary.json")
     report = counts(kind, exe, out, tmp_path)
     c, modes = report["counts"], report["modes"]
     assert modes["Spinner"] == "QUATERNION" and "Spinner|rotation_euler|0" not in c

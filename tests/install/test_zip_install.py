@@ -1,7 +1,11 @@
 """The zip installs and runs in Blender the way a user installs it: legacy
-add-on in every Blender, extension in 4.5 and 5.0; register and unregister
-mirror each other; a zip whose module does not fit runs on the NumPy path."""
+add-on in every Blender, extension in 4.5, 5.0, 5.2 and 5.3; each Blender
+loads the zip's compiled module for its own Python (cpython-311 on 3.4 and
+4.5/5.0, cpython-313 on 5.1+); register and unregister mirror each other; a
+zip without a module for the running Python runs on the NumPy path."""
 import json
+import os
+import pathlib
 import shutil
 import zipfile
 
@@ -13,6 +17,33 @@ from conftest import ROOT, blenders, require, run_in
 PROBE = ROOT / "tests" / "install" / "install_probe.py"
 ROUTES = [(kind, exe, "legacy") for kind, exe in blenders()] + \
          [(kind, exe, "extension") for kind, exe in blenders() if kind != "binary"]
+
+
+def expected_python(blender_version):
+    """The CPython minor version a Blender release runs (Debian's 3.4 the
+    system's 3.11; official 4.1 to 5.0 3.11; 5.1 and later 3.13)."""
+    major, minor = (int(x) for x in blender_version.split()[0].split(".")[:2])
+    return "3.13" if (major, minor) >= (5, 1) else "3.11"
+
+
+def zip_modules(zip_path):
+    """{python 'X.Y': build record of its module} from the zip's build_info.json."""
+    record = json.loads(zipfile.ZipFile(zip_path).read("slerp_keys/build_info.json"))
+    return {m["python"]: m for m in record["modules"]}
+
+
+def check_native_from_zip(report, zip_path):
+    """The Blender loaded the zip's compiled module for its own Python: the
+    installed copy of that very file, not the fallback, not another build."""
+    assert report["python"] == expected_python(report["blender"]), report
+    modules = zip_modules(zip_path)
+    assert report["python"] in modules, f"the zip has no module for Python {report['python']}: {sorted(modules)}"
+    assert report["native"] and report["backend"].endswith("(native)"), report["backend"]
+    mod = modules[report["python"]]
+    loaded = pathlib.Path(report["native_file"])
+    assert loaded.name == mod["file"] and mod["file"].endswith(report["ext_suffix"]), (loaded, mod)
+    assert loaded.parent == pathlib.Path(report["addon_file"]).parent, "not the installed add-on's module"
+    assert report["native_sha256"] == mod["sha256"], "the module loaded is not the zip's"
 
 
 def check_report(res, report):
@@ -34,49 +65,59 @@ def test_install_enable_run_disable(kind, exe, route, built_zip, tmp_path):
     exe = require(exe, kind)
     res, report = run_in(kind, exe, PROBE, [str(built_zip), route], tmp_path)
     check_report(res, report)
-    assert report["backend"].endswith("(native)"), report["backend"]
+    check_native_from_zip(report, built_zip)
     installed = report["addon_file"]
     assert str(tmp_path) in installed, f"installed outside the temporary user folders: {installed}"
 
 
-def mismatched_zip(src, dst):
-    """The same add-on with its module built for 'another Python': the file
-    carries a cpython-313 ABI tag and the record says Python 3.13 -- what a
-    zip built for Blender 5.1 looks like to Blender 3.4-5.0."""
+def test_the_zip_holds_a_module_for_every_supported_python(built_zip):
+    """One zip for every Blender in the range: cpython-311 and cpython-313."""
+    modules = zip_modules(built_zip)
+    assert sorted(modules) == ["3.11", "3.13"]
+    names = zipfile.ZipFile(built_zip).namelist()
+    for v, mod in modules.items():
+        assert mod["file"] == f"quatbezier.cpython-{v.replace('.', '')}-x86_64-linux-gnu.so"
+        assert f"slerp_keys/{mod['file']}" in names
+
+
+def without_module_for(src, dst, python):
+    """The same zip without the module (and its record) for Python `python`:
+    what a zip built only for other Blender releases looks like here."""
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        record = json.loads(zin.read("slerp_keys/build_info.json"))
+        drop = {m["file"] for m in record["modules"] if m["python"] == python}
+        assert drop, f"the zip has no module for Python {python} to take out"
+        record["modules"] = [m for m in record["modules"] if m["file"] not in drop]
         for info in zin.infolist():
-            data = zin.read(info.filename)
             name = info.filename
-            if name.endswith(".so"):
-                name = name.replace("cpython-311", "cpython-313")
-            if name.endswith("build_info.json"):
-                rec = json.loads(data)
-                for m in rec["modules"]:
-                    m["file"] = m["file"].replace("cpython-311", "cpython-313")
-                    m["python"], m["abi"] = "3.13", m["abi"].replace("311", "313")
-                data = json.dumps(rec).encode()
+            if os.path.basename(name) in drop:
+                continue
+            data = json.dumps(record).encode() if name.endswith("build_info.json") else zin.read(name)
             zout.writestr(name, data)
-    return dst
+    return dst, record["modules"]
 
 
 @pytest.mark.parametrize("kind, exe", blenders(), ids=[k for k, _ in blenders()])
-def test_a_module_for_another_python_falls_back_to_numpy(kind, exe, built_zip, tmp_path):
+def test_a_zip_without_a_module_for_this_python_falls_back_to_numpy(kind, exe, built_zip, tmp_path):
     exe = require(exe, kind)
-    bad = mismatched_zip(built_zip, tmp_path / "slerp_keys-mismatch.zip")
     (tmp_path / "native").mkdir()
     (tmp_path / "fallback").mkdir()
     res_n, native = run_in(kind, exe, PROBE, [str(built_zip), "legacy"], tmp_path / "native")
-    res_f, fallback = run_in(kind, exe, PROBE, [str(bad), "legacy"], tmp_path / "fallback")
     keys_native = check_report(res_n, native)
+    check_native_from_zip(native, built_zip)
+    running = native["python"]
+    bad, left = without_module_for(built_zip, tmp_path / "slerp_keys-other-python.zip", running)
+    res_f, fallback = run_in(kind, exe, PROBE, [str(bad), "legacy"], tmp_path / "fallback")
     keys_fallback = check_report(res_f, fallback)
-    assert fallback["backend"] == "NumPy fallback"
+    assert fallback["backend"] == "NumPy fallback" and not fallback["native"]
     # the same keys (stored as float32): the two backends agree far below that
     np.testing.assert_allclose(keys_fallback, keys_native, atol=2e-7)
     notices = [l for l in res_f.stdout.splitlines() if l.startswith("Slerp Keys: the fast native module")]
     assert len(notices) == 1, res_f.stdout[-2000:]
     notice = notices[0]
     assert notice.count(". ") == 0 and notice.endswith("install the new zip."), "one sentence"
-    assert "built for Python 3.13 (linux-x86_64)" in notice and "this Blender runs Python 3.11" in notice
+    built_for = " and ".join(f"Python {m['python']} (linux-x86_64)" for m in left)
+    assert f"built for {built_for}" in notice and f"this Blender runs Python {running}" in notice, notice
     assert "build_addon.py --python" in notice
     shutil.rmtree(tmp_path / "native")
 
