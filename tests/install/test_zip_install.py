@@ -20,8 +20,9 @@ ROUTES = [(kind, exe, "legacy") for kind, exe in blenders()] + \
 
 
 def expected_python(blender_version):
-    """The CPython minor version a Blender release runs (Debian's 3.4 the
-    system's 3.11; official 4.1 to 5.0 3.11; 5.1 and later 3.13)."""
+    """The CPython minor version an official Blender release (a PyPI bpy
+    wheel) runs: 3.11 for 4.1 to 5.0, 3.13 for 5.1 and later. (A distribution's
+    Blender runs the system's Python: Debian 12's 3.4 runs 3.11.)"""
     major, minor = (int(x) for x in blender_version.split()[0].split(".")[:2])
     return "3.13" if (major, minor) >= (5, 1) else "3.11"
 
@@ -32,10 +33,11 @@ def zip_modules(zip_path):
     return {m["python"]: m for m in record["modules"]}
 
 
-def check_native_from_zip(report, zip_path):
+def check_native_from_zip(kind, report, zip_path):
     """The Blender loaded the zip's compiled module for its own Python: the
     installed copy of that very file, not the fallback, not another build."""
-    assert report["python"] == expected_python(report["blender"]), report
+    if kind != "binary":
+        assert report["python"] == expected_python(report["blender"]), report
     modules = zip_modules(zip_path)
     assert report["python"] in modules, f"the zip has no module for Python {report['python']}: {sorted(modules)}"
     assert report["native"] and report["backend"].endswith("(native)"), report["backend"]
@@ -65,7 +67,7 @@ def test_install_enable_run_disable(kind, exe, route, built_zip, tmp_path):
     exe = require(exe, kind)
     res, report = run_in(kind, exe, PROBE, [str(built_zip), route], tmp_path)
     check_report(res, report)
-    check_native_from_zip(report, built_zip)
+    check_native_from_zip(kind, report, built_zip)
     installed = report["addon_file"]
     assert str(tmp_path) in installed, f"installed outside the temporary user folders: {installed}"
 
@@ -104,7 +106,7 @@ def test_a_zip_without_a_module_for_this_python_falls_back_to_numpy(kind, exe, b
     (tmp_path / "fallback").mkdir()
     res_n, native = run_in(kind, exe, PROBE, [str(built_zip), "legacy"], tmp_path / "native")
     keys_native = check_report(res_n, native)
-    check_native_from_zip(native, built_zip)
+    check_native_from_zip(kind, native, built_zip)
     running = native["python"]
     bad, left = without_module_for(built_zip, tmp_path / "slerp_keys-other-python.zip", running)
     res_f, fallback = run_in(kind, exe, PROBE, [str(bad), "legacy"], tmp_path / "fallback")
