@@ -1,8 +1,11 @@
 """End-to-end benchmark inside real Blender: one process, the same inputs side
 by side, best of several runs (noise here only ever adds time). Not a test.
 
-    blender -b --factory-startup --python bench/end_to_end.py -- OUT.json [--quick]
-    python bench/end_to_end.py OUT.json [--quick]          (PyPI bpy module)
+    blender -b --factory-startup --python bench/end_to_end.py -- OUT.json [--quick] [--allow-fallback]
+    python bench/end_to_end.py OUT.json [--quick] [--allow-fallback]   (PyPI bpy module)
+
+It runs on the staged add-on's compiled module for this Blender's Python and
+stops (exit 1) if that would be the NumPy fallback, unless --allow-fallback.
 
 1. the mocap armature (mocapbank.bvh, 19 bones x 455 frames, quaternions):
    anim.slerp_keys against bpy.ops.nla.bake;
@@ -34,8 +37,12 @@ import slerp_keys  # noqa: E402
 from slerp_keys import animdata, native, resample  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-OUT = pathlib.Path(args[0]) if args else None
+OUT = next((pathlib.Path(a) for a in args if not a.startswith("--")), None)
 QUICK = "--quick" in args
+if not native.is_native() and "--allow-fallback" not in args:
+    print(f"end_to_end: not benchmarking the NumPy fallback (pass --allow-fallback to): {native.notice()}",
+          file=sys.stderr)
+    sys.exit(1)
 REPEAT = 2 if QUICK else 3
 
 

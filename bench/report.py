@@ -14,9 +14,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 GOALS = {"mocap": 25.0, "synthetic": 3.0, "over_floor": 0.30, "scaling": 11.0}
 
 
+def release(path):
+    """(3, 4, 1) for end_to_end-3.4.1.json: the releases in version order."""
+    return tuple(int(x) for x in path.stem.split("-", 1)[1].split(".") if x.isdigit())
+
+
 def load(folder):
     kernel = json.loads((folder / "kernel.json").read_text())
-    e2e = [json.loads(p.read_text()) for p in sorted(folder.glob("end_to_end-*.json"))]
+    e2e = [json.loads(p.read_text()) for p in sorted(folder.glob("end_to_end-*.json"), key=release)]
+    for r in e2e:
+        if not r["backend"].endswith("(native)"):        # say so wherever the release is named
+            r["blender"] += f" ({r['backend']})"
     return kernel, e2e
 
 
@@ -99,7 +107,7 @@ def markdown(kernel, e2e, kernel_md):
 
 
 def plot(kernel, e2e, path):
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1.35, 1]})
     ns = kernel["ns_per_sample"]
     names = ["scipy RotationSpline", "scipy Slerp", "quatbezier bezier", "quatbezier squad", "quatbezier slerp",
              "quatbezier bezier (1 thread)", "quatbezier slerp (1 thread)"]
@@ -117,11 +125,12 @@ def plot(kernel, e2e, path):
     x = range(len(labels))
     ax.bar([i - 0.2 for i in x], ours, 0.4, label="anim.slerp_keys", color="#3a7")
     ax.bar([i + 0.2 for i in x], others, 0.4, label="nla.bake (mocap) / pure Python (synthetic)", color="#888")
-    ax.set_xticks(list(x), labels, fontsize=8)
+    ax.set_xticks(list(x), labels, fontsize=7)
     ax.set_yscale("log")
+    ax.set_ylim(min(ours + others) / 2, max(ours + others) * 12)     # room above the bars for the legend
     ax.set_ylabel("seconds (log)")
     ax.set_title("End to end in Blender")
-    ax.legend(fontsize=7, loc="lower right", framealpha=0.9)
+    ax.legend(fontsize=7, loc="upper left", ncol=2, framealpha=0.9)
     ax = axes[2]
     for r in e2e:
         for kind, style in (("frames", "-o"), ("bones", "--s")):
