@@ -270,6 +270,10 @@ def find_python(version, need):
         return None, (f"Python {version} was found ({', '.join(tried)}) but without its {lack}: install the "
                       f"Debian package {what}, or a pyenv Python {version} (pyenv install {version}), "
                       f"or give --python PATH.")
+    if need == "venv":
+        return None, (f"no Python {version} was found (python{version} on PATH, or pyenv's "
+                      f"versions/{version}*): install one -- the Debian package python{version}-venv where the "
+                      f"release has it, or pyenv install {version}.")
     return None, (f"no Python {version} was found (python{version} on PATH, or pyenv's "
                   f"versions/{version}*): install one with its headers -- the Debian package python{version}-dev "
                   f"where the release has it, or pyenv install {version} -- or give --python PATH.")
@@ -490,15 +494,15 @@ def main(argv=None):
     except BuildError as e:
         print(f"build_addon: {e}", file=sys.stderr)
         return 1
-    for v, why in missing.items():
-        print(f"build_addon: not built: cpython-{v.replace('.', '')} ({SUPPORTED_PYTHONS[v]} will use the "
-              f"slower NumPy fallback): {why}", file=sys.stderr)
     parts = []
     for info in sorted(unique, key=lambda i: tuple(map(int, i["version"].split(".")))):
         src = f"Blender {info['blender']}'s Python" if info.get("blender") else "Python"
         serves = SUPPORTED_PYTHONS.get(info["version"], f"Blender releases on Python {info['version']}")
         parts.append(f"{abi_tag(info)} for {serves} ({src} {info['executable']})")
     log(f"built {'; '.join(parts)}, with pybind11 {PYBIND11_VERSION}: {out} (unpacked in {pkg})")
+    for v, why in missing.items():
+        print(f"build_addon: not built: cpython-{v.replace('.', '')} ({SUPPORTED_PYTHONS[v]} will use the "
+              f"slower NumPy fallback): {why}", file=sys.stderr, flush=True)
     return 0
 
 

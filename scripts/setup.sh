@@ -66,7 +66,7 @@ mkdir -p "$CACHE"
 unset_up=()
 for v in $BPY_VERSIONS; do
   pv=$(bpy_python "$v")
-  if [ -z "${PY[$pv]}" ]; then unset_up+=("$v"); continue; fi
+  if [ -z "${PY[$pv]}" ]; then unset_up+=("$v (Python $pv)"); continue; fi
   venv "$CACHE/bpy-$v" "${PY[$pv]}" \
     "import bpy, pytest, sys; sys.exit(bpy.app.version_string.split()[0] != '$v')" "bpy $v" "bpy==$v" pytest
 done
@@ -79,6 +79,6 @@ venv "$CACHE/numpy2" "${PY[3.11]}" \
   "NumPy 2, SciPy and pytest" "numpy>=2" scipy pytest
 
 if [ ${#unset_up[@]} -gt 0 ]; then
-  say "NOT set up: bpy ${unset_up[*]} (their wheels need the Python named above, which was not found);" \
+  say "NOT set up: bpy ${unset_up[*]}: no such Python was found (see above);" \
       "install it and run scripts/setup.sh again -- scripts/test.sh fails until then"
 fi
