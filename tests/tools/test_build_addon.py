@@ -172,6 +172,32 @@ def test_a_required_abi_that_cannot_be_built_stops_the_build(tmp_path):
     assert not (tmp_path / "b").exists() and not (tmp_path / "d").exists()
 
 
+def test_an_abi_it_cannot_build_is_named_and_the_rest_is_built(monkeypatch, capsys, tmp_path):
+    """Without --require-abi a missing ABI does not stop the build: the zip has
+    the modules it could build, and one line names what to install. (Here the
+    only interpreter found is the one running the tests: no Blender, nothing
+    on PATH or in pyenv for the other supported versions.)"""
+    version = "%d.%d" % sys.version_info[:2]
+    monkeypatch.setattr(build_addon, "candidate_pythons", lambda v: [sys.executable] if v == version else [])
+    def no_blender(exe):
+        raise build_addon.BuildError("no Blender here")
+    monkeypatch.setattr(build_addon, "blender_info", no_blender)
+    rc = build_addon.main(["--build-dir", str(tmp_path / "b"), "--dist", str(tmp_path / "d"),
+                           "--stage", str(tmp_path / "s")])
+    out, err = capsys.readouterr()
+    assert rc == 0, out + err
+    assert f"build_addon: built cpython-{version.replace('.', '')} for " in out
+    others = [v for v in build_addon.SUPPORTED_PYTHONS if v != version]
+    notes = err.strip().splitlines()
+    assert len(notes) == len(others) and all(n.startswith("build_addon: not built: cpython-") for n in notes), notes
+    for v, note in zip(others, notes):
+        assert f"no Python {v} was found" in note and f"python{v}-dev" in note and note.count(". ") == 0
+    names = zipfile.ZipFile(next((tmp_path / "d").glob("*.zip"))).namelist()
+    assert [n for n in names if n.endswith(".so")] == [
+        f"slerp_keys/quatbezier.cpython-{version.replace('.', '')}-x86_64-linux-gnu.so"]
+    shutil.rmtree(tmp_path)
+
+
 def test_missing_blender_and_broken_python(tmp_path):
     with pytest.raises(build_addon.BuildError, match=r"^Blender was not found at '/nowhere/blender'"):
         build_addon.blender_info("/nowhere/blender")
