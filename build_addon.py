@@ -283,20 +283,28 @@ def discover(blender, blender_explicit):
     """Every interpreter to build for, one per ABI: the Blender's Python,
     then one with headers for each SUPPORTED_PYTHONS version not covered yet.
     Returns (infos, {version: why it could not be built})."""
-    infos, missing = [], {}
+    infos, missing, no_headers = [], {}, None
     try:
-        infos.append(blender_info(blender))
+        info = blender_info(blender)
+        if has_headers(info):
+            infos.append(info)
+        else:                                    # another interpreter of its version may have them
+            no_headers = info
     except BuildError:
         if blender_explicit:
             raise
-    for info in infos:
-        check_headers(info)
-    for version in SUPPORTED_PYTHONS:
+    versions = list(SUPPORTED_PYTHONS) + ([no_headers["version"]] if no_headers else [])
+    for version in dict.fromkeys(versions):
         if any(i["version"] == version for i in infos):
             continue
         info, why = find_python(version, "headers")
         if info:
             infos.append(info)
+        elif no_headers and no_headers["version"] == version:
+            try:
+                check_headers(no_headers)
+            except BuildError as e:
+                missing[version] = str(e)[0].lower() + str(e)[1:]
         else:
             missing[version] = why
     return infos, missing
@@ -501,8 +509,9 @@ def main(argv=None):
         parts.append(f"{abi_tag(info)} for {serves} ({src} {info['executable']})")
     log(f"built {'; '.join(parts)}, with pybind11 {PYBIND11_VERSION}: {out} (unpacked in {pkg})")
     for v, why in missing.items():
-        print(f"build_addon: not built: cpython-{v.replace('.', '')} ({SUPPORTED_PYTHONS[v]} will use the "
-              f"slower NumPy fallback): {why}", file=sys.stderr, flush=True)
+        serves = SUPPORTED_PYTHONS.get(v, "the Blender on PATH")
+        print(f"build_addon: not built: cpython-{v.replace('.', '')} ({serves} will use the slower NumPy "
+              f"fallback): {why}", file=sys.stderr, flush=True)
     return 0
 
 
