@@ -34,7 +34,7 @@ sys.path.insert(0, os.environ.get("SLERP_KEYS_ADDON_DIR", str(REPO / "build" / "
 sys.path.insert(0, str(REPO / "demo"))
 import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
-from slerp_keys import animdata, native, resample  # noqa: E402
+from slerp_keys import animdata, native, plan  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
 OUT = next((pathlib.Path(a) for a in args if not a.startswith("--")), None)
@@ -94,7 +94,7 @@ def rotation_keys(fcs):
 
 def run_operator(arm):
     pose_mode_with(arm, {pb.name for pb in arm.pose.bones})
-    out = bpy.ops.anim.slerp_keys(interpolation="BEZIER")
+    out = bpy.ops.anim.slerp_keys(interpolation="BEZIER", density="EVERY_STEP")
     assert out == {"FINISHED"}, out
     return slerp_keys.api.last_summary
 
@@ -224,10 +224,11 @@ def adaptive():
     on the mocap rig without keep_source_keys (0.5 degree)."""
     def sparse(density):
         scenes.empty_scene()
-        return slerp_keys.api.convert([scenes.tumbler()], density=density, tolerance=0.1)
+        return slerp_keys.api.convert([scenes.tumbler()], interpolation="BEZIER", density=density, tolerance=0.1)
     every, few = sparse("EVERY_STEP"), sparse("ADAPTIVE")
     fresh = lambda: (scenes.empty_scene(), scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION"))[1]
-    run = lambda arm: slerp_keys.api.convert(list(arm.pose.bones), density="ADAPTIVE", tolerance=0.5,
+    run = lambda arm: slerp_keys.api.convert(list(arm.pose.bones), interpolation="BEZIER", density="ADAPTIVE",
+                                             tolerance=0.5,
                                              keep_source_keys=False)
     t, summary = best(run, lambda: posed(fresh()))
     return {"verify_floor_s": subframe_check_floor(fresh()),
@@ -242,7 +243,7 @@ def subframe_check_floor(arm):
     """The least work ADAPTIVE's guarantee needs: the true curve (quatbezier
     bezier through each bone's keys) at every SUBFRAME frame, nothing else."""
     curves = native.curves()
-    step = resample.SUBFRAME
+    step = plan.SUBFRAME
     made = []
     for pb in arm.pose.bones:
         frames, rows = rotation_keys(rotation_fcurves(arm, pb))

@@ -98,7 +98,7 @@ def change(ob, t, **options):
     """Largest angle between what plays before and after one conversion, over frames t."""
     prop = prop_of(ob)
     before = played(ob, prop, t)
-    s = api.convert([ob], **options)
+    s = api.convert([ob], **{"density": "EVERY_STEP", **options})
     return float(angle(before, played(ob, prop_of(ob), t)).max()), s
 
 
@@ -126,7 +126,7 @@ for mode in ("BEZIER", "SQUAD"):
     ob = scenes.bezier_hold()
     t = np.arange(1, 60 + 1e-9, STEP)
     before = played(ob, "rotation_quaternion", t)
-    api.convert([ob], interpolation=mode)
+    api.convert([ob], interpolation=mode, density="EVERY_STEP")
     after = played(ob, "rotation_quaternion", t)
     hold = (t >= 20) & (t <= 40)
     row(f"Bezier hold 20-40, {mode}: turns during the hold", float(angle(after[hold], after[hold][:1]).max()))
@@ -148,7 +148,7 @@ fresh()
 ob = scenes.hard_cut(gap=0.1)
 t = np.arange(1, 40 + 1e-9, STEP)
 before = played(ob, "rotation_quaternion", np.array([20.0, 20.1]))
-s = api.convert([ob], interpolation="BEZIER")
+s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
 after = played(ob, "rotation_quaternion", np.array([20.0, 20.1]))
 row("cut 0.1 frame / 89.9 deg, BEZIER: turn between the two keys", float(angle(after[:1], after[1:])[0]),
     note=f"{s['keys_read']} keys read of 4")
@@ -157,7 +157,7 @@ fresh()
 ob = scenes.walk_cycle()
 t = np.arange(1, 33 + 1e-9, STEP)
 try:
-    s = api.convert([ob], interpolation="BEZIER")
+    s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
     ok = s["status"] == "FINISHED"
 except Exception as e:   # noqa: BLE001  (the older add-on refuses)
     ok, s = False, {"message": str(e)}
@@ -178,7 +178,7 @@ pb.lock_rotation[0] = True
 for f, e in ((1, (0.0, 0.0, 0.0)), (20, (0.0, 1.2, 0.5)), (40, (0.0, 0.3, 1.4))):
     scenes.key(pb, "rotation_euler", f, e)
 t = np.arange(1, 40 + 1e-9, STEP)
-s = api.convert([pb], interpolation="BEZIER")
+s = api.convert([pb], interpolation="BEZIER", density="EVERY_STEP")
 x = np.array([scenes.curves_of(pb, "rotation_euler")[0].evaluate(f) for f in t])
 row("bone with lock_rotation[0], BEZIER: locked X turned by", float(np.degrees(np.abs(x).max())),
     note=s["status"])
@@ -187,7 +187,7 @@ fresh()
 ob = scenes.turntable(tilt=0.3)
 t = np.arange(1, 80 + 1e-9, STEP)
 before = played(ob, "rotation_euler", t)
-s = api.convert([ob], interpolation="BEZIER")
+s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
 after = played(ob, "rotation_euler", t)
 fcs = scenes.curves_of(ob, "rotation_euler")
 made = [len(fc.keyframe_points) for fc in fcs[:2] if fc is not None]
@@ -201,7 +201,7 @@ ob = scenes.tumbler()
 bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 200
 t = np.arange(140, 200 + 1e-9, STEP)
 before = played(ob, "rotation_quaternion", t)
-api.convert([ob], frame_range="SCENE")
+api.convert([ob], frame_range="SCENE", density="EVERY_STEP")
 row("SCENE range past the last key: the hold after it moved by",
     float(angle(before, played(ob, "rotation_quaternion", t)).max()))
 
@@ -209,7 +209,7 @@ fresh()
 ob = scenes.tumbler()
 t = np.arange(1, 140 + 1e-9, STEP)
 src = played(ob, "rotation_quaternion", t)
-api.convert([ob], interpolation="BEZIER")
+api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
 sp = speed(played(ob, "rotation_quaternion", t))
 row("sparse tumbler, BEZIER: speed at the first / last frame", float(sp[0]), "deg/fr",
     f"last {sp[-1]:.3g}, mean {sp.mean():.3g}")
@@ -218,9 +218,9 @@ for mode in ("BEZIER", "SQUAD"):
     fresh()
     ob = scenes.tumbler()
     t = np.arange(1, 140 + 1e-9, STEP)
-    api.convert([ob], interpolation=mode)
+    api.convert([ob], interpolation=mode, density="EVERY_STEP")
     first = played(ob, "rotation_quaternion", t)
-    api.convert([ob], interpolation=mode)
+    api.convert([ob], interpolation=mode, density="EVERY_STEP")
     row(f"EVERY_STEP re-run, {mode}: motion moved by",
         float(angle(first, played(ob, "rotation_quaternion", t)).max()))
 

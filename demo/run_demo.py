@@ -52,8 +52,8 @@ def played(target, prop, frames, order=None):
         fc = spot.find(base + prop, i)
         raw[:, i] = animdata.evaluate(fc, frames) if fc is not None else static[i]
     kind = "QUATERNION" if "quaternion" in prop else "EULER"
-    from slerp_keys import resample
-    return resample.to_quats(kind, order, raw), raw
+    from slerp_keys import rotations
+    return rotations.to_quats(kind, order, raw), raw
 
 
 def angular_speed(q, step):
@@ -86,9 +86,9 @@ def main():
     spin_copy = copy_of(spinner, "Spinner (Bezier)", -3.0)
     rows = []
     for mode, ob in copies.items():
-        s = api.convert([ob], interpolation=mode)
+        s = api.convert([ob], interpolation=mode, density="EVERY_STEP")
         rows.append(("Tumbler", mode, s))
-    rows.append(("Spinner", "BEZIER", api.convert([spin_copy], interpolation="BEZIER")))
+    rows.append(("Spinner", "BEZIER", api.convert([spin_copy], interpolation="BEZIER", density="EVERY_STEP")))
 
     rig = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
     rig.name = "Mocap (as imported)"
@@ -99,7 +99,8 @@ def main():
         rig_copy.animation_data.action_slot = rig_copy.animation_data.action.slots[0]
     rig_copy.location.x += 2.0
     bpy.context.scene.collection.objects.link(rig_copy)
-    rows.append(("Mocap (19 bones)", "BEZIER", api.convert(list(rig_copy.pose.bones), interpolation="BEZIER")))
+    rows.append(("Mocap (19 bones)", "BEZIER", api.convert(list(rig_copy.pose.bones), interpolation="BEZIER",
+                                                           density="EVERY_STEP")))
 
     # --- measurements: Blender's own evaluation of the curves ---------------------------------------
     t = np.arange(1.0, 140.0 + 1e-9, STEP)
@@ -123,11 +124,22 @@ def main():
     spin_after = angular_speed(played(spin_copy, "rotation_euler", ts, "XYZ")[0], STEP)
     at_keys = played(spin_copy, "rotation_euler", key_frames["spinner"], "XYZ")[0]
     s = rows[3][2]
+    table.append(("Spinner (720°)", "Blender per-channel", 3, 3, 0.0,
+                  speed_variation(spin_before, ts, key_frames["spinner"])))
     table.append(("Spinner (720°)", "Bezier", s["keys_read"], s["keys_written"],
                   np.degrees(rotations.rotation_angle(at_keys, source_q["spinner"])).max(),
                   speed_variation(spin_after, ts, key_frames["spinner"])))
+    spin_speed_off = float(np.max(np.abs(spin_after - spin_before)) / spin_before.mean())
     s = rows[4][2]
     table.append(("Mocap (19 bones)", "Bezier", s["keys_read"], s["keys_written"], s["max_deviation_deg"], float("nan")))
+    # at rest where Blender's automatic handles are: the speed over the first and last
+    # thousandth of a frame, against the mean
+    h = 1e-3
+    ends = {}
+    for name, ob in [("Blender per-channel", tumbler)] + [(m.title(), o) for m, o in copies.items()]:
+        q = played(ob, "rotation_quaternion", np.array([1.0, 1.0 + h, 140.0 - h, 140.0]))[0]
+        e = np.degrees(rotations.rotation_angle(q[[0, 2]], q[[1, 3]])) / h
+        ends[name] = e / speeds[name].mean()
 
     bpy.context.scene.frame_set(1)
     blend = OUT / "demo.blend"
@@ -146,7 +158,7 @@ def main():
         ax.axvline(f, color="k", lw=0.5, ls=":")
     ax.set_xlabel("frame")
     ax.set_ylabel("angular speed (degrees per frame)")
-    ax.set_title("Tumbler: speed between sparse quaternion keys")
+    ax.set_title("Tumbler: speed between sparse keys (at rest at both ends)")
     ax.legend(fontsize=8)
     ax = axes[1]
     ax.plot(t, np.linalg.norm(before_raw, axis=1), color="#999", lw=2.5, label="Blender per-channel")
@@ -159,11 +171,13 @@ def main():
     ax.set_title("Per-channel interpolation leaves the sphere")
     ax.legend(fontsize=8, loc="lower left")
     ax = axes[2]
-    ax.plot(ts[:-1], spin_before, color="#999", lw=2.5, label="Euler, Blender per-channel")
-    ax.plot(ts[:-1], spin_after, color="#27a", lw=1.4, label="Bezier (720 degrees kept)")
+    ax.plot(ts[:-1], spin_before, color="#999", lw=4, label="Euler, Blender per-channel (before)")
+    ax.plot(ts[:-1], spin_after, color="#27a", lw=1.4, ls="--", label="after (Bezier): the same speed")
+    for f in key_frames["spinner"]:
+        ax.axvline(f, color="k", lw=0.5, ls=":")
     ax.set_xlabel("frame")
     ax.set_ylabel("angular speed (degrees per frame)")
-    ax.set_title("Spinner: 720 degrees in Euler keys")
+    ax.set_title("Spinner: 720 degrees about a tilting axis")
     ax.legend(fontsize=8)
     fig.tight_layout()
     png = OUT / "demo.png"
@@ -179,6 +193,12 @@ def main():
     print()
     print("speed variation: mean over key segments of (max - min) / mean angular speed inside the segment")
     print("(0 = constant speed between keys); max dev. at keys: angle between what Blender plays and the key.")
+    print()
+    print("Tumbler, speed at the first / last frame against its mean (at rest: under 1%):")
+    for name, e in ends.items():
+        print(f"  {name:<20} {100 * e[0]:6.2f}% / {100 * e[1]:6.2f}%")
+    print(f"Spinner after conversion: angular speed within {100 * spin_speed_off:.2f}% of the original's "
+          "at every 0.05 frame")
     print(f"Wrote {blend} (originals in front, converted copies behind) and {png}")
 
 

@@ -1,4 +1,4 @@
-// The seed's Double/Bisect construction, its non-uniform generalisation and
+// Shoemake's Double/Bisect construction, its non-uniform generalisation and
 // the squad inner points, checked against the formulas of MATH.md.
 #include <gtest/gtest.h>
 

@@ -43,9 +43,10 @@ def counts(kind, exe, blend, tmp_path):
     return report
 
 
-def spin_samples(summary_json, target):
+def converted(summary_json, target):
+    """The summary's record of one target's rotation."""
     summary = json.loads(summary_json.read_text())
-    return next(c["spin_samples"] for c in summary["converted"] if c["target"] == target)
+    return next(c for c in summary["converted"] if c["target"] == target)
 
 
 def digest(path):
@@ -73,7 +74,7 @@ def test_help(blender, tmp_path):
     assert res.returncode == 0
     for opt in ("--all", "--bones", "--interpolation", "--frame-step", "--frame-range", "--frame-start",
                 "--frame-end", "--rotation-output", "--density", "--tolerance", "--no-keep-source-keys",
-                "--output", "--overwrite", "--dry-run", "--input", "--summary-json"):
+                "--shaped-segments", "--ends", "--output", "--overwrite", "--dry-run", "--input", "--summary-json"):
         assert opt in res.stdout, opt
 
 
@@ -85,7 +86,7 @@ def test_help(blender, tmp_path):
      "slerp_keys: error: --bones 'Tumbler': no armature object named 'Tumbler' in scene 'Scene'"),
     (["--all"], "slerp_keys: error: nothing would be saved: give --output FILE.blend, --overwrite or --dry-run"),
     (["--all", "--interpolation", "cubic", "--output", "o.blend"],
-     "slerp_keys: error: argument --interpolation: 'cubic' is not one of SLERP, BEZIER, SQUAD (see --help)"),
+     "slerp_keys: error: argument --interpolation: 'cubic' is not one of FROM_KEYS, SLERP, BEZIER, SQUAD (see --help)"),
     (["--all", "--frame-step", "0", "--output", "o.blend"],
      "slerp_keys: error: frame_step must be a number of frames of at least 0.01, got 0.0"),
     (["--all", "--bogus"], "slerp_keys: error: unrecognized arguments: --bogus (see --help)"),
@@ -111,9 +112,11 @@ def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
     assert digest(blend) == before
     assert_native(tmp_path / "summary.json")
     c = counts(kind, exe, out, tmp_path)["counts"]
-    spins = spin_samples(tmp_path / "summary.json", "Spinner")
-    assert spins >= 6, "the 720 degree spin is kept by samples every 90 degrees at most"
-    assert c["Tumbler|rotation_quaternion|0"] == 140 and c["Spinner|rotation_euler|2"] == 80 + spins
+    spinner = converted(tmp_path / "summary.json", "Spinner")
+    assert spinner["spins"] == 2, "each 360 degree segment plays as before"
+    # a key every frame, and the keys added where an easing needs them (the summary counts them)
+    assert c["Tumbler|rotation_quaternion|0"] == 140
+    assert c["Spinner|rotation_euler|2"] == spinner["keys_written"] == 80 + spinner["refined_keys"]
     assert c['Rig|pose.bones["Hip"].rotation_quaternion|1'] == 30
 
 
@@ -128,8 +131,9 @@ def test_bones_options_and_quaternion_output(blender, tmp_path):
     report = counts(kind, exe, out, tmp_path)
     c, modes = report["counts"], report["modes"]
     assert modes["Spinner"] == "QUATERNION" and "Spinner|rotation_euler|0" not in c
-    # frames 1, 3, ..., 79, the source key 40, 80, and the samples that keep the spin
-    assert c["Spinner|rotation_quaternion|3"] == 42 + spin_samples(tmp_path / "summary.json", "Spinner")
+    # frames 1, 3, ..., 79, the source key 40, 80, and the keys the kept spins need between them
+    spinner = converted(tmp_path / "summary.json", "Spinner")
+    assert c["Spinner|rotation_quaternion|3"] == spinner["keys_written"] == 42 + spinner["refined_keys"]
     assert c['Rig|pose.bones["Knee"].rotation_quaternion|0'] == 16
     assert c['Rig|pose.bones["Hip"].rotation_quaternion|0'] == 3   # not asked for: untouched
     assert c["Tumbler|rotation_quaternion|0"] == 5

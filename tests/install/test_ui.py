@@ -37,6 +37,6 @@ def test_operator_from_the_graph_editor_menu_and_undo(built_zip, tmp_path):
     assert report["operator_ran"] and report["last_operator"] == "ANIM_OT_slerp_keys"
     assert report["after_keys"] == 4 * 60 and report["before_keys"] == 4 * 4
     assert report["undo_restored"], "Ctrl+Z did not bring back the original curves exactly"
-    assert "Info: Slerp Keys (Bezier): 1 target, 1 rotation, 4 keys read, 60 keys written" in res.stdout
+    assert "Info: Slerp Keys (From Keys): 1 target, 1 rotation, 4 keys read, 60 keys written" in res.stdout
     for name in ("graph_key_menu.png", "menu_entry_highlighted.png", "redo_panel.png"):
         assert png_size(out / name) == (1600, 900)

@@ -126,13 +126,14 @@ def shot_menu():
 
 
 def pick_from_key_menu():
-    """Opens the Key menu again and jumps to its last item with End: ours,
-    since ui.py appends the entry at the end of the menu."""
+    """Opens the Key menu again and goes to its next-to-last item: ours, since
+    ui.py appends Slerp Rotation Keys and then Restore Source Keys at the end."""
     open_key_menu()
 
 
 def last_item():
     press("END")
+    press("UP_ARROW")
 
 
 def shot_highlight():

@@ -1,5 +1,5 @@
-// De Casteljau evaluation of a spherical cubic with slerp (the seed's "De
-// Casteljau Construction on 4D Sphere"; Shoemake 1985):
+// De Casteljau evaluation of a spherical cubic with slerp (Shoemake 1985;
+// docs/MATH.md, "Spherical Bezier"):
 //   p1 = slerp(Q0, Q1, u)   p2 = slerp(Q1, Q2, u)   p3 = slerp(Q2, Q3, u)
 //   p12 = slerp(p1, p2, u)  p23 = slerp(p2, p3, u)
 //   p = slerp(p12, p23, u)

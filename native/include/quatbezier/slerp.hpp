@@ -1,5 +1,5 @@
-// Robust spherical linear interpolation (Shoemake 1985; the seed's
-// "Spherical Linear Interpolation"), in three forms:
+// Robust spherical linear interpolation (Shoemake 1985; docs/MATH.md,
+// "slerp"), in three forms:
 //   - slerp():        the great arc from p to r, evaluated at u;
 //   - Arc:            the same with the angle and direction precomputed, for
 //                     arcs whose end points are fixed (evaluated many times);
