@@ -1,11 +1,11 @@
 """quatbezier against outside references and the properties of MATH.md."""
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation, RotationSpline, Slerp
 
 import quatbezier as qb
 import reference
-from qbtest import assert_same_rotation, random_keys
+from qbtest import assert_same_rotation, random_keys, rotation_angle
 
 MODES = ("slerp", "bezier", "squad")
 
@@ -174,3 +174,41 @@ def test_make_continuous(rng):
     np.testing.assert_array_equal(np.abs(c), np.abs(q))
     np.testing.assert_array_equal(c[0], q[0])
     np.testing.assert_array_equal(qb.make_continuous(np.array(reference.continuous(q))), reference.continuous(q))
+
+
+def _overshoot(t, q, evaluate):
+    """The largest ratio, over segments, of the path a curve travels to the
+    geodesic between its keys (MATH.md: keep it at or below scipy's)."""
+    worst = 0.0
+    for a, b in zip(t[:-1], t[1:]):
+        p = evaluate(np.linspace(a, b, 300))
+        path = float(np.sum(rotation_angle(p[1:], p[:-1])))
+        geodesic = float(rotation_angle(p[:1], p[-1:])[0])
+        worst = max(worst, path / max(geodesic, 1e-9))
+    return worst
+
+
+def test_short_gaps_next_to_long_ones_stay_tamer_than_scipy():
+    """Where a neighbour moved to the common time distance would turn more than
+    180 degrees (a 0.05-frame gap beside a 20-frame one, with steps up to 160
+    degrees), the construction is ill-posed: the curve must stay at or below
+    scipy's RotationSpline's overshoot on the same keys (which, on some of
+    these keys, does not finish: its solver returns NaN)."""
+    rng = np.random.default_rng(5)
+    compared = 0
+    for trial in range(120):
+        gaps = rng.choice([0.05, 0.1, 1.0, 15.0, 20.0], 5)
+        t = np.concatenate([[0.0], np.cumsum(gaps)])
+        _, q = random_keys(rng, 6, max_step=2.8, flips=False)
+        ours = _overshoot(t, q, qb.Curve(t, q, "bezier").evaluate)
+        assert np.isfinite(ours), f"trial {trial}: overshoot {ours:.3g}"
+        try:
+            with np.errstate(all="ignore"):
+                spline = RotationSpline(t, Rotation.from_quat(q[:, [1, 2, 3, 0]]))
+                theirs = _overshoot(t, q, lambda x: spline(x).as_quat()[:, [3, 0, 1, 2]])
+        except ValueError:
+            continue
+        if np.isfinite(theirs):
+            compared += 1
+            assert ours <= theirs * (1 + 1e-9), f"trial {trial}: {ours:.3g} against scipy's {theirs:.3g}"
+    assert compared > 60
