@@ -144,29 +144,29 @@ t = np.arange(1, 40 + 1e-9, STEP)
 d, _ = change(ob, t, interpolation="BEZIER")
 row("hand-set overshoot handles, BEZIER: motion changed by", d)
 
-fresh()
-ob = scenes.hard_cut(gap=0.1)
-t = np.arange(1, 40 + 1e-9, STEP)
-before = played(ob, "rotation_quaternion", np.array([20.0, 20.1]))
-s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
-after = played(ob, "rotation_quaternion", np.array([20.0, 20.1]))
-row("cut 0.1 frame / 89.9 deg, BEZIER: turn between the two keys", float(angle(after[:1], after[1:])[0]),
-    note=f"{s['keys_read']} keys read of 4")
+for gap in (0.1, 0.005):
+    fresh()
+    ob = scenes.hard_cut(gap=gap)
+    pair = np.array([20.0, float(np.float32(20 + gap))])
+    s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
+    after = played(ob, "rotation_quaternion", pair)
+    row(f"cut {gap:g} frame / 89.9 deg, BEZIER: turn between the two keys", float(angle(after[:1], after[1:])[0]),
+        note=f"{s['keys_read']} keys read of 4")
 
 fresh()
 ob = scenes.walk_cycle()
-t = np.arange(1, 33 + 1e-9, STEP)
 try:
     s = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
     ok = s["status"] == "FINISHED"
 except Exception as e:   # noqa: BLE001  (the older add-on refuses)
     ok, s = False, {"message": str(e)}
 if ok:
-    tt = np.arange(25, 41 + 1e-9, STEP)
-    sp = speed(played(ob, "rotation_euler", tt))
-    k = int(np.argmin(np.abs(tt[:-1] - 33)))
-    jump = abs(sp[k + 2] - sp[k - 3])
-    row("walk cycle, BEZIER: speed jump across the loop", float(jump), "deg/fr", f"speed {sp.mean():.3g}")
+    h = 1e-3
+    q = played(ob, "rotation_euler", np.array([33 - h, 33.0, 33 + h]))
+    arriving, leaving = angle(q[:1], q[1:2])[0] / h, angle(q[1:2], q[2:])[0] / h
+    mean = speed(played(ob, "rotation_euler", np.arange(1, 33 + 1e-9, STEP))).mean()
+    row("walk cycle, BEZIER: speed jump across the loop", float(abs(arriving - leaving)), "deg/fr",
+        f"steady speed {mean:.3g}")
 else:
     row("walk cycle, BEZIER: refused", 1.0, "", s["message"][:60])
 
@@ -193,26 +193,30 @@ fcs = scenes.curves_of(ob, "rotation_euler")
 made = [len(fc.keyframe_points) for fc in fcs[:2] if fc is not None]
 row("Z-only turntable (X tilt 0.3), BEZIER: keys on X and Y", float(sum(made)), "keys")
 row("turntable, BEZIER: motion changed by", float(angle(before, after).max()))
-row("turntable, BEZIER: speed at the first frame", float(speed(after[:2])[0]), "deg/fr",
-    f"source {speed(before[:2])[0]:.2g}")
+h = 1e-3
+q = played(ob, "rotation_euler", np.array([1.0, 1 + h]))
+row("turntable, BEZIER: speed at the first frame", float(angle(q[:1], q[1:])[0] / h), "deg/fr", "source 0")
 
-fresh()
-ob = scenes.tumbler()
-bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 200
-t = np.arange(140, 200 + 1e-9, STEP)
-before = played(ob, "rotation_quaternion", t)
-api.convert([ob], frame_range="SCENE", density="EVERY_STEP")
-row("SCENE range past the last key: the hold after it moved by",
-    float(angle(before, played(ob, "rotation_quaternion", t)).max()))
+for build, last in ((scenes.tumbler, 140), (scenes.eased, 50), (scenes.spinner, 80)):
+    fresh()
+    ob = build()
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, last + 60
+    t = np.arange(last, last + 60 + 1e-9, STEP)
+    before = played(ob, prop_of(ob), t)
+    api.convert([ob], frame_range="SCENE", density="EVERY_STEP")
+    row(f"SCENE range past the last key ({ob.name}): the hold after it moved by",
+        float(angle(before, played(ob, prop_of(ob), t)).max()))
 
 fresh()
 ob = scenes.tumbler()
 t = np.arange(1, 140 + 1e-9, STEP)
-src = played(ob, "rotation_quaternion", t)
 api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
-sp = speed(played(ob, "rotation_quaternion", t))
-row("sparse tumbler, BEZIER: speed at the first / last frame", float(sp[0]), "deg/fr",
-    f"last {sp[-1]:.3g}, mean {sp.mean():.3g}")
+mean = speed(played(ob, "rotation_quaternion", t)).mean()
+h = 1e-3
+q = played(ob, "rotation_quaternion", np.array([1.0, 1 + h, 140 - h, 140.0]))
+first, last = angle(q[:1], q[1:2])[0] / h, angle(q[2:3], q[3:])[0] / h
+row("sparse tumbler, BEZIER: speed at the first frame", float(first), "deg/fr",
+    f"last {last:.3g}, mean {mean:.3g}")
 
 for mode in ("BEZIER", "SQUAD"):
     fresh()
