@@ -96,6 +96,24 @@ class ActionSpot:
             self._index[(data_path, index)] = fc
         return fc
 
+    @property
+    def groups(self):
+        """The channel groups of this ID's curves (the action's before 4.4)."""
+        if SLOTTED:
+            return self._bag.groups if self._bag is not None else None
+        return self.action.groups if self.action is not None else None
+
+    def has_group(self, name):
+        groups = self.groups
+        return groups is not None and any(g.name == name for g in groups)
+
+    def remove_group_if_empty(self, name):
+        """Removes the group `name` if no curve is in it (a rollback's)."""
+        groups = self.groups
+        group = next((g for g in groups if g.name == name), None) if groups is not None else None
+        if group is not None and not any(fc.group == group for fc in self.fcurves):
+            groups.remove(group)
+
     def remove(self, fcurve):
         key = (fcurve.data_path, fcurve.array_index)
         indexed = self._index is not None and self._index.get(key) == fcurve

@@ -57,6 +57,7 @@ class _Run:
         self.curves = curves
         self.gather = Gatherer()
         self.planned = []                 # (job, plan, out_prop, out_kind)
+        self.estimated = 0                # keys the planned rotations will take, channels counted
         self.clock = {"read": 0.0, "plan": 0.0, "write": 0.0}
         wm = getattr(context, "window_manager", None) if progress else None
         self.wm = wm
@@ -75,6 +76,7 @@ class _Run:
 
     def end_progress(self):
         if self.wm is not None:
+            self.wm.progress_update(self.total)
             self.wm.progress_end()
 
     def skip(self, job, reason):
@@ -112,14 +114,14 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
             if not found and not any(name == target.name for name, _ in run.gather.skipped):
                 run.gather.no_keys.append(target.name)
             jobs += found
+        jobs = _one_job_per_curve_set(run, jobs)
         run.start_progress(2 * len(jobs))
         for job in jobs:
             _plan_job(run, job)
-            run.tick()
         _notes_after_planning(run)
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
-                "the selection has no rotation keys" if not run.gather.skipped else
+                _why_no_keys(targets_, context) if not run.gather.skipped else
                 "; ".join(f"{t} skipped: {r}" for t, r in run.gather.skipped))
             return _summary("CANCELLED", message, run, t0)
         t_write = time.perf_counter()
@@ -149,20 +151,14 @@ def _plan_job(run, job):
         return
     finally:
         run.clock["read"] += time.perf_counter() - t0
+        run.tick(0.25)
     opts, spot = run.options, job.spot
     out_kind = "QUATERNION" if opts.output == "QUATERNION" else job.kind
     out_prop = QUATERNION_TWIN[job.prop] if opts.output == "QUATERNION" else job.prop
-    if opts.frame_range == "KEYS":
-        start = end = None
-    else:
-        s, e = ((run.scene.frame_start, run.scene.frame_end) if opts.frame_range == "SCENE"
-                else (opts.frame_start, opts.frame_end))
-        start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
-    f = src.frames
-    if out_prop != job.prop and start is not None and (f[0] < start - write.RANGE_SLACK or
-                                                       f[-1] > end + write.RANGE_SLACK):
-        run.skip(job, f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
-                      f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
+    start, end = _action_range(run, job)
+    reason = _refusal_before_planning(run, job, out_prop, start, end)
+    if reason is not None:
+        run.skip(job, reason)
         return
     t0 = time.perf_counter()
     try:
@@ -173,6 +169,7 @@ def _plan_job(run, job):
         return
     finally:
         run.clock["plan"] += time.perf_counter() - t0
+        run.tick(0.75)
     run.planned.append((job, p, out_prop, out_kind))
     name = job.name
     if p.refined:
@@ -183,6 +180,111 @@ def _plan_job(run, job):
         run.gather.notes.append(f"{name}: frame_step {opts.frame_step:g} is finer than Blender can store near "
                                 f"frame {p.end:g} (its frames are {spacing:g} apart there): {p.merged} steps fell "
                                 "on the same frame and were written once")
+
+
+def _one_job_per_curve_set(run, jobs):
+    """Targets that play one action (and slot) share its curves: the same
+    rotation of them is converted once; if their rotation modes differ, the
+    one set of curves cannot be both, and all of them are refused."""
+    groups = {}
+    for job in jobs:
+        key = (job.spot.action.as_pointer(), job.spot.slot.identifier if job.spot.slot is not None else "",
+               job.target.base + job.prop)
+        groups.setdefault(key, []).append(job)
+    out = []
+    for members in groups.values():
+        first = members[0]
+        if len(members) == 1:
+            out.append(first)
+            continue
+        names = ", ".join(f"{j.target.name} ({j.mode.replace('_', ' ').title()})" for j in members)
+        if len({j.mode for j in members}) > 1:
+            for j in members:
+                run.skip(j, f"{first.spot.describe()} is played by {names}: one set of {first.prop} curves cannot "
+                            "be converted for different rotation modes; give each its own action")
+            continue
+        run.gather.notes.append(f"{names} play {first.spot.describe()}: its {first.prop} curves were converted once")
+        out.append(first)
+    return out
+
+
+def _why_no_keys(targets, context):
+    """What to do instead, when the selection has no rotation keys to convert."""
+    hints = []
+    for t in targets:
+        adt = t.owner.animation_data
+        if not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
+                                                                            for s in tr.strips):
+            hints.append(f"{t.name} is animated only through NLA strips: enter tweak mode on the strip "
+                         "(Tab in the NLA editor) to convert its action")
+        elif not t.is_bone and t.owner.type == "ARMATURE" and t.owner.pose is not None and \
+                adt is not None and adt.action is not None and any(
+                    fc.data_path.startswith("pose.bones[") and ".rotation_" in fc.data_path
+                    for fc in _curves_of(t.owner)):
+            hints.append(f"{t.name}'s bones are keyed: in Pose Mode, select the bones to convert")
+    return "the selection has no rotation keys" + (": " + "; ".join(hints) if hints else "")
+
+
+def _curves_of(owner):
+    from . import animdata
+    fcs = animdata.ActionSpot(owner).fcurves
+    return list(fcs) if fcs is not None else []
+
+
+def _action_range(run, job):
+    """(start, end) of the run's frame range in the action's frames (None,
+    None: each rotation's own keys); in NLA tweak mode clipped to what the
+    tweaked strip plays, so that its timing never changes."""
+    opts, spot = run.options, job.spot
+    if opts.frame_range == "KEYS":
+        start = end = None
+    else:
+        s, e = ((run.scene.frame_start, run.scene.frame_end) if opts.frame_range == "SCENE"
+                else (opts.frame_start, opts.frame_end))
+        start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
+    strip = spot.tweak_strip
+    if strip is not None:
+        a, b = float(strip.action_frame_start), float(strip.action_frame_end)
+        f = job.source.frames
+        wide = (start if start is not None else f[0]) < a - 1e-6 or (end if end is not None else f[-1]) > b + 1e-6
+        start = a if start is None else max(start, a)
+        end = b if end is None else min(end, b)
+        if wide:
+            run.gather.notes.append(f"{job.target.name}: the range was clipped to what NLA strip '{strip.name}' "
+                                    f"plays (action frames {a:g}-{b:g}): the strip's timing stays as it is")
+    return start, end
+
+
+def _refusal_before_planning(run, job, out_prop, start, end):
+    """Why a rotation is not planned at all (None: it is): curves output
+    QUATERNION would write into that do not play now, keys the replaced
+    curves would lose, or more keys than the run may write."""
+    f = job.source.frames
+    spot, base = job.spot, job.target.base
+    if out_prop != job.prop:
+        mine = job.current_prop if job.record is not None else None
+        stale = [spot.find(base + out_prop, i) for i in range(4)] if out_prop != mine else []
+        stale = [fc for fc in stale if fc is not None]
+        if stale:
+            frames = [k.co[0] for fc in stale for k in fc.keyframe_points]
+            mods = sorted({m.type.title().replace("_", " ") for fc in stale for m in fc.modifiers})
+            what = (f"keys at frames {min(frames):g}-{max(frames):g}" if frames else "no keys") + \
+                   (f" and {' and '.join(mods)} modifier{'s' if len(mods) > 1 else ''}" if mods else "")
+            return (f"output QUATERNION would write into its {out_prop} curves, which do not play now (the "
+                    f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
+                    f"delete those curves first, or keep the rotation mode (output KEEP)")
+        if start is not None and (f[0] < start - write.RANGE_SLACK or f[-1] > end + write.RANGE_SLACK):
+            return (f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
+                    f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
+    estimate = planner.estimate_keys(job.source, start, end, run.options.frame_step / spot.scale())
+    if run.estimated + estimate > run.options.max_keys:
+        a = f[0] if start is None else max(start, f[0])
+        b = f[-1] if end is None else min(end, f[-1])
+        return (f"it would take {estimate:,} keys (frames {a:g}-{b:g}, every {run.options.frame_step:g} frame) and "
+                f"the run may write {run.options.max_keys:,} (max_keys): give a CUSTOM frame range or a larger "
+                f"frame_step, or delete stray keys far from the animation")
+    run.estimated += estimate
+    return None
 
 
 def _notes_after_planning(run):

@@ -2,7 +2,7 @@
 over api.convert and api.restore. The properties are made from options.py,
 the one record of what a conversion can be asked."""
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 from . import api, options
 
@@ -57,6 +57,9 @@ class ANIM_OT_slerp_keys(bpy.types.Operator):
     shaped_segments: _enum("shaped_segments", "Shaped Segments", options.SHAPED_SEGMENTS,
                            "What happens to segments with easing or hand-set handles")
     ends: _enum("ends", "Ends", options.ENDS, "How the curve leaves the first key and reaches the last")
+    max_keys: IntProperty(
+        name="Max Keys", description="Refuse a rotation that would take more keys than this (channels counted)",
+        default=_DEFAULTS.max_keys, min=1, options={'HIDDEN'})
 
     @classmethod
     def poll(cls, context):

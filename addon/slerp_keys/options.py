@@ -62,7 +62,9 @@ class ConvertOptions:
     `tolerance`). keep_source_keys: every source key frame stays a key.
     shaped_segments: KEEP eased and hand-shaped segments as they play, or
     REPLACE them by the curve. ends: EASE (at rest at the first and last key
-    where their handles are automatic) or NATURAL (moving).
+    where their handles are automatic) or NATURAL (moving). max_keys: the
+    most keys (frames times channels) a run may write; a rotation that
+    would take more is refused before anything is allocated.
     """
     interpolation: str = "FROM_KEYS"
     frame_step: float = 1.0
@@ -75,6 +77,7 @@ class ConvertOptions:
     keep_source_keys: bool = True
     shaped_segments: str = "KEEP"
     ends: str = "EASE"
+    max_keys: int = 10_000_000
 
     def with_(self, **changes):
         """A copy with some options changed (checked)."""
@@ -100,6 +103,9 @@ class ConvertOptions:
             raise ValueError(f"tolerance must be a positive angle in degrees, got {self.tolerance!r}")
         if not isinstance(self.keep_source_keys, bool):
             raise ValueError(f"keep_source_keys must be True or False, got {self.keep_source_keys!r}")
+        if not (isinstance(self.max_keys, numbers.Integral) and not isinstance(self.max_keys, bool)
+                and self.max_keys > 0):
+            raise ValueError(f"max_keys must be a positive whole number of keys, got {self.max_keys!r}")
         if self.frame_range == "CUSTOM":
             for name in ("frame_start", "frame_end"):
                 v = getattr(self, name)

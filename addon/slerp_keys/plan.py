@@ -267,13 +267,58 @@ def _knots(f, q, vl, vr, kinds, pieces, closed, period):
 # --- 2. the frames to write --------------------------------------------------------
 
 def written_span(src, opts):
-    """[lo, hi]: the part of the range inside the keys (None: no overlap)."""
+    """[lo, hi]: the part of the range the conversion writes, or None. Within
+    the keys, and from a key to a key: the first and last frame in the range
+    where every keyed channel has a key. A segment reaching past the range
+    keeps playing as it did (its keys outside are kept, and the keys at lo
+    and hi keep their outer handles), so the motion outside the range is what
+    it was."""
     f = src.frames
-    start = f[0] if opts.start is None else max(float(opts.start), f[0])
-    end = f[-1] if opts.end is None else min(float(opts.end), f[-1])
-    if end < start - 1e-6:
+    if opts.start is None and opts.end is None:
+        return float(f[0]), float(f[-1])
+    full = f.copy()
+    for ch in src.channels:
+        if ch is not None and len(ch):
+            full = full[member_sorted(full, ch.frames)]
+    start = -np.inf if opts.start is None else float(opts.start)
+    end = np.inf if opts.end is None else float(opts.end)
+    inside = full[(full >= f32([start])[0] - 1e-6) & (full <= f32([end])[0] + 1e-6)] if np.isfinite(start) or \
+        np.isfinite(end) else full
+    if len(inside) < 2:
         return None
-    return start, max(end, start)
+    return float(inside[0]), float(inside[-1])
+
+
+def _apart(frames, keys):
+    """Drops written frames closer than SAME_FRAME to the one before them
+    (float32 rounds a 0.01 step to 0.00999 here and there, and Blender's
+    update merges such keys): source keys stay, so a cut keeps both keys."""
+    if len(frames) < 2 or np.all(np.diff(frames) >= SAME_FRAME):
+        return frames
+    is_key = member_sorted(frames, keys)
+    keep = np.ones(len(frames), bool)
+    last = frames[0]
+    for j in range(1, len(frames)):
+        if frames[j] - last < SAME_FRAME and not is_key[j]:
+            keep[j] = False
+            continue
+        if frames[j] - last < SAME_FRAME and not is_key[j - 1] and keep[j - 1] and j - 1 > 0:
+            keep[j - 1] = False
+        last = frames[j]
+    return frames[keep]
+
+
+def estimate_keys(src, start, end, step):
+    """How many keys (frames times channels) planning a Source over [start,
+    end] (None: its keys) every `step` frames takes, before anything is
+    allocated: the grid over the keyed span and the keys themselves."""
+    f = src.frames
+    lo = f[0] if start is None else max(float(start), f[0])
+    hi = f[-1] if end is None else min(float(end), f[-1])
+    if hi < lo:
+        return 0
+    frames = math.floor((hi - lo) / step + 1e-9) + 1 + len(f)
+    return int(frames) * rot.channels(src.kind)
 
 
 def candidate_frames(src, seg, opts, lo, hi):
@@ -302,7 +347,7 @@ def candidate_frames(src, seg, opts, lo, hi):
         d_lo = np.abs(grid - near[np.maximum(pos - 1, 0)])
         d_hi = np.abs(near[np.minimum(pos, len(near) - 1)] - grid)
         grid = grid[np.minimum(d_lo, d_hi) >= SAME_FRAME]
-    frames = union_sorted(grid, keys, ends)
+    frames = _apart(union_sorted(grid, keys, ends), keys)
     is_key = member_sorted(frames, keys)
     forced = is_key if opts.keep_source_keys else np.zeros(len(frames), bool)
     # the keys of steps and cuts are always written, and the first and last
@@ -332,8 +377,11 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
         truth = truth_curve(src, opts, curves, seg)
         span = written_span(src, opts)
         if span is None:
-            raise SourceError(f"the frame range {opts.start:g}-{opts.end:g} is outside its keys "
-                              f"({src.frames[0]:g}-{src.frames[-1]:g}): nothing to convert")
+            a = "-" if opts.start is None else f"{opts.start:g}"
+            b = "-" if opts.end is None else f"{opts.end:g}"
+            raise SourceError(f"the frame range {a} to {b} holds no segment between two of its keys (keys at "
+                              f"{src.frames[0]:g}-{src.frames[-1]:g}, every channel keyed at the two): nothing "
+                              "to convert")
         lo, hi = span
         if reference is None:
             reference = _reference(src, out_kind, out_order, lo)
@@ -398,6 +446,8 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         if np.any(is_key):                        # corners can only be at keys
             w_left = truth.curve.angular_velocity(np.nextafter(frames[is_key], -np.inf))
             slopes_left[is_key] = rot.channel_rates(kind, order, values[is_key], w_left)
+        if kind == src.kind and kind in ("QUATERNION", "AXIS_ANGLE"):
+            values, slopes_left, slopes_right = _with_source_lengths(src, frames, values, slopes_left, slopes_right)
         moving = _moving_gaps(seg, f, frames)
         if depth == REFINE_DEPTH or len(frames) < 2:
             break
@@ -408,7 +458,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
             # gap (CUBIC in-out at its middle): every 0.05 frame there, not the middle only
             err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve,
                                               kept))
-        bad = (err > REFINE_ABOVE) & moving
+        bad = (err > REFINE_ABOVE) & moving & (np.diff(frames) >= 2 * SAME_FRAME)   # halves stay 0.01 apart
         mids = f32(0.5 * (frames[:-1] + frames[1:])[bad])
         mids = mids[(mids > frames[:-1][bad]) & (mids < frames[1:][bad])]   # float32 may not split it
         if not len(mids):
@@ -429,6 +479,56 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
              np.ones(values.shape[1], bool), 0.0, 0.0, curve=truth.curve, forced=forced)
     p.refined = refined
     return p
+
+
+def _with_source_lengths(src, frames, values, slopes_left, slopes_right):
+    """Quaternion keys, and axis-angle keys' axes, are written at their own
+    length: the unit curve scaled by m(t), linear between the source keys'
+    lengths, so that every source key keeps its own values (its sign aside)
+    and a segment kept outside the range plays as before. Blender normalises
+    both, so the rotation is the curve's: (m v)' = m' v + m v', with m' taken
+    on each side of a key."""
+    f = src.frames
+    axis = slice(1, 4) if src.kind == "AXIS_ANGLE" else slice(0, 4)
+    n = np.linalg.norm(src.values[:, axis], axis=1)
+    if np.all(np.abs(n - 1.0) <= 1e-7) or np.any(n <= 0):
+        return values, slopes_left, slopes_right
+    m = np.interp(frames, f, n)
+    rate = np.diff(n) / np.diff(f) if len(f) > 1 else np.zeros(0)
+    k = np.clip(np.searchsorted(f, frames, side="right") - 1, 0, max(len(f) - 2, 0))
+    right = np.where(frames >= f[-1], 0.0, rate[k] if len(rate) else 0.0)
+    kl = np.clip(np.searchsorted(f, frames, side="left") - 1, 0, max(len(f) - 2, 0))
+    left = np.where(frames <= f[0], 0.0, rate[kl] if len(rate) else 0.0)
+    values, slopes_left, slopes_right = values.copy(), slopes_left.copy(), slopes_right.copy()
+    v = values[:, axis].copy()
+    slopes_left[:, axis] = slopes_left[:, axis] * m[:, None] + left[:, None] * v
+    slopes_right[:, axis] = slopes_right[:, axis] * m[:, None] + right[:, None] * v
+    values[:, axis] = v * m[:, None]
+    return values, slopes_left, slopes_right
+
+
+def equivalence(kind, order, ours, theirs):
+    """(slope, offset) per channel such that slope * theirs + offset = ours,
+    where `ours` and `theirs` are channel values of one orientation on two
+    branches of the representation (quaternion: -q; axis-angle: (-angle,
+    -axis) and whole turns of the angle; Euler: (a + pi, pi - b, c + pi) and
+    whole turns per axis). The map is the same orientation for any values,
+    so keys mapped by it play the same rotation."""
+    ours, theirs = np.asarray(ours, float), np.asarray(theirs, float)
+    if kind == "QUATERNION":
+        slope = np.full(4, 1.0 if np.dot(ours, theirs) >= 0 else -1.0)
+    elif kind == "AXIS_ANGLE":
+        slope = np.full(4, 1.0 if np.dot(ours[1:], theirs[1:]) >= 0 else -1.0)
+    else:
+        i, j, k = rot.axes_of(order)
+        flip = abs(math.remainder(ours[j] - theirs[j], 2 * math.pi)) > abs(math.remainder(ours[j] + theirs[j] - math.pi,
+                                                                                          2 * math.pi))
+        slope = np.ones(3)
+        if flip:
+            slope[j] = -1.0
+    offset = ours - slope * theirs
+    offset[1 if kind == "AXIS_ANGLE" else 0:] *= kind == "EULER"     # quaternion and axis: a sign only
+    return slope, offset
 
 
 def _own_values(kind, own):

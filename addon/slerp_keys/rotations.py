@@ -40,6 +40,11 @@ def rotation_angle(a, b, unit=False):
     return 4.0 * np.arctan2(_norm(a - b), _norm(a + b))
 
 
+def axes_of(order):
+    """Axis indices (0 x, 1 y, 2 z) of an Euler order, the first applied first."""
+    return _order(order)
+
+
 def _order(order):
     if order not in EULER_ORDERS:
         raise ValueError(f"unknown Euler order {order!r}: expected one of {', '.join(EULER_ORDERS)}")

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import animdata, record
 from .gather import QUATERNION_TWIN
+from .plan import HANDLE_FREE, equivalence as plan_equivalence
 from .source import f32, member_sorted
 
 # keys outside [start - this, end + this] are kept as they are
@@ -31,6 +32,7 @@ class Transaction:
         self.removed = []    # (spot, data_path, index, group name)
         self.modes = []      # (rna, {prop: value})
         self.records = {}    # action pointer -> (action, the record property before, or None)
+        self.groups = []     # (spot, name): channel groups this run made
 
     def _backup(self, spot):
         key = spot.action.as_pointer()
@@ -43,6 +45,8 @@ class Transaction:
         self.touched.append((spot, fcurve.data_path, fcurve.array_index))
 
     def create(self, spot, path, index, group, cyclic=False, settings=None):
+        if group and not spot.has_group(group):
+            self.groups.append((spot, group))
         fc = spot.new(path, index, group)
         self.created.append((spot, fc))
         if settings:
@@ -86,6 +90,8 @@ class Transaction:
                     setattr(rna, p, v)
         for spot, fc in reversed(self.created):
             spot.remove(fc)
+        for spot, name in reversed(self.groups):
+            spot.remove_group_if_empty(name)
         for spot, path, index, group in reversed(self.removed):
             old = self.backups[spot.action.as_pointer()].find(path, index)
             fc = spot.new(path, index, group)
@@ -158,6 +164,7 @@ def write_job(job, p, out_prop, tx, report):
     cyclic = job.source.period is not None
     same_prop = out_prop == job.prop
     arrays = {}           # by the kept neighbours' frames: usually the same for every channel
+    after = _after_map(job, p) if same_prop else None
     for c in range(width):
         fc = spot.find(out_path, c)
         source_channel = job.source.channels[c] if same_prop else None
@@ -172,14 +179,70 @@ def write_job(job, p, out_prop, tx, report):
         else:
             tx.touch(spot, fc)
         kept = source_channel.keys if source_channel is not None else None
+        if kept is not None and after is not None:
+            kept = _mapped_after(kept, p.end, *after[c])
         around = _neighbours(kept, p.start, p.end)
         if around not in arrays:
             arrays[around] = p.channel_arrays(*around)
         co, left, right = arrays[around]
-        block = {"co": co[c], "handle_left": left[c], "handle_right": right[c], "interpolation": p.interpolation,
-                 "handle_left_type": handles, "handle_right_type": handles, "type": types[c]}
-        animdata.write_keys(fc, merge(kept, block, p.start, p.end))
+        block = {"co": co[c], "handle_left": left[c].copy(), "handle_right": right[c].copy(),
+                 "interpolation": p.interpolation, "handle_left_type": handles.copy(),
+                 "handle_right_type": handles.copy(), "type": types[c]}
+        frozen = _outer_handles(block, kept, around)
+        keys = merge(kept, block, p.start, p.end)
+        animdata.write_keys(fc, keys)
+        if len(fc.keyframe_points) != len(keys["co"]):      # what the curve holds, not what was meant
+            raise RuntimeError(f"{job.target.name} {out_prop}[{c}] holds {len(fc.keyframe_points)} keys after "
+                               f"writing {len(keys['co'])}: Blender merged keys closer than 0.01 frame")
+        if frozen is not None:
+            mask = np.ones(len(keys["co"]), bool)
+            animdata.set_handles(fc, mask, keys["handle_left"], keys["handle_right"])
         report(c)
+
+
+def _after_map(job, p):
+    """Per channel (slope, offset) for the keys kept after the written block:
+    the block may end on another branch of the orientation its last source
+    key has (the other sign of a quaternion, Euler's other solution): the
+    keys after it are mapped to that branch, so the segment from the block
+    into them plays as it did (the same rotation, other channel values)."""
+    src = job.source
+    f32end = np.float32(p.end)
+    at = np.flatnonzero(np.float32(src.frames) == f32end)
+    if not len(at) or p.end >= src.frames[-1] - RANGE_SLACK:
+        return None
+    slope, offset = plan_equivalence(p.kind, p.order, p.values[-1], src.values[at[0]])
+    if np.all(slope == 1) and np.all(np.abs(offset) <= 1e-9):
+        return None
+    return list(zip(slope, offset))
+
+
+def _mapped_after(kept, end, slope, offset):
+    keys = {name: np.array(v, copy=True) for name, v in kept.items()}
+    after = keys["co"][:, 0] > end - RANGE_SLACK          # with the block's last key: its outer handle is copied
+    for name in ("co", "handle_left", "handle_right"):     # an affine map of values: the same Bezier shape
+        keys[name][after, 1] = slope * keys[name][after, 1] + offset
+    return keys
+
+
+def _outer_handles(block, kept, around):
+    """Where kept keys surround the written block, the segments reaching
+    into it must play as they did: its first key takes the source's own left
+    handle, its last the source's right one (FREE, so that nothing moves
+    them), and after Blender's update every handle is put back where it was
+    written (an update recomputes the automatic handles of the kept keys from
+    their new neighbours). Returns None when nothing is kept."""
+    if kept is None or (around[0] is None and around[1] is None):
+        return None
+    kf = kept["co"][:, 0]
+    for side, end, name in ((around[0], 0, "handle_left"), (around[1], -1, "handle_right")):
+        if side is None:
+            continue
+        at = np.flatnonzero(kf == block["co"][end, 0])
+        if len(at):
+            block[name][end] = kept[name][at[0]]
+            block[name + "_type"][end] = HANDLE_FREE
+    return True
 
 
 def _neighbours(kept, start, end):

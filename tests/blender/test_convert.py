@@ -167,21 +167,27 @@ def test_frame_step_and_sub_frames(step):
     check_follows_curve(ob, prop, "QUATERNION", keys, "BEZIER")
 
 
-def test_custom_range_keeps_keys_outside():
+def test_custom_range_keeps_keys_and_motion_outside():
+    """A CUSTOM range converts from the first key in it to the last: the keys
+    outside stay as they are, and so does the motion up to those keys."""
     ob, prop, keys = keyed_object("EULER", "XYZ")
+    copy = source_copy(ob)
     outside = {i: [(k.co[0], k.co[1], tuple(k.handle_left), tuple(k.handle_right))
-                   for k in find(ob, prop, i).keyframe_points if not 5 <= k.co[0] <= 22] for i in range(3)}
-    summary = api.convert([ob], frame_range="CUSTOM", frame_start=5, frame_end=22)
-    assert summary["converted"][0]["frame_start"] == 5 and summary["converted"][0]["frame_end"] == 22
+                   for k in find(ob, prop, i).keyframe_points if not 7 <= k.co[0] <= 20] for i in range(3)}
+    summary = api.convert([ob], frame_range="CUSTOM", frame_start=5, frame_end=22, density="EVERY_STEP")
+    assert summary["converted"][0]["frame_start"] == 7 and summary["converted"][0]["frame_end"] == 20
     for i in range(3):
         kp = find(ob, prop, i).keyframe_points
-        kept = [(k.co[0], k.co[1]) for k in kp if not 5 <= k.co[0] <= 22]
-        assert kept == [(f, v) for f, v, _, _ in outside[i]]
-        inside = sorted(k.co[0] for k in kp if 5 <= k.co[0] <= 22)
-        assert inside == list(np.union1d(np.arange(5, 23), [7, 20]))
-    frames = np.arange(5, 23)
+        kept = [(k.co[0], k.co[1], tuple(k.handle_left), tuple(k.handle_right)) for k in kp
+                if not 7 <= k.co[0] <= 20]
+        assert kept == outside[i]
+        inside = sorted(k.co[0] for k in kp if 7 <= k.co[0] <= 20)
+        assert inside == list(np.arange(7, 21))
+    frames = np.arange(7, 21)
     curve = reference_curve([f for f, _ in keys], source_quats("EULER", keys), "BEZIER")
     assert_rotations_close(rotation_at(ob, prop, frames), curve.evaluate(frames), 1e-5, frames, "custom range")
+    t = np.concatenate([np.arange(1, 7, 0.05), np.arange(20.05, 40, 0.05)])
+    assert_rotations_close(rotation_at(ob, prop, t), rotation_from_copy(copy, ob, prop, t), 1e-5, t, "outside")
 
 
 def test_scene_range_holds_the_ends():

@@ -90,11 +90,12 @@ def test_only_the_selected_objects_are_converted(registered, capfd):
 def test_options_reach_the_conversion(registered):
     ob = quat_object("A")
     select_only(ob)
-    assert bpy.ops.anim.slerp_keys(interpolation="SLERP", frame_range="CUSTOM", frame_start=5, frame_end=15,
-                                   frame_step=0.5) == {"FINISHED"}
+    assert bpy.ops.anim.slerp_keys(interpolation="SLERP", frame_range="CUSTOM", frame_start=5, frame_end=25,
+                                   frame_step=0.5, density="EVERY_STEP") == {"FINISHED"}
+    # from the first key in the range (10) to the last (20): the segment 1-10 plays as before
     frames = key_frames(ob, "rotation_quaternion")
-    np.testing.assert_array_equal(frames, np.concatenate([[1], np.arange(5, 15.01, 0.5), [20]]))
-    inside = np.arange(5, 15.01, 0.5)
+    np.testing.assert_array_equal(frames, np.concatenate([[1], np.arange(10, 20.01, 0.5)]))
+    inside = np.arange(10, 20.01, 0.5)
     curve = reference_curve([f for f, _ in QKEYS], [q for _, q in QKEYS], "SLERP")
     assert_rotations_close(rotation_at(ob, "rotation_quaternion", inside), curve.evaluate(inside), 1e-5,
                            inside, "operator options")
@@ -167,15 +168,15 @@ def test_nla_tweak_mode_converts_the_tweaked_action_and_says_so():
     track.select = True
     adt.use_tweak_mode = True            # enters on the selected strip of the selected track
     assert adt.use_tweak_mode and adt.action == action
-    summary = api.convert([ob, other], frame_range="CUSTOM", frame_start=105, frame_end=115)
+    summary = api.convert([ob, other], frame_range="CUSTOM", frame_start=105, frame_end=125, density="EVERY_STEP")
     assert summary["status"] == "FINISHED"
     conv = {c["target"]: c for c in summary["converted"]}
     assert f"NLA tweak mode, strip '{strip.name}'" in conv["Dancer"]["action"]  # 3.4 names it after the action
     assert any(w.startswith("Dancer: converted action ") and "the action of the NLA strip being tweaked" in w
                for w in summary["warnings"]), summary["warnings"]
-    # scene frames 105..115 are action frames 5..15 through the strip
-    assert (conv["Dancer"]["frame_start"], conv["Dancer"]["frame_end"]) == (5.0, 15.0)
+    # scene frames 105..125 are action frames 5..25 through the strip: its keys 10 and 20 are in it
+    assert (conv["Dancer"]["frame_start"], conv["Dancer"]["frame_end"]) == (10.0, 20.0)
     frames = key_frames(ob, "rotation_quaternion")
-    np.testing.assert_array_equal(frames, np.concatenate([[1], np.arange(5, 16), [20]]))
+    np.testing.assert_array_equal(frames, np.concatenate([[1], np.arange(10, 21)]))
     adt.use_tweak_mode = False
     assert track.strips[0].action == action      # the strip plays the converted action

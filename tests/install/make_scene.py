@@ -1,5 +1,6 @@
-"""Saves a small scene for the command-line tests: two keyed objects and an
-armature with two keyed bones.
+"""Saves a small scene for the command-line tests: two keyed objects, an
+armature with two keyed bones, and one named like an FBX namespace
+("Char:Rig") with a bone whose name has a comma.
 
     blender -b --factory-startup --python make_scene.py -- OUT.blend
     python make_scene.py OUT.blend        (bpy module)
@@ -27,5 +28,10 @@ bpy.ops.object.mode_set(mode="OBJECT")
 for pb in arm.pose.bones:
     pb.rotation_mode = "QUATERNION"
     for f, q in ((1, (1, 0, 0, 0)), (15, (0.8, 0.6, 0, 0)), (30, (0.6, 0, 0.8, 0))):
+        scenes.key(pb, "rotation_quaternion", f, q)
+char = scenes.armature("Char:Rig", ["L,R", "Spine"])
+for pb in char.pose.bones:
+    pb.rotation_mode = "QUATERNION"
+    for f, q in ((1, (1, 0, 0, 0)), (10, (0.8, 0, 0.6, 0))):
         scenes.key(pb, "rotation_quaternion", f, q)
 bpy.ops.wm.save_as_mainfile(filepath=out)

@@ -108,7 +108,7 @@ def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
     res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--output", str(out),
                                  "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert "Slerp Keys (Squad): 4 targets, 4 rotations" in res.stdout and f"Saved {out}" in res.stdout
+    assert "Slerp Keys (Squad): 6 targets, 6 rotations" in res.stdout and f"Saved {out}" in res.stdout
     assert digest(blend) == before
     assert_native(tmp_path / "summary.json")
     c = counts(kind, exe, out, tmp_path)["counts"]
@@ -160,3 +160,40 @@ def test_nothing_converted_exits_1_and_saves_nothing(blender, tmp_path):
     assert res.returncode == 1
     assert "Slerp Keys: nothing converted: the selection has no rotation keys" in res.stdout
     assert not out.exists()
+
+
+def test_paths_that_cannot_be_written_exit_1_before_any_work(blender, tmp_path):
+    kind, exe, blend = blender
+    before = digest(blend)
+    afile = tmp_path / "a_file"
+    afile.write_text("not a folder")
+    for args, what in ((["--output", str(afile / "out.blend")], "--output"),
+                       (["--output", str(tmp_path / "o.blend"), "--summary-json", str(afile / "s.json")],
+                        "--summary-json")):
+        res = cli(kind, exe, blend, ["--all", *args], tmp_path)
+        assert res.returncode == 1, res.stdout[-2000:] + res.stderr[-2000:]
+        assert len(errors(res)) == 1 and errors(res)[0].startswith(f"slerp_keys: error: {what} ")
+        assert f"{str(afile)!r} is a file, not a folder; nothing saved" in errors(res)[0]
+        assert "Traceback" not in res.stderr and "Slerp Keys (" not in res.stdout, "work was done first"
+    assert digest(blend) == before and not (tmp_path / "o.blend").exists()
+    # a missing folder is made, for the .blend and for the JSON, the .blend first
+    out, js = tmp_path / "new" / "o.blend", tmp_path / "other" / "s.json"
+    res = cli(kind, exe, blend, ["--all", "--output", str(out), "--summary-json", str(js)], tmp_path)
+    assert res.returncode == 0 and out.is_file() and js.is_file()
+    assert out.stat().st_mtime_ns <= js.stat().st_mtime_ns
+
+
+def test_bones_with_commas_and_armatures_in_namespaces(blender, tmp_path):
+    kind, exe, blend = blender
+    out = tmp_path / "o.blend"
+    res = cli(kind, exe, blend, ["--bone", "Char:Rig", "L,R", "--bones", "Char:Rig:Spine", "--output", str(out),
+                                 "--summary-json", str(tmp_path / "s.json")], tmp_path)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    done = {c["target"] for c in json.loads((tmp_path / "s.json").read_text())["converted"]}
+    assert done == {"Char:Rig: L,R", "Char:Rig: Spine"}
+    res = cli(kind, exe, blend, ["--bones", "Char:Rig:Nope", "--output", str(out)], tmp_path)
+    assert res.returncode == 2 and errors(res) == [
+        "slerp_keys: error: --bones 'Char:Rig:Nope': armature 'Char:Rig' has no bone 'Nope'"]
+    res = cli(kind, exe, blend, ["--bone", "Char:Rig", "L", "--output", str(out)], tmp_path)
+    assert res.returncode == 2 and errors(res) == [
+        "slerp_keys: error: --bone 'Char:Rig' 'L': armature 'Char:Rig' has no bone 'L'"]

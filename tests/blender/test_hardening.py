@@ -1,0 +1,204 @@
+"""What hostile use found, each fixed: stale curves output QUATERNION would
+revive, unbounded runs, keys Blender would merge, shared actions of
+different rotation modes, NLA strips resized, misleading messages, API
+types, groups left behind by a rollback."""
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import (angle_between, api, assert_unchanged, find, key_frames, rotation_at, rotation_from_copy,
+                      scenes, snapshot, source_copy)
+from slerp_keys import animdata
+
+DEG = math.pi / 180
+
+
+def euler_object(name="E", mode="XYZ"):
+    ob = scenes.add_empty(name, mode)
+    for f, e in ((1, (0.0, 0.0, 0.0)), (20, (0.4, -0.3, 1.2)), (40, (-0.2, 0.6, 2.0)), (60, (0.3, 0.1, 0.4))):
+        scenes.key(ob, "rotation_euler", f, e)
+    return ob
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_output_quaternion_refuses_stale_quaternion_curves_it_would_revive(noise):
+    ob = euler_object()
+    ob.rotation_mode = "QUATERNION"
+    for f, q in ((100, (1, 0, 0, 0)), (140, (0.0, 1.0, 0.0, 0.0))):
+        scenes.key(ob, "rotation_quaternion", f, q)
+    if noise:
+        find(ob, "rotation_quaternion", 1).modifiers.new("NOISE")
+    ob.rotation_mode = "XYZ"
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "CANCELLED"
+    reason = dict(summary["skipped"])["E rotation_euler"]
+    assert "rotation_quaternion curves, which do not play now" in reason and "frames 100-140" in reason
+    assert ("Noise modifier" in reason) == noise
+    assert_unchanged(before, snapshot())
+    assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "KEEP leaves them alone and converts"
+
+
+def test_a_stray_key_far_away_is_refused_before_anything_is_allocated():
+    ob = euler_object()
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        fc.keyframe_points.insert(1e9, 0.0)
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    reason = dict(summary["skipped"])["E rotation_euler"]
+    assert "frames 1-1e+09" in reason and "3,000,000,015 keys" in reason and "max_keys" in reason
+    assert "CUSTOM frame range" in reason
+    assert_unchanged(before, snapshot())
+    # a CUSTOM range converts it, the stray key kept as it is
+    summary = api.convert([ob], frame_range="CUSTOM", frame_start=1, frame_end=60)
+    assert summary["status"] == "FINISHED" and key_frames(ob, "rotation_euler")[-1] == 1e9
+
+
+def test_max_keys_is_an_option_per_run():
+    a, b = euler_object("A"), euler_object("B")
+    summary = api.convert([a, b], max_keys=200, density="EVERY_STEP")    # one rotation takes 3 x 64
+    assert summary["rotations"] == 1
+    assert "the run may write 200 (max_keys)" in dict(summary["skipped"])["B rotation_euler"]
+    with pytest.raises(ValueError, match="max_keys must be a positive whole number of keys, got 0"):
+        api.convert([a], max_keys=0)
+
+
+class _WindowManager:
+    """Blender's progress cursor calls, as the operator's context gives them (counted)."""
+
+    def __init__(self):
+        self.updates = []
+
+    def progress_begin(self, a, b):
+        self.total = b
+
+    def progress_update(self, v):
+        self.updates.append(v)
+
+    def progress_end(self):
+        pass
+
+
+class _Context:
+    def __init__(self):
+        self.scene = bpy.context.scene
+        self.window_manager = _WindowManager()
+        self.mode = "OBJECT"
+
+
+def test_progress_moves_within_one_target():
+    ob = euler_object()
+    ctx = _Context()
+    api.convert([ob], context=ctx, density="EVERY_STEP")
+    ups = ctx.window_manager.updates
+    assert len(set(ups)) > 3, ups                      # planned, then each channel written
+    assert ups == sorted(ups) and ups[-1] == ctx.window_manager.total
+
+
+@pytest.mark.parametrize("start", [1000.0, 20000.0])
+def test_a_hundredth_frame_step_loses_no_keys(start):
+    ob = scenes.add_empty("Fine", "QUATERNION")
+    for f, q in ((start, (1, 0, 0, 0)), (start + 20, (0.8, 0.2, 0.5, 0.1)), (start + 40, (0.6, 0.6, -0.4, 0.3))):
+        scenes.key(ob, "rotation_quaternion", f, q)
+    copy = source_copy(ob)
+    summary = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP", frame_step=0.01)
+    frames = key_frames(ob, "rotation_quaternion")
+    for i in range(4):
+        assert len(find(ob, "rotation_quaternion", i).keyframe_points) == summary["keys_written"] == len(frames)
+    assert np.min(np.diff(np.float32(frames))) >= 0.01 - 1e-9
+    t = np.linspace(start, start + 40, 801)
+    q = np.array([tuple(rotation_at(ob, "rotation_quaternion", [x])[0]) for x in t])
+    keys = np.array([start, start + 20, start + 40])
+    assert np.degrees(angle_between(rotation_at(ob, "rotation_quaternion", keys),
+                                    rotation_from_copy(copy, ob, "rotation_quaternion", keys)).max()) < 1e-4
+    assert summary["max_deviation_deg"] < 0.01 and len(q) == 801
+
+
+def test_one_action_shared_by_targets_of_different_rotation_modes_is_refused():
+    a = euler_object("A", "XYZ")
+    b = scenes.add_empty("B", "ZYX")
+    b.animation_data_create().action = a.animation_data.action
+    if animdata.SLOTTED:
+        b.animation_data.action_slot = a.animation_data.action_slot
+    before = snapshot()
+    summary = api.convert([a, b])
+    assert summary["status"] == "CANCELLED"
+    reason = dict(summary["skipped"])["A rotation_euler"]
+    assert "A (Xyz), B (Zyx)" in reason and "cannot be converted for different rotation modes" in reason
+    assert_unchanged(before, snapshot())
+    b.rotation_mode = "XYZ"
+    summary = api.convert([a, b])
+    assert summary["rotations"] == 1 and any("converted once" in w for w in summary["warnings"])
+
+
+def test_nla_tweak_mode_with_the_scene_range_keeps_the_strip_timing():
+    ob = euler_object("Dancer")
+    adt = ob.animation_data
+    action = adt.action
+    track = adt.nla_tracks.new()
+    strip = track.strips.new("Dance", 100, action)
+    adt.action = None
+    strip.select = track.select = True
+    timing = (strip.frame_start, strip.frame_end, strip.action_frame_start, strip.action_frame_end)
+    adt.use_tweak_mode = True
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 400
+    summary = api.convert([ob], frame_range="SCENE")
+    assert summary["status"] == "FINISHED"
+    assert any("clipped to what NLA strip" in w for w in summary["warnings"]), summary["warnings"]
+    adt.use_tweak_mode = False
+    strip = track.strips[0]
+    assert (strip.frame_start, strip.frame_end, strip.action_frame_start, strip.action_frame_end) == timing
+
+
+def test_no_rotation_keys_says_what_to_do_instead():
+    ob = euler_object("Strip")
+    adt = ob.animation_data
+    adt.nla_tracks.new().strips.new("S", 1, adt.action)
+    adt.action = None
+    summary = api.convert([ob])
+    assert "Strip is animated only through NLA strips: enter tweak mode on the strip" in summary["message"]
+    arm = scenes.armature("Rig", ["Bone"])
+    scenes.key(arm.pose.bones["Bone"], "rotation_quaternion", 1, (1, 0, 0, 0))
+    summary = api.convert([arm])
+    assert "Rig's bones are keyed: in Pose Mode, select the bones to convert" in summary["message"]
+
+
+def test_api_takes_any_real_number_only_bools_for_switches_and_one_target():
+    ob = euler_object()
+    assert api.convert(ob, frame_step=np.float32(1.0), tolerance=np.float64(0.2))["status"] == "FINISHED"
+    for bad, message in ((dict(keep_source_keys="no"), "keep_source_keys must be True or False, got 'no'"),
+                         (dict(frame_step=True), "frame_step must be a number of frames of at least 0.01, got True"),
+                         (dict(tolerance=False), "tolerance must be a positive angle in degrees, got False")):
+        with pytest.raises(ValueError, match=message):
+            api.convert([ob], **bad)
+    with pytest.raises(ValueError, match="targets must be objects or pose bones"):
+        api.convert(42)
+
+
+def test_a_rollback_leaves_no_group_behind(monkeypatch):
+    ob = scenes.add_empty("G", "XYZ")
+    for f, e in ((1, (0.0, 0.0, 0.0)), (20, (0.4, -0.3, 1.2))):
+        ob.rotation_euler = e
+        ob.keyframe_insert("rotation_euler", frame=f, group="")
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        if fc.group is not None:
+            fc.group = None
+    groups = sorted(g.name for g in animdata.ActionSpot(ob).groups)
+    real = animdata.write_keys
+    calls = []
+
+    def failing(fcurve, keys):
+        if not fcurve.id_data.name.startswith(".slerp_keys"):
+            calls.append(1)
+            if len(calls) == 3:
+                raise RuntimeError("disk on fire")
+        real(fcurve, keys)
+
+    monkeypatch.setattr(animdata, "write_keys", failing)
+    with pytest.raises(api.ConvertError):
+        api.convert([ob], output="QUATERNION")
+    monkeypatch.setattr(animdata, "write_keys", real)
+    assert sorted(g.name for g in animdata.ActionSpot(ob).groups) == groups
