@@ -172,6 +172,14 @@ def _plan_job(run, job):
         run.tick(0.75)
     run.planned.append((job, p, out_prop, out_kind))
     name = job.name
+    promise = opts.tolerance if opts.density == "ADAPTIVE" else planner.EVERY_STEP_PROMISE
+    if math.degrees(p.max_deviation) > promise * (1 + 1e-9):
+        shaped = "shaped segment" in p.deviation_cause and out_kind != job.kind
+        advice = ("output KEEP writes shaped segments as their own keys, exactly" if shaped else
+                  "a smaller frame_step, or Restore Source Keys, gives more")
+        run.gather.notes.append(f"{name}: Blender will play it {math.degrees(p.max_deviation):.3g} deg off the curve "
+                                f"({p.deviation_cause}), more than the {promise:g} deg promised: there the keys "
+                                f"cannot follow (keys closer than 0.01 frame merge); {advice}")
     if p.refined:
         run.gather.notes.append(f"{name}: {p.refined} key{'s' if p.refined > 1 else ''} added between steps where "
                                 "Blender's per-channel interpolation could not follow the curve")
@@ -204,6 +212,7 @@ def _one_job_per_curve_set(run, jobs):
                             "be converted for different rotation modes; give each its own action")
             continue
         run.gather.notes.append(f"{names} play {first.spot.describe()}: its {first.prop} curves were converted once")
+        first.sharers = [j.target for j in members[1:]]
         out.append(first)
     return out
 
@@ -273,6 +282,12 @@ def _refusal_before_planning(run, job, out_prop, start, end):
             return (f"output QUATERNION would write into its {out_prop} curves, which do not play now (the "
                     f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
                     f"delete those curves first, or keep the rotation mode (output KEEP)")
+        along = {t.owner.name for t in job.sharers}
+        left = [name for name in spot.users_besides(job.target.owner) if name not in along]
+        if left:
+            return (f"{spot.describe()} is also played by {', '.join(left)}, which output QUATERNION would leave "
+                    f"without {job.prop} curves: convert {'them' if len(left) > 1 else 'it'} with it, or keep the "
+                    "rotation mode (output KEEP)")
         if start is not None and (f[0] < start - write.RANGE_SLACK or f[-1] > end + write.RANGE_SLACK):
             return (f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
                     f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
@@ -313,11 +328,13 @@ def _write_all(run):
     total_channels = sum(p.values.shape[1] for _, p, _, _ in run.planned)
     per_channel = len(run.planned) / max(1, total_channels)
     statics = {id(job): write.static_rotations(job) for job, *_ in run.planned}
+    written = {}
     try:
         for job, p, out_prop, out_kind in run.planned:
             mode = "QUATERNION" if out_kind == "QUATERNION" else job.mode
-            write.set_rotation_mode(job, mode, tx)
-            write.write_job(job, p, out_prop, tx, lambda c: run.tick(per_channel))
+            for target in [job.target] + job.sharers:
+                write.set_rotation_mode(job, mode, tx, target)
+            written[id(job)] = write.write_job(job, p, out_prop, tx, lambda c: run.tick(per_channel))
         for job, p, out_prop, out_kind in run.planned:
             if job.record is not None and job.current_prop != out_prop:
                 write.remove_curves(job, job.current_prop, tx)
@@ -327,7 +344,7 @@ def _write_all(run):
                         tx.remove(job.spot, fc)
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
                               run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx,
-                              statics[id(job)])
+                              statics[id(job)], written[id(job)])
     except Exception as e:
         tx.rollback()
         raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
@@ -347,17 +364,19 @@ def restore(targets=None, *, context=None):
     run = _Run(ConvertOptions(), context.scene, native.Timed(native.curves()), context, False)
     restored = []
     try:
+        found = []
         for target in unique_targets(_things(targets, context)):
             jobs = [j for j in run.gather.jobs(target) if j.record is not None]
             if not jobs:
                 run.gather.no_keys.append(target.name)
-            for job in jobs:
-                try:
-                    run.gather.read(job)
-                except SourceError as e:
-                    run.skip(job, str(e))
-                    continue
-                restored.append(job)
+            found += jobs
+        for job in _one_job_per_curve_set(run, found):
+            try:
+                run.gather.read(job)
+            except SourceError as e:
+                run.skip(job, str(e))
+                continue
+            restored.append(job)
         if not restored:
             message = "Slerp Keys: nothing restored: " + (
                 "no converted rotation is selected" if not run.gather.skipped else

@@ -74,6 +74,7 @@ class Job:
     current: list = field(default_factory=list)
     group: str = ""
     settings: list = field(default_factory=list)
+    sharers: list = field(default_factory=list)    # other targets playing these very curves
 
     @property
     def path(self):
@@ -97,9 +98,13 @@ def targets_from_context(context=None):
 
 
 def unique_targets(things):
+    """Targets of objects and pose bones, each once; ValueError for anything else."""
     targets, seen = [], set()
     for thing in things:
-        t = Target.of(thing)
+        try:
+            t = Target.of(thing)
+        except TypeError as e:
+            raise ValueError(str(e)) from None
         key = (getattr(t.owner, "name_full", t.owner.name), t.base)
         if key not in seen:
             seen.add(key)
@@ -168,22 +173,42 @@ class Gatherer:
         return jobs
 
     def _records(self, spot, target):
-        """Records of earlier conversions of this target, by the property they wrote."""
+        """Records of earlier conversions of this target, by the property
+        they wrote. A record of a bone that is no longer there (renamed:
+        Blender renames the curves' paths, not the record) is this target's
+        if its curves are still that record's output."""
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         out = {}
-        if not entries:
+        if not entries or not hasattr(entries, "keys"):
+            if entries is not None and not hasattr(entries, "keys"):
+                self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({type(entries).__name__}) "
+                                  "was ignored")
             return out
         slot = spot.slot.identifier if spot.slot is not None else ""
+        orphans = []
         for name in entries.keys():
             entry = entries[name]
-            if entry.get("slot") != slot or entry.get("base") != target.base:
+            if not hasattr(entry, "get") or entry.get("slot") != slot:
                 continue
             try:
                 rec = record.decode(entry)
             except (KeyError, ValueError, TypeError) as e:
                 self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({e}) was ignored")
                 continue
-            out[rec.out_prop] = rec
+            rec.entry = name
+            if rec.base == target.base:
+                out[rec.out_prop] = rec
+            elif target.is_bone and _bone_gone(target.owner, rec.base):
+                orphans.append(rec)
+        for rec in orphans:
+            if rec.out_prop in out:
+                continue
+            fcs = [spot.find(target.base + rec.out_prop, i) for i in range(4)]
+            current = [animdata.read_keys(fc, ("co",)) if fc is not None else None for fc in fcs]
+            if record.matches(rec, current[:len(rec.written)]):
+                self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed)")
+                rec.base = target.base
+                out[rec.out_prop] = rec
         return out
 
     def _rerun_job(self, target, spot, current_prop, fcs, rec):
@@ -222,6 +247,11 @@ class Gatherer:
         for i in range(rot.channels(kind)):
             if job.spot.driver(job.target.base + prop, i) is not None:
                 return f"{label(kind, prop, i)} is driven by a driver"
+        entries = job.spot.action.get(record.PROPERTY) if job.spot.action is not None else None
+        if entries is not None and not hasattr(entries, "keys"):
+            # the record goes there: never overwrite a property that is not ours
+            return (f"action '{job.spot.action.name}' has a custom property '{record.PROPERTY}' ({type(entries).__name__}) "
+                    "that is not a Slerp Keys record: rename or remove it")
         cyclic = [animdata.cycles_setting(fc) == "CYCLES" for _, fc in curves]
         if any(cyclic) and not all(cyclic):
             which = [label(kind, prop, i) for (i, _), c in zip(curves, cyclic) if not c]
@@ -261,6 +291,12 @@ class Gatherer:
             r, c = np.argwhere(bad)[0]
             where = "a key's frame" if c == 0 else f"the key at frame {keys['co'][r, 0]:g}"
             raise SourceError(f"{name}: {where} is {keys['co'][r, c]}: fix or delete that key")
+        for side in ("handle_left", "handle_right"):
+            bad = ~np.all(np.isfinite(keys[side]), axis=1)
+            if np.any(bad):
+                r = int(np.flatnonzero(bad)[0])
+                raise SourceError(f"{name}: the key at frame {keys['co'][r, 0]:g} has its {side.replace('_', ' ')} "
+                                  f"at {tuple(float(v) for v in keys[side][r])}: fix that handle")
         f = keys["co"][:, 0]
         if len(f) > 1 and not np.all(f[1:] > f[:-1]):
             k = int(np.flatnonzero(~(f[1:] > f[:-1]))[0]) + 1
@@ -301,7 +337,7 @@ class Gatherer:
         since: its keys are written to scratch curves, which Blender evaluates
         (and recomputes automatic handles in) as it did the original ones."""
         rec = job.record
-        current = [animdata.read_keys(fc, ("co", "type")) if fc is not None else None for fc in job.current]
+        current = [animdata.read_keys(fc) if fc is not None else None for fc in job.current]
         keys = record.reconstruct(rec, current, animdata.KEY_TYPE_ADDED)
         moved = record.moved_of(rec, keys)
         channels, curves = [], []
@@ -339,6 +375,14 @@ class Gatherer:
         if action is not None and getattr(action, "use_frame_range", False) and getattr(action, "use_cyclic", False):
             return float(action.frame_end - action.frame_start)
         return None
+
+
+def _bone_gone(armature, base):
+    """Whether a record's data-path prefix names a bone the armature no longer has."""
+    if not base.startswith('pose.bones["'):
+        return False
+    name = base[len('pose.bones["'):-len('"].')].replace('\\"', '"').replace("\\\\", "\\")
+    return name not in armature.pose.bones
 
 
 def _settings(fc):

@@ -29,12 +29,14 @@ from .source import (CURVE, CUT, HOLD, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, 
 
 # Sub-frame spacing at which deviations are measured (every 0.05 frame).
 SUBFRAME = 0.05
+# What EVERY_STEP promises between the keys it writes and the curve, degrees.
+EVERY_STEP_PROMISE = 0.01
 # Where Blender's per-channel interpolation strays more than this from the
 # curve in the middle of a gap (an axis-angle rotation passing near identity,
 # Euler angles near gimbal lock, a fast easing), EVERY_STEP adds a key there;
 # at most REFINE_DEPTH halvings of a gap.
 REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree EVERY_STEP promises
-REFINE_DEPTH = 6
+REFINE_DEPTH = 12                     # gaps are never split below 2 * SAME_FRAME anyway
 # Source key values the conversion writes back exactly (Euler and
 # axis-angle: they carry the turns); ours must land on them within this.
 ANCHOR = 1e-4
@@ -100,6 +102,8 @@ class Plan:
     end: float
     curve: object = None
     forced: Optional[np.ndarray] = None
+    copied: np.ndarray = field(default_factory=lambda: np.zeros(0, int))   # source segments written as they are
+    copied_maps: list = field(default_factory=list)   # per copied segment: (slope, offset) per channel, see _copy_map
     tolerance: float = 0.0
     max_deviation: float = 0.0          # radians
     deviation_frame: float = 0.0
@@ -335,8 +339,8 @@ def candidate_frames(src, seg, opts, lo, hi):
     merged = len(raw) - len(grid)
     keys = f32(f[(f >= lo - 1e-6) & (f <= hi + 1e-6)])
     ends = f32([lo, hi])
-    # nothing inside a hold, step or cut
-    still = seg.still()
+    # nothing inside a hold, step or cut, or a shaped segment copied as it is
+    still = seg.empty()
     if np.any(still) and len(grid):
         k = np.clip(np.searchsorted(f, grid, side="right") - 1, 0, len(f) - 2)
         inside = still[k] & (grid > f[k]) & (grid < f[np.minimum(k + 1, len(f) - 1)])
@@ -352,7 +356,7 @@ def candidate_frames(src, seg, opts, lo, hi):
     forced = is_key if opts.keep_source_keys else np.zeros(len(frames), bool)
     # the keys of steps and cuts are always written, and the first and last
     # key of a run of holds (the keys inside it only where source keys are kept)
-    jumps = (seg.rule == STEP) | (seg.rule == CUT)
+    jumps = seg.not_cubic()
     hold = seg.rule == HOLD
     run_start = hold & ~np.concatenate([[False], hold[:-1]])
     run_end = hold & ~np.concatenate([hold[1:], [False]])
@@ -373,6 +377,7 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     out_kind = out_kind or src.kind
     out_order = (out_order or src.order) if out_kind == "EULER" else None
     seg = classify(src, opts.replace_shaped)
+    seg.verbatim = _copyable(src, seg, out_kind)
     for attempt in range(2):
         truth = truth_curve(src, opts, curves, seg)
         span = written_span(src, opts)
@@ -392,6 +397,10 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
         seg = _follow_where_branches_differ(src, truth, frames, out_kind, out_order, reference, seg)
     p = result
     p.start, p.end, p.merged, p.candidates = lo, hi, merged, len(p.frames)
+    k = np.flatnonzero(seg.copied())
+    inside = (src.frames[k] >= lo - 1e-6) & (src.frames[k + 1] <= hi + 1e-6)
+    p.copied = k[inside]
+    p.copied_maps = [_copy_map(src, p, out_kind, out_order, s) for s in p.copied]
     p.tolerance = opts.tolerance
     p.counts = _counts(seg, src.frames, lo, hi, truth.closed)
     if opts.density == "ADAPTIVE":
@@ -431,6 +440,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
     refined = 0
     for depth in range(REFINE_DEPTH + 1):
         q, omega, values = _values(src, truth, frames, kind, order, reference)
+        values = _through_copied(src, seg, frames, values, kind, order)
         key_at = np.full(len(frames), -1)
         is_key = member_sorted(frames, f32(f))
         key_at[is_key] = np.searchsorted(f32(f), frames[is_key])
@@ -446,6 +456,9 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         if np.any(is_key):                        # corners can only be at keys
             w_left = truth.curve.angular_velocity(np.nextafter(frames[is_key], -np.inf))
             slopes_left[is_key] = rot.channel_rates(kind, order, values[is_key], w_left)
+        if seg.moving_ends and frames[0] == f32([f[0]])[0]:
+            # linear extrapolation before the first key follows its left handle: the source's slope
+            slopes_left[0] = slopes_right[0]
         if kind == src.kind and kind in ("QUATERNION", "AXIS_ANGLE"):
             values, slopes_left, slopes_right = _with_source_lengths(src, frames, values, slopes_left, slopes_right)
         moving = _moving_gaps(seg, f, frames)
@@ -562,6 +575,56 @@ def _compare_keys(own, ours, defined):
     return same, turns
 
 
+def _copyable(src, seg, out_kind):
+    """(K-1,) shaped segments written as the source's own keys: in the same
+    representation, where every keyed channel has a key at both ends of the
+    segment (its easing or handles are then the source's own: it plays
+    exactly as it did, and stays the animator's to edit)."""
+    ok = (seg.rule == SHAPED) & (out_kind == src.kind)
+    f = src.frames
+    for ch in src.channels:
+        if ch is not None and len(ch):
+            at = member_sorted(f, ch.frames)
+            ok &= at[:-1] & at[1:]
+    return ok
+
+
+def _through_copied(src, seg, frames, values, kind, order):
+    """Values continuous through the shaped segments written as the source's
+    keys: such a segment plays the source's channel curves (mapped onto the
+    branch it starts on), so the key that ends it is the source's end key
+    on that branch, and every value after it follows. Our values alone are
+    continuous only from one written frame to the next, and a copied
+    segment has none inside: the axis of a small rotation can swing past
+    90 degrees over it and land on the other branch."""
+    if kind != src.kind or not np.any(seg.copied()):
+        return values
+    values = values.copy()
+    for s in np.flatnonzero(seg.copied()):
+        a, b = f32([src.frames[s], src.frames[s + 1]])
+        i, j = np.flatnonzero(frames == a), np.flatnonzero(frames == b)
+        if not (len(i) and len(j)):
+            continue
+        slope, offset = equivalence(kind, order, values[i[0]], src.values[s])
+        want = slope * src.values[s + 1] + offset
+        s2, o2 = equivalence(kind, order, want, values[j[0]])
+        values[j[0]:] = s2 * values[j[0]:] + o2
+    return values
+
+
+def _copy_map(src, p, kind, order, s):
+    """(slope, offset) per channel taking source segment s's keys to the
+    branch the written keys are on at its first key: the block may reach it
+    on the other branch of the same orientation (an axis-angle's (-angle,
+    -axis), a quaternion's -q), and the segment's handles must follow its
+    keys. The source is continuous over the segment, so the map found at its
+    first key holds at its last."""
+    at = np.flatnonzero(p.frames == f32([src.frames[s]])[0])
+    if not len(at):
+        return np.ones(p.values.shape[1]), np.zeros(p.values.shape[1])
+    return equivalence(kind, order, p.values[at[0]], src.values[s])
+
+
 def _follow_where_branches_differ(src, truth, frames, kind, order, reference, seg):
     """Segments where the continuous conversion reaches a key whole turns
     away from the key's own values (the animator's path turned another number
@@ -588,7 +651,7 @@ def _moving_gaps(seg, f, frames):
         return np.zeros(0, bool)
     mids = 0.5 * (frames[:-1] + frames[1:])
     k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, max(len(f) - 2, 0))
-    return ~seg.still()[k] if len(seg.rule) else np.ones(len(mids), bool)
+    return ~seg.empty()[k] if len(seg.rule) else np.ones(len(mids), bool)
 
 
 def _kept_gaps(seg, f, frames):
@@ -597,7 +660,7 @@ def _kept_gaps(seg, f, frames):
         return np.zeros(max(len(frames) - 1, 0), bool)
     mids = 0.5 * (frames[:-1] + frames[1:])
     k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, len(f) - 2)
-    return seg.kept()[k]
+    return seg.kept()[k] & ~seg.copied()[k]
 
 
 def _gap_errors(kind, order, frames, values, sl, sr, curve, which):
@@ -620,7 +683,7 @@ def _jump_gaps(seg, f, frames):
         return np.zeros(max(len(frames) - 1, 0), bool)
     mids = 0.5 * (frames[:-1] + frames[1:])
     k = np.clip(np.searchsorted(f, mids, side="right") - 1, 0, len(f) - 2)
-    return (seg.rule[k] == STEP) | (seg.rule[k] == CUT)
+    return seg.not_cubic()[k]
 
 
 def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
@@ -752,23 +815,28 @@ def _counts(seg, f, lo, hi, closed):
 
 def _check_locks(src, p, kind):
     """Refuses a result that moves a locked channel (more than LOCKED) away
-    from what it plays now: at every written key and mid-gap."""
-    if not src.locks or kind != src.kind:
+    from what it plays now, at every written key and mid-gap. A result in
+    another representation (output QUATERNION) is measured in the source's,
+    the channels the locks were set on."""
+    if not src.locks:
         return
     x = p.frames
     mids = 0.5 * (x[:-1] + x[1:])
-    now = src.sample(np.concatenate([x, mids]))
-    ours = np.concatenate([p.values, hermite_midpoints(x, p.values, p.slopes_left, p.slopes_right)])
+    t = np.concatenate([x, mids])
+    order = np.argsort(t, kind="stable")
+    now = src.sample(t[order])
+    ours = np.concatenate([p.values, hermite_midpoints(x, p.values, p.slopes_left, p.slopes_right)])[order]
+    if kind != src.kind:
+        ours = rot.from_quats(src.kind, src.order, rot.to_quats(kind, p.order, ours), now[0])
     for c, lock in src.locks:
         change = np.abs(ours[:, c] - now[:, c])
         worst = int(np.argmax(change))
         if change[worst] > LOCKED:
-            at = np.concatenate([x, mids])[worst]
-            angle = kind == "EULER" or (kind == "AXIS_ANGLE" and c == 0)
+            angle = src.kind == "EULER" or (src.kind == "AXIS_ANGLE" and c == 0)
             amount = f"{math.degrees(change[worst]):.3g} deg" if angle else f"{change[worst]:.3g}"
             raise SourceError(f"{src.channel_names[c]} is locked ({lock}) and the converted curve would move it "
-                              f"by up to {amount} (at frame {at:g}): unlock it, or key the rotation so that "
-                              "the curve keeps it")
+                              f"by up to {amount} (at frame {t[order][worst]:g}): unlock it, or key the rotation "
+                              "so that the curve keeps it")
 
 
 def _channels_to_write(src, p, kind):

@@ -4,29 +4,39 @@ also after saving and reloading.
 
 A record lives in the action's custom properties (`action["slerp_keys"]`),
 one entry per converted rotation, as plain ID-property values: strings,
-numbers, float and int arrays. It holds, per source channel, every key's
+numbers, float32 and int arrays. It holds, per source channel, every key's
 frame, value, handles, interpolation, easing and its parameters, handle and
-key types; the rotation's key frames and values; what the conversion wrote
-at those frames; the options used and the summary.
+key types; the rotation's key frames and values; every key the conversion
+wrote (frame and value, and at source keys its interpolation and handles);
+the options used and the summary.
 
-`reconstruct` finds the source keys in the curves as they are now (the
-conversion's output, maybe edited by the animator) and gives back the
-source as it would be with those edits: a source key keeps its frame and
-recorded attributes unless the animator moved it (then it keeps its
-attributes at its new frame) and its recorded value unless the animator
-changed it (then the new value, in the source's representation).
+`reconstruct` finds the source in the curves as they are now (the
+conversion's output, maybe edited by the animator since):
+- a key belongs to the source if it sits on a recorded source frame, is of
+  another type than the keys the conversion adds, or is an added key whose
+  value the animator changed (keyed over it); source keys the conversion did
+  not write (ADAPTIVE with the source keys free) come back from the record;
+- a source key keeps its recorded frame, value and attributes, except what
+  the animator changed since: a value, a frame (the key was moved: it keeps
+  its handles' offsets), an interpolation, easing or handle type, a handle;
+  a key the animator made has its own attributes.
 """
 import json
 import zlib
 from dataclasses import dataclass
+
 import numpy as np
 
 from . import rotations as rot
 
 PROPERTY = "slerp_keys"
-VERSION = 1
+VERSION = 2
 _INTS = ("interpolation", "easing", "handle_left_type", "handle_right_type", "type")
 _FLOATS = ("back", "amplitude", "period")
+# what the conversion writes at a source key, recorded so that an edit of it shows
+_WRITTEN_INTS = ("interpolation", "handle_left_type", "handle_right_type")
+KEY_TYPE_KEYFRAME = 0
+_AUTOMATIC = (1, 2, 4)        # HD_AUTO, HD_VECT, HD_AUTO_ANIM (AUTO_CLAMPED): DNA_curve_types.h
 
 
 def entry_key(slot, base, out_prop):
@@ -37,7 +47,13 @@ def entry_key(slot, base, out_prop):
 
 @dataclass
 class Record:
-    """One converted rotation's source, decoded."""
+    """One converted rotation's source, decoded.
+
+    channels: per source channel None or its keys (arrays as animdata.read_keys
+    gives them); frames/values: the rotation's source key frames and channel
+    values there; written: what the conversion wrote, per output channel
+    (frames, values; at source frames also interpolation, handle types and
+    handles)."""
     slot: str
     base: str
     prop: str                  # the source property ("rotation_euler")
@@ -50,13 +66,14 @@ class Record:
     summary: dict
     static: np.ndarray         # (C,) values of source channels without a curve
     group: str
-    channels: list             # per source channel: None or dict of key arrays (as animdata.read_keys)
+    channels: list
     settings: list             # per source channel: None or {"extrapolation", "cyclic", "auto_smoothing"}
     moved: list                # per source channel: None or (n,) bool
     statics: dict              # the target's static rotation values before the conversion, by property
-    frames: np.ndarray         # (K,) the rotation's source key frames
-    values: np.ndarray         # (K, C) the source's values there
-    written: np.ndarray        # (K, C_out) what the conversion wrote there (NaN outside the span)
+    frames: np.ndarray         # (K,)
+    values: np.ndarray         # (K, C)
+    written: list              # per output channel: None or dict of arrays
+    entry: str = ""            # the name of its entry in the action (set by whoever read it)
 
     @property
     def kind(self):
@@ -67,16 +84,16 @@ class Record:
         return self.mode if self.kind == "EULER" else None
 
 
-def encode(info, src, plan_frames, plan_values, written_frames_mask=None):
+def _f32(x):
+    return np.asarray(x, np.float32)
+
+
+def encode(info, src, written):
     """The ID-property dict of one conversion. info: slot, base, prop, mode,
     out_prop, out_mode, start, end, options (dict), summary (dict), group,
-    settings (per channel dict or None), moved (per channel array or None).
-    src: the Source; plan_frames/plan_values: what was written."""
-    written = np.full((len(src.frames), plan_values.shape[1]), np.nan)
-    at = np.searchsorted(plan_frames, src.frames.astype(np.float32).astype(float))
-    ok = (at < len(plan_frames)) & (plan_frames[np.minimum(at, len(plan_frames) - 1)] ==
-                                    src.frames.astype(np.float32).astype(float))
-    written[ok] = plan_values[at[ok]]
+    settings (per channel dict or None), statics. src: the Source. written:
+    per output channel None or the keys written to it (co, handle_left,
+    handle_right, interpolation, handle types: arrays)."""
     out = {
         "version": VERSION, "slot": info["slot"], "base": info["base"], "prop": info["prop"],
         "mode": info["mode"], "out_prop": info["out_prop"], "out_mode": info["out_mode"],
@@ -84,22 +101,31 @@ def encode(info, src, plan_frames, plan_values, written_frames_mask=None):
         "options": json.dumps(info["options"], sort_keys=True), "summary": json.dumps(info["summary"], default=str),
         "static": np.asarray(src.static, float), "group": info["group"],
         "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
-        "frames": np.asarray(src.frames, float), "values": np.asarray(src.values, float).ravel(),
-        "written": written.ravel(), "width": int(plan_values.shape[1]),
+        "frames": _f32(src.frames), "values": _f32(src.values).ravel(), "width": len(written),
     }
+    source_frames = _f32(src.frames)
     for c, ch in enumerate(src.channels):
         if ch is None:
             continue
         k = ch.keys
         settings = info["settings"][c] or {}
         out[f"ch{c}"] = {
-            "co": k["co"].astype(float).ravel(), "hl": k["handle_left"].astype(float).ravel(),
-            "hr": k["handle_right"].astype(float).ravel(),
+            "co": _f32(k["co"]).ravel(), "hl": _f32(k["handle_left"]).ravel(), "hr": _f32(k["handle_right"]).ravel(),
             "ints": np.stack([np.asarray(k[n], np.int32) for n in _INTS], axis=1).ravel(),
-            "floats": np.stack([np.asarray(k[n], float) for n in _FLOATS], axis=1).ravel(),
+            "floats": np.stack([_f32(k[n]) for n in _FLOATS], axis=1).ravel(),
             "moved": np.asarray(ch.moved if ch.moved is not None else np.zeros(len(ch), bool), np.int32),
             "extrapolation": settings.get("extrapolation", ch.extrapolation),
             "cyclic": int(ch.cyclic), "auto_smoothing": settings.get("auto_smoothing", "NONE"),
+        }
+    for c, w in enumerate(written):
+        if w is None:
+            continue
+        at = np.isin(_f32(w["co"][:, 0]), source_frames)
+        out[f"w{c}"] = {
+            "co": _f32(w["co"]).ravel(),
+            "at": np.flatnonzero(at).astype(np.int32),
+            "ints": np.stack([np.asarray(w[n], np.int32)[at] for n in _WRITTEN_INTS], axis=1).ravel(),
+            "hl": _f32(w["handle_left"][at]).ravel(), "hr": _f32(w["handle_right"][at]).ravel(),
         }
     return out
 
@@ -109,9 +135,10 @@ def _array(prop, dtype=float):
 
 
 def decode(entry):
-    """A Record from an entry as Blender hands it back (mapping-like)."""
-    if int(entry.get("version", 0)) != VERSION:
-        raise ValueError(f"record version {entry.get('version')} is not {VERSION}")
+    """A Record from an entry as Blender hands it back (mapping-like).
+    Raises ValueError for an entry this version cannot read."""
+    if not hasattr(entry, "get") or int(entry.get("version", 0)) != VERSION:
+        raise ValueError(f"record version {getattr(entry, 'get', lambda *_: None)('version')} is not {VERSION}")
     static = _array(entry["static"])
     width = len(static)
     channels, settings, moved = [], [], []
@@ -122,28 +149,39 @@ def decode(entry):
             settings.append(None)
             moved.append(None)
             continue
-        co = _array(ch["co"]).reshape(-1, 2)
+        co = _array(ch["co"], np.float32).reshape(-1, 2)
         n = len(co)
         ints = _array(ch["ints"], np.int32).reshape(n, len(_INTS))
-        floats = _array(ch["floats"]).reshape(n, len(_FLOATS))
-        keys = {"co": co.astype(np.float32), "handle_left": _array(ch["hl"]).reshape(n, 2).astype(np.float32),
-                "handle_right": _array(ch["hr"]).reshape(n, 2).astype(np.float32)}
+        floats = _array(ch["floats"], np.float32).reshape(n, len(_FLOATS))
+        keys = {"co": co, "handle_left": _array(ch["hl"], np.float32).reshape(n, 2),
+                "handle_right": _array(ch["hr"], np.float32).reshape(n, 2)}
         keys.update({name: ints[:, i].copy() for i, name in enumerate(_INTS)})
-        keys.update({name: floats[:, i].astype(np.float32) for i, name in enumerate(_FLOATS)})
+        keys.update({name: floats[:, i].copy() for i, name in enumerate(_FLOATS)})
         channels.append(keys)
         settings.append({"extrapolation": str(ch["extrapolation"]), "cyclic": bool(ch["cyclic"]),
                          "auto_smoothing": str(ch["auto_smoothing"])})
         moved.append(_array(ch["moved"], np.int32).astype(bool))
-    frames = _array(entry["frames"])
-    out_width = int(entry["width"])
+    written = []
+    for c in range(int(entry["width"])):
+        w = entry.get(f"w{c}")
+        if w is None:
+            written.append(None)
+            continue
+        co = _array(w["co"], np.float32).reshape(-1, 2)
+        at = _array(w["at"], np.int32)
+        ints = _array(w["ints"], np.int32).reshape(len(at), len(_WRITTEN_INTS))
+        written.append({"co": co, "at": at, **{n: ints[:, i] for i, n in enumerate(_WRITTEN_INTS)},
+                        "handle_left": _array(w["hl"], np.float32).reshape(len(at), 2),
+                        "handle_right": _array(w["hr"], np.float32).reshape(len(at), 2)})
+    frames = _array(entry["frames"], np.float32).astype(float)
     return Record(
         slot=str(entry["slot"]), base=str(entry["base"]), prop=str(entry["prop"]), mode=str(entry["mode"]),
         out_prop=str(entry["out_prop"]), out_mode=str(entry["out_mode"]), start=float(entry["start"]),
         end=float(entry["end"]), options=json.loads(entry["options"]), summary=json.loads(entry["summary"]),
         static=static, group=str(entry["group"]), channels=channels, settings=settings, moved=moved,
         statics={name: _array(v) for name, v in entry.get("statics", {}).items()},
-        frames=frames, values=_array(entry["values"]).reshape(len(frames), width),
-        written=_array(entry["written"]).reshape(len(frames), out_width))
+        frames=frames, values=_array(entry["values"], np.float32).astype(float).reshape(len(frames), width),
+        written=written)
 
 
 # --- the source as it is now -----------------------------------------------------------
@@ -169,65 +207,93 @@ def _match(recorded, current):
     return sorted(pairs, key=lambda p: p[1]), cur_left
 
 
-def _f32(x):
-    return np.asarray(x, np.float32).astype(float)
+def _written_at(w, frame):
+    """Index into the written keys of channel w at `frame` (None)."""
+    if w is None:
+        return None
+    hit = np.flatnonzero(w["co"][:, 0] == np.float32(frame))
+    return int(hit[0]) if len(hit) else None
+
+
+def _edited_added(keys, w):
+    """(n,) keys of the added type whose value is not what was written there
+    (the animator keyed over them), or that sit where nothing was written."""
+    out = np.zeros(len(keys["co"]), bool)
+    if w is None:
+        return out
+    wf = w["co"][:, 0]
+    if not len(wf):
+        return ~out
+    pos = np.minimum(np.searchsorted(wf, keys["co"][:, 0]), len(wf) - 1)
+    hit = wf[pos] == keys["co"][:, 0]
+    out[~hit] = True
+    out[hit] = w["co"][pos[hit], 1] != keys["co"][hit, 1]
+    return out
 
 
 def reconstruct(rec, current, added_type):
     """The source channels' keys as they are now: per source channel None or
     key arrays with every attribute (sorted by frame).
 
-    current: per output channel (rec.out_prop) None or its key arrays now
-    (co, type). A key there belongs to the source if it sits at a recorded
-    source frame or is not of the added keys' type (the animator made or
-    moved it); keys the conversion added are left out."""
+    current: per output channel (rec.out_prop) None or its key arrays now,
+    with every attribute."""
     out_kind = "QUATERNION" if rec.out_prop.endswith("quaternion") else rec.kind
     same = out_kind == rec.kind
-    rec_f = _f32(rec.frames)
+    rec_f = np.asarray(rec.frames, np.float32).astype(float)
     recorded_all = set(rec_f.tolist())
-    per_channel = [set(_f32(k["co"][:, 0]).tolist()) if k is not None else set() for k in rec.channels]
+    per_channel = [set(k["co"][:, 0].astype(float).tolist()) if k is not None else set() for k in rec.channels]
     for frames in per_channel:
         recorded_all |= frames
+    written_source = set()                       # recorded source frames the conversion wrote
+    for w in rec.written:
+        if w is not None:
+            written_source |= set(w["co"][w["at"], 0].astype(float).tolist())
 
     def source_like(c, keys):
         if keys is None or not len(keys["co"]):
-            return np.zeros(0)
+            return np.zeros(0, bool)
         f = keys["co"][:, 0].astype(float)
         known = per_channel[c] if same and c < len(per_channel) else recorded_all
-        return f[np.array([x in known for x in f.tolist()]) | (keys["type"] != added_type)]
+        w = rec.written[c] if c < len(rec.written) else None
+        return (np.array([x in known for x in f.tolist()]) | (keys["type"] != added_type) |
+                _edited_added(keys, w))
 
-    like = [source_like(c, keys) for c, keys in enumerate(current)]
-    # source keys inside the written span that the conversion did not write
-    # (ADAPTIVE with the source keys free): nobody can have deleted them
+    mask = [source_like(c, keys) for c, keys in enumerate(current)]
+    like = [keys["co"][m, 0].astype(float) if keys is not None else np.zeros(0) for keys, m in zip(current, mask)]
+    # source keys inside the written span the conversion did not write (ADAPTIVE with the
+    # source keys free): nobody can have deleted them
     inside = (rec_f >= rec.start - 1e-6) & (rec_f <= rec.end + 1e-6)
-    dropped = rec_f[inside & np.all(np.isnan(rec.written), axis=1)] if len(rec_f) else np.zeros(0)
+    dropped = np.array([f for f in rec_f[inside] if f not in written_source])
     like = [np.union1d(f, [d for d in dropped if not same or d in per_channel[c]]) for c, f in enumerate(like)]
     now = np.unique(np.concatenate(like)) if like else np.zeros(0)
     # the rotation's values at each source key frame now
     pairs, new = _match(rec_f, now)
     values = {}
     for i, j in pairs:
-        values[now[j]] = _values_now(rec, current, now[j], rec.written[i], rec.values[i], out_kind)
+        values[now[j]] = _values_now(rec, current, now[j], rec.values[i], out_kind, edited=rec_f[i] != now[j])
     for j in new:
         k = int(np.clip(np.searchsorted(rec_f, now[j]) - 1, 0, max(len(rec_f) - 1, 0)))
         ref = rec.values[k] if len(rec.values) else rec.static
-        values[now[j]] = _values_now(rec, current, now[j], None, ref, out_kind)
+        values[now[j]] = _values_now(rec, current, now[j], ref, out_kind, edited=True)
 
     channels = []
     for c, keys in enumerate(rec.channels):
         if keys is None:
             channels.append(None)
             continue
-        if same:
-            mine = like[c]
-        else:
-            mine = np.array([f for f in now if f in per_channel[c] or f not in recorded_all])
-        cpairs, cnew = _match(_f32(keys["co"][:, 0]), mine)
-        rows = [_moved_key(keys, i, mine[j], values[mine[j]][c]) for i, j in cpairs]
-        rows += [_new_key(keys, mine[j], values[mine[j]][c]) for j in cnew]
+        mine = like[c] if same else np.array([f for f in now if f in per_channel[c] or f not in recorded_all])
+        cur = current[c] if same and c < len(current) else _first(current)
+        w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
+        cpairs, cnew = _match(keys["co"][:, 0].astype(float), mine)
+        rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same) for i, j in cpairs]
+        rows += [_animators_key(keys, mine[j], values[mine[j]][c], cur, added_type) for j in cnew]
         rows.sort(key=lambda r: float(r["co"][0]))
         channels.append(_stack(rows, keys))
     return channels
+
+
+def _first(items):
+    return next((x for x in items if x is not None), None)
 
 
 def _key_value(keys, frame):
@@ -237,42 +303,92 @@ def _key_value(keys, frame):
     return float(keys["co"][hit[0], 1]) if len(hit) else np.nan
 
 
-def _values_now(rec, current, frame, written, original, out_kind):
+def _values_now(rec, current, frame, original, out_kind, edited):
     """The source channel values at one key frame now: the recorded ones
     where the output there is still what the conversion wrote (to float32),
     else the output as it is now, in the source's representation."""
     now = np.array([_key_value(keys, frame) for keys in current])
     original = np.asarray(original, float)
-    unedited = np.isnan(now)
-    if written is not None:
-        unedited |= np.float32(now) == np.float32(np.where(np.isnan(written), np.inf, written))
+    written = np.array([_key_value(w, frame) if w is not None else np.nan for w in rec.written])
+    same = np.float32(now) == np.float32(np.where(np.isnan(written), np.inf, written))
+    unedited = np.isnan(now) | (same & (not edited))
     if np.all(unedited):
         return original.copy()
     if out_kind == rec.kind and rec.kind != "QUATERNION":     # channel by channel
         return np.where(unedited, original, now)
-    filled = np.where(np.isnan(now), written if written is not None else original, now)
+    filled = np.where(np.isnan(now), np.nan_to_num(written, nan=0.0), now)
     if out_kind == rec.kind:                                  # a quaternion: keep the original's sign
         return filled if np.dot(filled, original) >= 0 else -filled
     q = rot.to_quats(out_kind, None, filled[None])
     return rot.from_quats(rec.kind, rec.order, q, original)[0]
 
 
-def _moved_key(keys, i, frame, value):
+def _current_key(cur, frame):
+    if cur is None:
+        return None
+    hit = np.flatnonzero(cur["co"][:, 0].astype(float) == frame)
+    return int(hit[0]) if len(hit) else None
+
+
+def _source_key(keys, i, frame, value, cur, w, same):
+    """Recorded source key i, at `frame` with `value`, with what the animator
+    changed since in the output: an attribute that differs from what the
+    conversion wrote there is the animator's."""
     row = {name: keys[name][i].copy() if np.ndim(keys[name][i]) else keys[name][i] for name in keys}
     shift = np.array([frame - float(keys["co"][i, 0]), value - float(keys["co"][i, 1])], np.float32)
     row["co"] = np.array([frame, value], np.float32)
     row["handle_left"] = keys["handle_left"][i] + shift
     row["handle_right"] = keys["handle_right"][i] + shift
+    k = _current_key(cur, frame)
+    wi = _written_at(w, float(keys["co"][i, 0])) if w is not None else None
+    if k is None or wi is None:
+        return row
+    at = np.flatnonzero(w["at"] == wi)
+    if not len(at):
+        return row
+    a = int(at[0])
+    for name in _WRITTEN_INTS:
+        if int(cur[name][k]) != int(w[name][a]):
+            row[name] = cur[name][k]
+            if name == "interpolation":
+                row["easing"] = cur["easing"][k]
+    if int(cur["easing"][k]) != 0 and int(cur["easing"][k]) != int(row["easing"]):
+        row["easing"] = cur["easing"][k]
+    if same:
+        moved_by = cur["co"][k] - w["co"][wi]          # the key moved or keyed by the animator: handles along
+        for name in ("handle_left", "handle_right"):
+            # a handle is the animator's if it is neither where it was written nor carried
+            # along with its key (a grab moves handles, a Python co edit does not); automatic
+            # handles are Blender's, dragging one makes it ALIGNED or FREE
+            if int(cur[name + "_type"][k]) in _AUTOMATIC:
+                continue
+            off = [np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))
+                   for d in (moved_by, 0.0)]
+            if np.any(off[0]) and np.any(off[1]):
+                row[name] = cur[name][k].copy()
+                row[name + "_type"] = cur[name + "_type"][k]
     return row
 
 
-def _new_key(keys, frame, value):
-    """A key the animator added: Blender's defaults for a new key."""
+def _animators_key(keys, frame, value, cur, added_type):
+    """A key the animator made (or keyed over an added one): its own
+    attributes where its channel has it, else Blender's defaults."""
     row = {name: (keys[name][0].copy() if np.ndim(keys[name][0]) else keys[name][0]) for name in keys}
     row["co"] = np.array([frame, value], np.float32)
+    k = _current_key(cur, frame)
+    if k is not None:
+        for name in row:
+            if name in cur and name != "co":
+                row[name] = cur[name][k].copy() if np.ndim(cur[name][k]) else cur[name][k]
+        shift = np.float32(value - float(cur["co"][k, 1]))
+        row["handle_left"] = np.array([cur["handle_left"][k, 0], cur["handle_left"][k, 1] + shift], np.float32)
+        row["handle_right"] = np.array([cur["handle_right"][k, 0], cur["handle_right"][k, 1] + shift], np.float32)
+        if int(row["type"]) == added_type:
+            row["type"] = KEY_TYPE_KEYFRAME
+        return row
     row["handle_left"] = np.array([frame - 1.0, value], np.float32)
     row["handle_right"] = np.array([frame + 1.0, value], np.float32)
-    row.update(interpolation=2, easing=0, handle_left_type=4, handle_right_type=4, type=0)
+    row.update(interpolation=2, easing=0, handle_left_type=4, handle_right_type=4, type=KEY_TYPE_KEYFRAME)
     return row
 
 
@@ -295,8 +411,24 @@ def moved_of(rec, channels):
         pairs, _ = _match(rf, keys["co"][:, 0].astype(float))
         m = np.zeros(len(keys["co"]), bool)
         for i, j in pairs:
-            m[j] = rec.moved[c][i]
+            m[j] = rec.moved[c][i] and keys["handle_left_type"][j] == rec.channels[c]["handle_left_type"][i]
         out.append(m)
     return out
 
 
+def matches(rec, current):
+    """Whether the curves `current` (per output channel key arrays with co)
+    are still this record's output: every key written at a source frame is
+    there with its written value. Finds a record again after its target was
+    renamed (Blender renames the curves' paths, not the record)."""
+    for w, keys in zip(rec.written, current):
+        if w is None:
+            continue
+        if keys is None:
+            return False
+        at = w["co"][w["at"]]
+        f = keys["co"][:, 0]
+        pos = np.minimum(np.searchsorted(f, at[:, 0]), max(len(f) - 1, 0))
+        if not len(f) or not np.all(f[pos] == at[:, 0]) or not np.all(keys["co"][pos, 1] == at[:, 1]):
+            return False
+    return any(w is not None for w in rec.written)

@@ -192,14 +192,28 @@ class Segments:
     moving_ends: bool = False
     replaced: np.ndarray = None
     turns: np.ndarray = None
+    verbatim: np.ndarray = None
 
     def kept(self):
         """(K-1,) segments that play as the source does (SHAPED and SPIN)."""
         return (self.rule == SHAPED) | (self.rule == SPIN)
 
     def still(self):
-        """(K-1,) segments without written keys inside (HOLD, STEP, CUT)."""
+        """(K-1,) segments that do not move: HOLD, STEP, CUT."""
         return (self.rule == HOLD) | (self.rule == STEP) | (self.rule == CUT)
+
+    def copied(self):
+        """(K-1,) shaped segments written as the source's own keys (see plan)."""
+        return self.verbatim if self.verbatim is not None else np.zeros(len(self.rule), bool)
+
+    def empty(self):
+        """(K-1,) segments without written keys inside."""
+        return self.still() | self.copied()
+
+    def not_cubic(self):
+        """(K-1,) segments Blender plays by their first key's own
+        interpolation, not a cubic of ours: STEP, CUT and copied ones."""
+        return (self.rule == STEP) | (self.rule == CUT) | self.copied()
 
     def count(self, rule):
         return int(np.sum(self.rule == rule))

@@ -13,7 +13,7 @@ import json
 import bpy
 import numpy as np
 
-from . import animdata, record
+from . import animdata, record, rotations as rot
 from .gather import QUATERNION_TWIN
 from .plan import HANDLE_FREE, equivalence as plan_equivalence
 from .source import f32, member_sorted
@@ -155,7 +155,9 @@ def key_types(job, p, width):
 
 
 def write_job(job, p, out_prop, tx, report):
-    """Writes one plan into the curves of `out_prop`; report(n) after each channel."""
+    """Writes one plan into the curves of `out_prop`; report(n) after each
+    channel. Returns per channel the keys written in the block (None where
+    no channel was written), for the record."""
     spot = job.spot
     width = p.values.shape[1]
     out_path = job.target.base + out_prop
@@ -165,6 +167,7 @@ def write_job(job, p, out_prop, tx, report):
     same_prop = out_prop == job.prop
     arrays = {}           # by the kept neighbours' frames: usually the same for every channel
     after = _after_map(job, p) if same_prop else None
+    written = [None] * width
     for c in range(width):
         fc = spot.find(out_path, c)
         source_channel = job.source.channels[c] if same_prop else None
@@ -185,9 +188,9 @@ def write_job(job, p, out_prop, tx, report):
         if around not in arrays:
             arrays[around] = p.channel_arrays(*around)
         co, left, right = arrays[around]
-        block = {"co": co[c], "handle_left": left[c].copy(), "handle_right": right[c].copy(),
-                 "interpolation": p.interpolation, "handle_left_type": handles.copy(),
-                 "handle_right_type": handles.copy(), "type": types[c]}
+        block = _block(co[c], left[c], right[c], p.interpolation, handles, types[c])
+        if same_prop and len(p.copied):
+            _copy_segments(block, job.source, c, p.copied, p.copied_maps)
         frozen = _outer_handles(block, kept, around)
         keys = merge(kept, block, p.start, p.end)
         animdata.write_keys(fc, keys)
@@ -197,7 +200,52 @@ def write_job(job, p, out_prop, tx, report):
         if frozen is not None:
             mask = np.ones(len(keys["co"]), bool)
             animdata.set_handles(fc, mask, keys["handle_left"], keys["handle_right"])
+        written[c] = block
         report(c)
+    return written
+
+
+_KEY_PARAMS = ("easing", "back", "amplitude", "period")
+
+
+def _block(co, left, right, interpolation, handles, types):
+    """The written keys of one channel, every attribute its own array."""
+    n = len(co)
+    defaults = animdata.new_key_defaults()
+    block = {"co": co, "handle_left": left.copy(), "handle_right": right.copy(),
+             "interpolation": np.array(interpolation, np.int32), "handle_left_type": handles.copy(),
+             "handle_right_type": handles.copy(), "type": types}
+    for name in _KEY_PARAMS:
+        block[name] = np.full(n, defaults[name], np.int32 if name == "easing" else np.float32)
+    return block
+
+
+def _copy_segments(block, src, c, segments, maps):
+    """Shaped segments written as the source's own keys: the first key's
+    interpolation, easing and its parameters and right handle, the last
+    key's left handle (FREE, so that nothing moves them). maps: per segment
+    (slope, offset) per channel onto the branch the block's keys are on
+    (plan._copy_map: the identity unless the block reaches the segment on
+    the orientation's other branch)."""
+    ch = src.channels[c]
+    if ch is None or not len(ch):
+        return
+    kf = f32(ch.frames)
+    bf = block["co"][:, 0].astype(float)
+    for k, (slope, offset) in zip(segments, maps):
+        a, b = f32([src.frames[k], src.frames[k + 1]])
+        i, j = np.flatnonzero(kf == a), np.flatnonzero(kf == b)
+        m0, m1 = np.flatnonzero(bf == a), np.flatnonzero(bf == b)
+        if not (len(i) and len(j) and len(m0) and len(m1)):
+            continue
+        i, j, m0, m1 = int(i[0]), int(j[0]), int(m0[0]), int(m1[0])
+        block["interpolation"][m0] = ch.keys["interpolation"][i]
+        for name in _KEY_PARAMS:
+            block[name][m0] = ch.keys[name][i]
+        for m, name, key in ((m0, "handle_right", i), (m1, "handle_left", j)):
+            h = ch.keys[name][key].astype(float)
+            block[name][m] = (h[0], slope[c] * h[1] + offset[c])
+            block[name + "_type"][m] = HANDLE_FREE
 
 
 def _after_map(job, p):
@@ -242,6 +290,10 @@ def _outer_handles(block, kept, around):
         if len(at):
             block[name][end] = kept[name][at[0]]
             block[name + "_type"][end] = HANDLE_FREE
+            if end == -1:      # the segment after the block starts at its last key: that key's interpolation
+                block["interpolation"][end] = kept["interpolation"][at[0]]
+                for param in _KEY_PARAMS:
+                    block[param][end] = kept[param][at[0]]
     return True
 
 
@@ -255,16 +307,16 @@ def _neighbours(kept, start, end):
     return (before.max() if len(before) else None), (after.min() if len(after) else None)
 
 
-def set_rotation_mode(job, mode, tx):
-    """Puts a target in `mode` once (Blender converts the static rotation, so
-    the target keeps its pose), saving what it was."""
-    rna = job.target.rna
+def set_rotation_mode(job, mode, tx, target=None):
+    """Puts a target (default: the job's) in `mode` once (Blender converts
+    the static rotation, so the target keeps its pose), saving what it was."""
+    target = target or job.target
+    rna = target.rna
     if rna.rotation_mode == mode:
         return
-    tx.save_rotation_state(rna, job.target.is_bone)
+    tx.save_rotation_state(rna, target.is_bone)
     delta = None
-    if not job.target.is_bone and mode == "QUATERNION" and rna.rotation_mode not in ("QUATERNION", "AXIS_ANGLE"):
-        from . import rotations as rot
+    if not target.is_bone and mode == "QUATERNION" and rna.rotation_mode not in ("QUATERNION", "AXIS_ANGLE"):
         delta = rot.quat_from_euler(np.array([tuple(rna.delta_rotation_euler)]), rna.rotation_mode)[0]
     rna.rotation_mode = mode
     if delta is not None:
@@ -286,7 +338,7 @@ def static_rotations(job):
     return {name: tuple(getattr(job.target.rna, name)) for name in STATIC_PROPS}
 
 
-def save_record(job, p, out_prop, out_mode, options, summary, tx, statics):
+def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, written):
     """The record of this conversion's source, in the action (replacing the
     record of an earlier conversion of the same rotation)."""
     action = job.spot.action
@@ -297,15 +349,14 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx, statics):
         action[record.PROPERTY] = {}
         entries = action[record.PROPERTY]
     if job.record is not None:
-        old = record.entry_key(slot, job.target.base, job.current_prop)
+        old = job.record.entry or record.entry_key(slot, job.target.base, job.current_prop)
         if old in entries:
             del entries[old]
     info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
             "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
             "statics": job.record.statics if job.record is not None else statics}
-    entries[record.entry_key(slot, job.target.base, out_prop)] = record.encode(info, job.source, p.frames,
-                                                                                 p.values)
+    entries[record.entry_key(slot, job.target.base, out_prop)] = record.encode(info, job.source, written)
 
 
 def drop_record(job, tx):
@@ -313,7 +364,7 @@ def drop_record(job, tx):
     tx.save_record(action)
     entries = action.get(record.PROPERTY)
     slot = job.spot.slot.identifier if job.spot.slot is not None else ""
-    key = record.entry_key(slot, job.target.base, job.current_prop)
+    key = job.record.entry or record.entry_key(slot, job.target.base, job.current_prop)
     if entries is not None and key in entries:
         del entries[key]
         if not len(entries):
@@ -328,8 +379,9 @@ def restore_job(job, tx):
     rec = job.record
     if job.current_prop != job.prop:
         remove_curves(job, job.current_prop, tx)
-    tx.save_rotation_state(job.target.rna, job.target.is_bone)
-    job.target.rna.rotation_mode = rec.mode
+    for target in [job.target] + job.sharers:
+        tx.save_rotation_state(target.rna, target.is_bone)
+        target.rna.rotation_mode = rec.mode
     for name, values in rec.statics.items():         # as they were before the conversion switched modes
         if len(values):
             setattr(job.target.rna, name, values)

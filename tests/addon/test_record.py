@@ -9,6 +9,11 @@ ADDED = 5          # GENERATED
 F = [1.0, 10.0, 20.0, 30.0]
 
 
+def written_keys(wf, wv):
+    """What a conversion writes: per output channel keys at frames wf with values wv[:, c]."""
+    return [keys(wf, wv[:, c]) for c in range(wv.shape[1])]
+
+
 def source_and_entry(values=None, frames=F, written_frames=None, out="rotation_euler", written=None):
     values = np.array(values if values is not None else [[0, 0, 0], [0.2, 0.1, 0.4], [0.5, -0.2, 0.9],
                                                          [0.1, 0.3, 1.2]], float)
@@ -18,16 +23,20 @@ def source_and_entry(values=None, frames=F, written_frames=None, out="rotation_e
     info = {"slot": "OBCube", "base": "", "prop": "rotation_euler", "mode": "XYZ", "out_prop": out,
             "out_mode": "XYZ", "start": frames[0], "end": frames[-1], "options": {"interpolation": "BEZIER"},
             "summary": {"keys_read": 4}, "group": "Object Transforms", "settings": [None] * 3}
-    return src, record.encode(info, src, wf, wv), wf, wv
+    return src, record.encode(info, src, written_keys(wf, wv)), wf, wv
 
 
 def current_from(wf, wv, frames=F):
-    """The output curves: a key at every written frame, source frames of the source's type."""
-    out = []
-    for c in range(wv.shape[1]):
-        t = np.where(np.isin(wf, frames), c % 2, ADDED).astype(np.int32)
-        out.append({"co": np.stack([wf, wv[:, c]], 1).astype(np.float32), "type": t})
+    """The output curves as written: a key at every written frame, source
+    frames of the source's type, the others of the added type."""
+    out = written_keys(wf, wv)
+    for c, k in enumerate(out):
+        k["type"] = np.where(np.isin(wf, frames), c % 2, ADDED).astype(np.int32)
     return out
+
+
+def _take(k, keep):
+    return {name: v[keep] for name, v in k.items()}
 
 
 def test_a_record_decodes_to_what_was_encoded():
@@ -47,7 +56,7 @@ def test_a_record_decodes_to_what_was_encoded():
 def test_without_edits_the_source_comes_back_exactly():
     src, entry, wf, wv = source_and_entry()
     wv = wv + 1e-3        # what was written there differs from the source (a quaternion's sign, say)
-    entry = record.encode({**record_info(), "settings": [None] * 3}, src, wf, wv)
+    entry = record.encode({**record_info(), "settings": [None] * 3}, src, written_keys(wf, wv))
     rec = record.decode(entry)
     got = record.reconstruct(rec, current_from(wf, wv), ADDED)
     for c in range(3):
@@ -64,11 +73,13 @@ def test_edited_moved_added_and_dropped_keys():
     src, entry, wf, wv = source_and_entry()
     rec = record.decode(entry)
     cur = current_from(wf, wv)
-    cur[2]["co"][wf == 20.0, 1] = 2.5                          # an edited value
+    for name in ("co", "handle_left", "handle_right"):         # an edited value (handles along)
+        cur[2][name][wf == 20.0, 1] += 2.5 - cur[2]["co"][wf == 20.0, 1]
     for c in range(3):                                         # the key at 10 moved to 12
-        cur[c]["co"] = cur[c]["co"][wf != 12.0]
-        cur[c]["type"] = cur[c]["type"][wf != 12.0]
-        cur[c]["co"][cur[c]["co"][:, 0] == 10.0, 0] = 12.0
+        cur[c] = _take(cur[c], wf != 12.0)
+        at10 = cur[c]["co"][:, 0] == 10.0                      # Blender moves the handles along
+        for name in ("co", "handle_left", "handle_right"):
+            cur[c][name][at10, 0] += 2.0
     got = record.reconstruct(rec, cur, ADDED)
     np.testing.assert_array_equal(got[0]["co"][:, 0], [1, 12, 20, 30])
     assert got[2]["co"][2, 1] == np.float32(2.5) and got[1]["co"][2, 1] == np.float32(-0.2)
@@ -88,6 +99,41 @@ def test_edited_moved_added_and_dropped_keys():
     got = record.reconstruct(rec, current_from(wf, wv), ADDED)
     np.testing.assert_array_equal(got[1]["co"], src.channels[1].keys["co"])
     cur = current_from(wf, wv)
-    cur = [{"co": k["co"][1:], "type": k["type"][1:]} for k in cur]          # the first key deleted
+    cur = [_take(k, slice(1, None)) for k in cur]          # the first key deleted
     got = record.reconstruct(rec, cur, ADDED)
     np.testing.assert_array_equal(got[1]["co"][:, 0], [10, 20, 30])
+
+
+def test_keyed_over_added_keys_and_edited_attributes_are_the_animators():
+    src, entry, wf, wv = source_and_entry()
+    rec = record.decode(entry)
+    cur = current_from(wf, wv)
+    at15 = wf == 15.0                       # an added key the animator keyed over (type kept, value new)
+    for name in ("co", "handle_left", "handle_right"):
+        cur[0][name][at15, 1] += 0.75
+    at20 = wf == 20.0                       # a source key set to CONSTANT, a handle dragged
+    cur[1]["interpolation"][at20] = 0
+    cur[2]["handle_right"][at20, 1] += 0.3
+    cur[2]["handle_right_type"][at20] = 0  # FREE, as Blender makes a dragged automatic handle
+    got = record.reconstruct(rec, cur, ADDED)
+    assert 15.0 in got[0]["co"][:, 0] and len(got[0]["co"]) == 5
+    i15 = int(np.flatnonzero(got[0]["co"][:, 0] == 15.0)[0])
+    assert got[0]["co"][i15, 1] == cur[0]["co"][at15, 1][0]
+    assert got[0]["type"][i15] == record.KEY_TYPE_KEYFRAME          # not the added type any more
+    assert 15.0 not in got[1]["co"][:, 0]                           # only where the animator keyed
+    i20 = 2
+    assert got[1]["interpolation"][i20] == 0
+    assert got[0]["interpolation"][i20] == src.channels[0].keys["interpolation"][i20]
+    np.testing.assert_array_equal(got[2]["handle_right"][i20], cur[2]["handle_right"][at20][0])
+    assert got[2]["handle_right_type"][i20] == 0
+    np.testing.assert_array_equal(got[2]["handle_left"][i20], src.channels[2].keys["handle_left"][i20])
+
+
+def test_a_record_matches_its_output_until_it_is_edited_away():
+    src, entry, wf, wv = source_and_entry()
+    rec = record.decode(entry)
+    cur = current_from(wf, wv)
+    assert record.matches(rec, cur)
+    cur[1]["co"][wf == 10.0, 1] += 0.5
+    assert not record.matches(rec, cur)
+    assert not record.matches(rec, [None, None, None])

@@ -257,7 +257,7 @@ def test_bad_options_name_the_option(kwargs, message):
 
 
 def test_targets_must_be_objects_or_bones():
-    with pytest.raises(TypeError, match="targets must be objects or pose bones, not Mesh"):
+    with pytest.raises(ValueError, match="targets must be objects or pose bones, not Mesh"):
         api.convert([bpy.data.meshes.new("M")])
 
 

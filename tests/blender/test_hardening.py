@@ -202,3 +202,75 @@ def test_a_rollback_leaves_no_group_behind(monkeypatch):
         api.convert([ob], output="QUATERNION")
     monkeypatch.setattr(animdata, "write_keys", real)
     assert sorted(g.name for g in animdata.ActionSpot(ob).groups) == groups
+
+
+def shared_spinner():
+    a = scenes.spinner("A")
+    b = scenes.add_empty("B", "XYZ")
+    b.animation_data_create().action = a.animation_data.action
+    if animdata.SLOTTED:
+        b.animation_data.action_slot = a.animation_data.action_slot
+    return a, b
+
+
+def test_output_quaternion_of_a_shared_action_switches_every_selected_player():
+    a, b = shared_spinner()
+    t = np.arange(1, 80.0001, 0.05)
+    before = rotation_at(b, "rotation_euler", t)
+    summary = api.convert([a, b], output="QUATERNION")
+    assert summary["status"] == "FINISHED", summary["message"]
+    assert (a.rotation_mode, b.rotation_mode) == ("QUATERNION", "QUATERNION")
+    assert np.degrees(angle_between(rotation_at(b, "rotation_quaternion", t), before).max()) <= 0.01
+    s = api.restore([a, b])
+    assert s["status"] == "FINISHED" and (a.rotation_mode, b.rotation_mode) == ("XYZ", "XYZ"), s["message"]
+
+
+def test_output_quaternion_of_a_shared_action_refuses_to_freeze_an_unselected_player():
+    a, b = shared_spinner()
+    before = snapshot()
+    summary = api.convert([a], output="QUATERNION")
+    assert summary["status"] == "CANCELLED"
+    reason = dict(summary["skipped"])["A rotation_euler"]
+    assert "is also played by B, which output QUATERNION would leave without rotation_euler curves" in reason
+    assert_unchanged(before, snapshot())
+
+
+def test_a_lock_is_kept_with_output_quaternion_too():
+    arm = scenes.armature("Rig", ["B"])
+    pb = arm.pose.bones["B"]
+    pb.rotation_mode = "XYZ"
+    pb.lock_rotation[0] = True
+    for f, e in ((1, (0, 0, 0)), (20, (0, 0.8, 1.0)), (40, (0, -0.5, 2.0))):
+        scenes.key(pb, "rotation_euler", f, e)
+    before = snapshot()
+    summary = api.convert([pb], output="QUATERNION")
+    assert summary["status"] == "CANCELLED"
+    assert "rotation_euler[0] (X) is locked (lock_rotation[0])" in dict(summary["skipped"])["Rig: B rotation_euler"]
+    assert_unchanged(before, snapshot())
+
+
+def test_a_nan_handle_is_named_and_nothing_is_written():
+    ob = scenes.tumbler()
+    k = scenes.curves_of(ob, "rotation_quaternion")[2].keyframe_points[2]        # Y at frame 50
+    k.handle_left_type = k.handle_right_type = "FREE"
+    k.handle_right = (53.0, float("nan"))
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    assert dict(summary["skipped"])["Tumbler rotation_quaternion"] == (
+        "rotation_quaternion[2] (Y): the key at frame 50 has its handle right at (53.0, nan): fix that handle")
+    assert_unchanged(before, snapshot())
+
+
+@pytest.mark.parametrize("bad", [5, "junk"])
+def test_a_foreign_slerp_keys_property_is_never_overwritten(bad):
+    ob = scenes.tumbler()
+    ob.animation_data.action["slerp_keys"] = bad
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    assert "has a custom property 'slerp_keys'" in dict(summary["skipped"])["Tumbler rotation_quaternion"]
+    assert ob.animation_data.action["slerp_keys"] == bad
+    assert api.restore([ob])["status"] == "CANCELLED"
+    assert ob.animation_data.action["slerp_keys"] == bad
+    assert_unchanged(before, snapshot())

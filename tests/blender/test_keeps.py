@@ -103,6 +103,55 @@ def test_eased_segments_play_as_before(easing):
     assert_plays_as_before(ob, copy, prop, frames_over(10, 40), 0.01, f"{easing} easing")
 
 
+# Easings whose playback has a corner (BOUNCE's bounces) or an infinite slope
+# (CIRC at its ends), or turns too sharply for keys 0.02 frame apart (ELASTIC's
+# first swings): output QUATERNION's keys cannot follow them within 0.01
+# degree everywhere, and the summary says by how much (README, known limits).
+SHARP = ("CIRC", "BOUNCE", "ELASTIC")
+
+
+@pytest.mark.parametrize("direction", ["EASE_IN", "EASE_OUT", "EASE_IN_OUT"])
+@pytest.mark.parametrize("easing", EASINGS)
+def test_every_easing_plays_as_before_in_quaternions_too(easing, direction):
+    """Output QUATERNION cannot copy the segment: its keys follow the easing
+    within 0.01 degree every 0.05 frame (the promise), at a coarse
+    frame_step too; where they cannot, the summary's figure is no smaller
+    than what Blender plays, and a warning says the promise was missed."""
+    for step in (1.0, 2.5):
+        scenes.empty_scene()
+        ob = scenes.eased(interpolation=easing)
+        scenes.set_interpolation(ob, "rotation_euler", easing, direction, frames=[10])
+        summary, copy, prop = converted(ob, output="QUATERNION", frame_step=step)
+        t = frames_over(10, 40)
+        off = np.degrees(angle_between(rotation_at(ob, "rotation_quaternion", t),
+                                       rotation_from_copy(copy, ob, prop, t, "XYZ")).max())
+        figure = summary["converted"][0]["max_deviation_deg"]
+        what = f"{easing} {direction}, frame_step {step}: {off:.4f} deg played, {figure:.4f} in the summary"
+        assert off <= max(0.01, figure * 1.05), what
+        missed = [w for w in summary["warnings"] if "more than the 0.01 deg promised" in w]
+        assert bool(missed) == (figure > 0.01), what
+        if easing not in SHARP:
+            assert figure <= 0.01, what
+
+
+def test_a_custom_range_ending_at_an_eased_key_keeps_the_easing_after_it():
+    ob = scenes.eased(interpolation="ELASTIC")           # keys 1, 10, 40, 50; 10-40 ELASTIC
+    summary, copy, prop = converted(ob, frame_range="CUSTOM", frame_start=-10, frame_end=15)
+    assert [k.interpolation for k in find(ob, "rotation_euler", 2).keyframe_points if k.co[0] == 10] == ["ELASTIC"]
+    assert_plays_as_before(ob, copy, prop, frames_over(10, 52), 1e-4, "the segments after the range")
+
+
+@pytest.mark.parametrize("build", ["spinner", "tumbler"])
+def test_linear_extrapolation_before_the_first_key_plays_as_before(build):
+    ob = getattr(scenes, build)()
+    for fc in scenes.fcurves_of(ob):
+        fc.extrapolation = "LINEAR"
+    f0 = key_frames(ob, prop_of(ob))[0]
+    summary, copy, prop = converted(ob)
+    assert all(fc.extrapolation == "LINEAR" for fc in scenes.fcurves_of(ob))
+    assert_plays_as_before(ob, copy, prop, frames_over(f0 - 10, f0), 0.01, "before the first key")
+
+
 @pytest.mark.parametrize("easing", ["ELASTIC", "BACK"])
 def test_eased_segments_under_adaptive_stay_within_the_tolerance(easing):
     ob = scenes.eased(interpolation=easing)

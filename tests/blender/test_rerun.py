@@ -93,10 +93,12 @@ def test_an_edited_source_key_converts_as_if_it_had_been_keyed_so():
     for i, fc in enumerate(scenes.curves_of(ob, "rotation_quaternion")):
         fc.keyframe_points.remove(next(k for k in fc.keyframe_points if k.co[0] == 55))
         for k in fc.keyframe_points:
-            if k.co[0] == 50:
+            if k.co[0] == 50:            # as a grab does: the handles move with the key
+                move = (5.0, edited[i] - k.co[1])
                 k.co = (55, edited[i])
-                k.handle_left.x += 5
-                k.handle_right.x += 5
+                for h in (k.handle_left, k.handle_right):
+                    h.x += move[0]
+                    h.y += move[1]
         fc.update()
     api.convert([ob], interpolation="SLERP")
     twin = scenes.add_empty("Twin", "QUATERNION")

@@ -1,0 +1,133 @@
+"""What the animator does after a conversion is the animator's: a pose keyed
+over a frame the conversion filled in, a key inserted inside a step, an
+interpolation, easing or handle type changed, a bone renamed. A re-run
+converts the source as edited (as if it had been keyed so), and a restore
+gives the edited source back."""
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import angle_between, api, rotation_at, scenes
+
+DEG = math.pi / 180
+
+
+def worst(a, b):
+    return float(np.degrees(angle_between(a, b).max()))
+
+
+def grid(a, b, step=0.05):
+    return a + step * np.arange(int(round((b - a) / step)) + 1)
+
+
+def key_at(fc, frame):
+    return next(k for k in fc.keyframe_points if abs(k.co[0] - frame) < 1e-4)
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_a_pose_keyed_over_a_filled_in_frame_is_a_source_key(then):
+    ob = scenes.tumbler()                                   # keys 1, 25, 50, 120, 140
+    api.convert([ob])
+    assert any(k.co[0] == 80 for k in scenes.curves_of(ob, "rotation_quaternion")[0].keyframe_points)
+    ob.rotation_quaternion = (0.0, 1.0, 0.0, 0.0)
+    ob.keyframe_insert("rotation_quaternion", frame=80)     # keyed over the conversion's key at 80
+    keyed = rotation_at(ob, "rotation_quaternion", [80.0])
+    s = api.convert([ob]) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_quaternion", [80.0]), keyed) < 1e-4
+    if then == "restore":
+        frames = [k.co[0] for k in scenes.curves_of(ob, "rotation_quaternion")[0].keyframe_points]
+        assert frames == [1, 25, 50, 80, 120, 140]
+
+
+def test_a_key_inserted_inside_a_step_stays_a_step():
+    ob = scenes.stepped()                                   # CONSTANT keys 1, 12, 24, 36
+    api.convert([ob])
+    ob.rotation_euler = (1.0, 1.0, 1.0)
+    ob.keyframe_insert("rotation_euler", frame=30)          # Blender makes it CONSTANT, as its neighbour
+    g = grid(24, 36)
+    edited = rotation_at(ob, "rotation_euler", g)
+    s = api.convert([ob])
+    assert s["status"] == "FINISHED" and s["kept"]["steps"] == 4, s["message"]
+    assert key_at(scenes.curves_of(ob, "rotation_euler")[2], 30).interpolation == "CONSTANT"
+    assert worst(rotation_at(ob, "rotation_euler", g), edited) < 1e-4
+
+
+EDITS = {
+    "constant": lambda fc: setattr(key_at(fc, 1), "interpolation", "CONSTANT"),
+    "easing": lambda fc: setattr(key_at(fc, 10), "easing", "EASE_IN"),
+    "vector handles": lambda fc: (setattr(key_at(fc, 40), "handle_left_type", "VECTOR"),
+                                  setattr(key_at(fc, 40), "handle_right_type", "VECTOR")),
+}
+
+
+@pytest.mark.parametrize("edit", sorted(EDITS))
+def test_an_attribute_changed_after_a_conversion_is_kept(edit):
+    g = grid(0, 52)
+    ob = scenes.eased(interpolation="BOUNCE")              # keys 1, 10, 40, 50; 10-40 BOUNCE ease out
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        EDITS[edit](fc)
+        fc.update()
+    edited_source = rotation_at(ob, "rotation_euler", g)
+    api.convert([ob])
+    want = rotation_at(ob, "rotation_euler", g)             # the edited source, converted
+
+    scenes.empty_scene()
+    ob = scenes.eased(interpolation="BOUNCE")
+    api.convert([ob])
+    for fc in scenes.curves_of(ob, "rotation_euler"):      # the same edit, after a conversion
+        EDITS[edit](fc)
+        fc.update()
+    api.convert([ob])
+    assert worst(rotation_at(ob, "rotation_euler", g), want) <= 0.01, "the re-run lost the edit"
+    api.restore([ob])
+    assert worst(rotation_at(ob, "rotation_euler", g), edited_source) <= 1e-4, "the restore lost the edit"
+
+
+def test_a_handle_dragged_after_a_conversion_is_kept_by_the_restore():
+    ob = scenes.eased(interpolation="BEZIER")
+    api.convert([ob], interpolation="BEZIER")
+    fc = scenes.curves_of(ob, "rotation_euler")[2]
+    k = key_at(fc, 40)
+    k.handle_left_type = "FREE"                              # as a drag in the Graph Editor leaves it
+    k.handle_left = (k.handle_left[0], k.handle_left[1] + 0.4)
+    fc.update()
+    dragged = tuple(k.handle_left)
+    api.restore([ob])
+    k = key_at(scenes.curves_of(ob, "rotation_euler")[2], 40)
+    assert k.handle_left_type == "FREE" and tuple(k.handle_left) == pytest.approx(dragged, abs=1e-6)
+
+
+def test_a_bone_renamed_after_a_conversion_keeps_its_record():
+    arm = scenes.armature("Rig", ["Arm"])
+    pb = arm.pose.bones["Arm"]
+    pb.rotation_mode = "XYZ"
+    for f, e in ((1, (0, 0, 0)), (12, (0.6, -0.3, 1.2)), (24, (-0.4, 0.9, 0.3)), (36, (0.2, 0.2, -0.8))):
+        scenes.key(pb, "rotation_euler", f, e)
+    g = grid(0, 40)
+    source = rotation_at(pb, "rotation_euler", g)
+    api.convert([pb], density="ADAPTIVE", keep_source_keys=False)
+    converted = rotation_at(pb, "rotation_euler", g)
+    arm.data.bones["Arm"].name = "UpperArm"
+    pb = arm.pose.bones["UpperArm"]
+    s = api.convert([pb], density="ADAPTIVE", keep_source_keys=False)
+    assert s["status"] == "FINISHED" and any("renamed" in n for n in s["warnings"]), s
+    assert worst(rotation_at(pb, "rotation_euler", g), converted) <= 0.1     # from the source, not drifting
+    r = api.restore([pb])
+    assert r["status"] == "FINISHED", r["message"]
+    assert [len(fc.keyframe_points) for fc in scenes.curves_of(pb, "rotation_euler")] == [4, 4, 4]
+    assert worst(rotation_at(pb, "rotation_euler", g), source) < 1e-4
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_nothing_edited_means_a_re_run_writes_what_the_first_run_wrote():
+    ob = scenes.eased(interpolation="ELASTIC")
+    api.convert([ob], interpolation="BEZIER")
+    first = [[tuple(k.co) + tuple(k.handle_left) + tuple(k.handle_right) + (k.interpolation, k.easing)
+              for k in fc.keyframe_points] for fc in scenes.curves_of(ob, "rotation_euler")]
+    api.convert([ob], interpolation="BEZIER")
+    again = [[tuple(k.co) + tuple(k.handle_left) + tuple(k.handle_right) + (k.interpolation, k.easing)
+              for k in fc.keyframe_points] for fc in scenes.curves_of(ob, "rotation_euler")]
+    assert again == first
