@@ -89,7 +89,7 @@ def ids_of(target):
     return target.id_data.name
 
 
-@pytest.mark.parametrize("batch", range(10))
+@pytest.mark.parametrize("batch", range(20))
 def test_random_scenes_keep_their_invariants(batch, monkeypatch):
     rng = np.random.default_rng(7000 + batch)
     for case in range(16):
