@@ -36,7 +36,9 @@ import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
 from slerp_keys import animdata, native, plan  # noqa: E402
 
-args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+# after "--" (the Blender binary); all of them under the PyPI bpy module; none if the binary got no "--"
+args = (sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else
+        [] if os.path.basename(sys.argv[0] or "").startswith("blender") else sys.argv[1:])
 OUT = next((pathlib.Path(a) for a in args if not a.startswith("--")), None)
 QUICK = "--quick" in args
 if not native.is_native() and "--allow-fallback" not in args:

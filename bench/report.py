@@ -106,6 +106,28 @@ def markdown(kernel, e2e, kernel_md):
     return "\n".join(lines) + "\n"
 
 
+def panel_markdown(folder):
+    """The sidebar panel's and the overlay's costs (bench/panel.py), if measured."""
+    rows = [json.loads(p.read_text()) for p in sorted(folder.glob("panel-*.json"), key=release)]
+    if not rows:
+        return ""
+    lines = ["", "## The sidebar panel and the speed overlay (300-bone rig, 1,200 rotation F-curves)", "",
+             "What a draw of the panel reads (`status.status_of` of the active, converted bone), the "
+             "overlay's cache check (every draw) and its computation (when the curves change), medians; in "
+             "a real window (Xvfb, software OpenGL) Blender's own redraw of the sidebar region with the "
+             "Slerp Keys tab against its F-Curve tab, and of the Graph Editor with the overlay on against off.",
+             "", "| Blender | panel reads | overlay cache check | overlay computed | sidebar redraw: Slerp Keys "
+             "/ F-Curve tab | Graph Editor redraw: overlay on / off |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
+    for r in rows:
+        window = (f"{r['sidebar_slerp_keys_tab_ms']:.2f} / {r['sidebar_fcurve_tab_ms']:.2f} ms "
+                  f"(+{r['panel_ms']:.2f} ms)" if "panel_ms" in r else "headless")
+        overlay = (f"{r['graph_overlay_on_ms']:.1f} / {r['graph_overlay_off_ms']:.1f} ms"
+                   if "overlay_ms" in r else "headless")
+        lines.append(f"| {r['blender']} | {r['status_of_ms']:.3f} ms | {r['overlay_cache_hit_ms']:.3f} ms | "
+                     f"{r['overlay_compute_ms']:.1f} ms | {window} | {overlay} |")
+    return "\n".join(lines) + "\n"
+
+
 def plot(kernel, e2e, path):
     fig, axes = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [1, 1.35, 1]})
     ns = kernel["ns_per_sample"]
@@ -151,7 +173,7 @@ def main(folder):
     folder = pathlib.Path(folder)
     kernel, e2e = load(folder)
     kernel_md = (folder / "kernel.md").read_text().strip()
-    (folder / "RESULTS.md").write_text(markdown(kernel, e2e, kernel_md))
+    (folder / "RESULTS.md").write_text(markdown(kernel, e2e, kernel_md) + panel_markdown(folder))
     plot(kernel, e2e, folder / "bench.png")
     print(f"wrote {folder / 'RESULTS.md'} and {folder / 'bench.png'}")
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Regenerates the README's pictures: the Graph Editor Key menu and the redo
-# panel, taken in a real Blender window under Xvfb (the UI test's session),
-# plus the demo plot and the benchmark plot if they have been made.
+# Regenerates the README's pictures: the Graph Editor Key menu, the redo
+# panel, and the sidebar panel with the angular-speed overlay, taken in a real
+# Blender window under Xvfb (the UI test's session), plus the demo plot and
+# the benchmark plot if they have been made.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tmp=$(mktemp -d)
@@ -11,6 +12,7 @@ xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup --enable-event-
 mkdir -p docs/images
 cp "$tmp/shots/menu_entry_highlighted.png" docs/images/graph_key_menu.png
 cp "$tmp/shots/redo_panel.png" docs/images/redo_panel.png
+cp "$tmp/shots/panel_overlay.png" docs/images/panel_overlay.png
 [ -f out/demo.png ] && cp out/demo.png docs/images/demo.png
 [ -f bench/results/bench.png ] && cp bench/results/bench.png docs/images/bench.png
 ls -la docs/images

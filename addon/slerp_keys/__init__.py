@@ -8,7 +8,9 @@ Layout: options (the one options record), api (convert, restore: gather ->
 plan -> write), gather and write (the bpy phases), animdata (where F-curves
 live, per Blender release), source, plan, record, rotations, quaternion and
 reduce_numpy (array logic, no bpy), native (loads quatbezier), curves_numpy
-(the fallback), operators and ui (Blender UI), cli (command line).
+(the fallback), operators, panel, status, overlay, speed and ui (Blender
+UI: the sidebar panel, the Graph Editor's angular-speed overlay, menus), cli
+(command line).
 """
 
 bl_info = {
@@ -16,7 +18,8 @@ bl_info = {
     "author": "Slerp Keys developers",
     "version": (0, 1, 0),
     "blender": (3, 4, 0),
-    "location": "Graph Editor / Dope Sheet > Key; 3D View > Object (or Pose) > Animation",
+    "location": "Graph Editor / Dope Sheet > Key and Sidebar > Slerp Keys; 3D View > Object (or Pose) > "
+                "Animation and Sidebar > Animation",
     "description": "Rotation keys on true quaternion curves: slerp, spherical Bezier, squad",
     "doc_url": "https://example.invalid/slerp-keys",
     "category": "Animation",
@@ -31,11 +34,12 @@ if bpy is not None:
     if "api" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
         import importlib
         for _mod in (quaternion, rotations, curves_numpy, native, options, source, reduce_numpy, plan,  # noqa: F821
-                     record, animdata, gather, write, api, operators, ui):  # noqa: F821
+                     record, animdata, gather, write, api, speed, status, overlay, operators, panel,  # noqa: F821
+                     ui):  # noqa: F821
             importlib.reload(_mod)
 
-    from . import (animdata, api, curves_numpy, gather, native, operators, options, plan, quaternion,  # noqa: F401
-                   record, reduce_numpy, rotations, source, ui, write)
+    from . import (animdata, api, curves_numpy, gather, native, operators, options, overlay, panel,  # noqa: F401
+                   plan, quaternion, record, reduce_numpy, rotations, source, speed, status, ui, write)
 
     class SLERPKEYS_preferences(bpy.types.AddonPreferences):
         bl_idname = __package__
@@ -54,10 +58,13 @@ if bpy is not None:
 
     def register():
         _register_classes()
+        panel.register()
         ui.register()
+        operators.install_presets()
 
     def unregister():
         ui.unregister()
+        panel.unregister()
         _unregister_classes()
 
 

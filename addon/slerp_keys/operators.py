@@ -33,12 +33,10 @@ def _poll(cls, context):
     return True
 
 
-class ANIM_OT_slerp_keys(bpy.types.Operator):
-    """Replace the rotation keys of the selected objects or pose bones by keys on a true quaternion curve"""
-    bl_idname = "anim.slerp_keys"
-    bl_label = "Slerp Rotation Keys"
-    bl_options = {'REGISTER', 'UNDO'}
-
+class OptionProperties:
+    """The options of a conversion as Blender properties, made from
+    options.py: the operator's, and the sidebar panel's settings (a mixin:
+    Blender registers the annotations of a class's bases too)."""
     interpolation: _enum("interpolation", "Interpolation", options.INTERPOLATIONS)
     frame_step: FloatProperty(
         name="Frame Step", description="Frames between written keys (sub-frames allowed)",
@@ -57,22 +55,9 @@ class ANIM_OT_slerp_keys(bpy.types.Operator):
     shaped_segments: _enum("shaped_segments", "Shaped Segments", options.SHAPED_SEGMENTS,
                            "What happens to segments with easing or hand-set handles")
     ends: _enum("ends", "Ends", options.ENDS, "How the curve leaves the first key and reaches the last")
-    max_keys: IntProperty(
-        name="Max Keys", description="Refuse a rotation that would take more keys than this (channels counted)",
-        default=_DEFAULTS.max_keys, min=1, options={'HIDDEN'})
 
-    @classmethod
-    def poll(cls, context):
-        return _poll(cls, context)
-
-    def invoke(self, context, event):
-        scene = context.scene
-        if self.frame_range != 'CUSTOM':
-            self.frame_start, self.frame_end = scene.frame_start, scene.frame_end
-        return self.execute(context)
-
-    def draw(self, context):
-        layout = self.layout
+    def draw_options(self, layout):
+        """The options, as the redo panel and the sidebar show them."""
         layout.use_property_split = True
         layout.use_property_decorate = False
         layout.prop(self, "interpolation")
@@ -92,7 +77,32 @@ class ANIM_OT_slerp_keys(bpy.types.Operator):
 
     def convert_options(self):
         """The ConvertOptions these properties say."""
-        return options.build(None, **{name: getattr(self, name) for name in options.ConvertOptions.__dataclass_fields__})
+        return options.build(None, **{name: getattr(self, name) for name in options.ConvertOptions.__dataclass_fields__
+                                      if name != "max_keys" or hasattr(self, name)})
+
+
+class ANIM_OT_slerp_keys(OptionProperties, bpy.types.Operator):
+    """Replace the rotation keys of the selected objects or pose bones by keys on a true quaternion curve"""
+    bl_idname = "anim.slerp_keys"
+    bl_label = "Slerp Rotation Keys"
+    bl_options = {'REGISTER', 'UNDO', 'PRESET'}
+
+    max_keys: IntProperty(
+        name="Max Keys", description="Refuse a rotation that would take more keys than this (channels counted)",
+        default=_DEFAULTS.max_keys, min=1, options={'HIDDEN'})
+
+    @classmethod
+    def poll(cls, context):
+        return _poll(cls, context)
+
+    def invoke(self, context, event):
+        scene = context.scene
+        if self.frame_range != 'CUSTOM':
+            self.frame_start, self.frame_end = scene.frame_start, scene.frame_end
+        return self.execute(context)
+
+    def draw(self, context):
+        self.draw_options(self.layout)
 
     def execute(self, context):
         try:
@@ -120,3 +130,44 @@ class ANIM_OT_slerp_keys_restore(bpy.types.Operator):
             self.report({'ERROR'}, str(e))
             return {'CANCELLED'}
         return _report(self, summary)
+
+
+# --- the presets of the redo panel ---------------------------------------------------
+
+PRESET_FIELDS = ("interpolation", "frame_step", "output", "density", "tolerance", "keep_source_keys",
+                  "shaped_segments", "ends")
+
+
+PRESET_MARK = "# Slerp Keys' own preset: rewritten when the add-on's changes (save yours under another name)"
+
+
+def preset_text(opts):
+    """A Blender operator preset (a script run on the redo panel's operator) setting these options."""
+    lines = [PRESET_MARK, "import bpy", "op = bpy.context.active_operator"]
+    lines += [f"op.{name} = {getattr(opts, name)!r}" for name in PRESET_FIELDS]
+    return "\n".join(lines) + "\n"
+
+
+def install_presets():
+    """Puts the add-on's presets (options.PRESETS) in the user's preset
+    folder of anim.slerp_keys, where the redo panel's preset menu finds them.
+    A file there that does not start with PRESET_MARK is the user's, and
+    left alone."""
+    try:
+        folder = bpy.utils.user_resource('SCRIPTS', path="presets/operator/anim.slerp_keys", create=True)
+    except (OSError, ValueError, TypeError):
+        return              # a read-only configuration: the presets are in the sidebar panel too
+    import os
+    for label, opts in options.PRESETS.values():
+        path = os.path.join(folder, label + ".py")
+        text = preset_text(opts)
+        try:
+            if os.path.exists(path):
+                with open(path, encoding="utf-8") as fh:
+                    old = fh.read()
+                if old == text or not old.startswith(PRESET_MARK):
+                    continue
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        except OSError:
+            return

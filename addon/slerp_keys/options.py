@@ -136,6 +136,14 @@ class ConvertOptions:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+#: "Reduce Motion Capture": dense samples (a key on every frame) to the fewest
+#: keys within half a degree. The spherical Bezier fits dense samples with the
+#: fewest keys (it is C1, so it needs no key at every turn, docs/MATH.md); the
+#: capture's own key frames are free to go.
+REDUCE_MOCAP = ConvertOptions(interpolation="BEZIER", density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
+PRESETS = {"REDUCE_MOCAP": ("Reduce Motion Capture", REDUCE_MOCAP)}
+
+
 def _real(v):
     """A real number, not a bool (True is an int to Python, not a frame count)."""
     return isinstance(v, numbers.Real) and not isinstance(v, bool)

@@ -54,7 +54,7 @@ def test_properties_and_defaults(registered):
     props = bpy.ops.anim.slerp_keys.get_rna_type().properties
     op = bpy.types.ANIM_OT_slerp_keys
     assert op.bl_idname == "anim.slerp_keys" and op.bl_label == "Slerp Rotation Keys"
-    assert op.bl_options == {"REGISTER", "UNDO"}
+    assert op.bl_options == {"REGISTER", "UNDO", "PRESET"}      # PRESET: the redo panel's preset menu
     assert props["interpolation"].default == "FROM_KEYS"
     assert {e.identifier for e in props["interpolation"].enum_items} == {"FROM_KEYS", "SLERP", "BEZIER", "SQUAD"}
     assert props["shaped_segments"].default == "KEEP" and props["ends"].default == "EASE"
@@ -180,3 +180,26 @@ def test_nla_tweak_mode_converts_the_tweaked_action_and_says_so():
     np.testing.assert_array_equal(frames, np.concatenate([[1], np.arange(10, 21)]))
     adt.use_tweak_mode = False
     assert track.strips[0].action == action      # the strip plays the converted action
+
+
+def test_the_reduce_motion_capture_preset_is_in_the_redo_panel_s_preset_menu(registered):
+    import os
+    from slerp_keys import operators, options
+    operators.install_presets()
+    paths = bpy.utils.preset_paths("operator/anim.slerp_keys")
+    found = [os.path.join(p, "Reduce Motion Capture.py") for p in paths
+             if os.path.isfile(os.path.join(p, "Reduce Motion Capture.py"))]
+    assert found, f"no preset in {paths}"
+    import pathlib
+    text = pathlib.Path(found[0]).read_text(encoding="utf-8")
+    assert text == operators.preset_text(options.REDUCE_MOCAP)
+    assert "op.density = 'ADAPTIVE'" in text and "op.keep_source_keys = False" in text
+    # an outdated preset of ours is rewritten; one the user wrote there is left alone
+    pathlib.Path(found[0]).write_text(operators.PRESET_MARK + "\nop.tolerance = 9.0\n", encoding="utf-8")
+    operators.install_presets()
+    assert pathlib.Path(found[0]).read_text(encoding="utf-8") == text
+    pathlib.Path(found[0]).write_text("import bpy\nop = bpy.context.active_operator\nop.tolerance = 2.0\n",
+                                      encoding="utf-8")
+    operators.install_presets()
+    assert "op.tolerance = 2.0" in pathlib.Path(found[0]).read_text(encoding="utf-8")
+    pathlib.Path(found[0]).unlink()

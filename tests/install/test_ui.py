@@ -1,11 +1,15 @@
 """The add-on in a real Blender window (Xvfb, software OpenGL), driven by
-simulated keyboard events: menu entries present, the operator picked from the
-Graph Editor's Key menu, the redo panel, and Ctrl+Z restoring the curves."""
+simulated keyboard and mouse events: menu entries present, the operator
+picked from the Graph Editor's Key menu, the redo panel, Ctrl+Z restoring the
+curves; the sidebar panel's status before and after a conversion and after
+a restore, its buttons running the operators with its options, the
+angular-speed overlay switched on, the active object changed."""
 import json
 import shutil
 import struct
 import subprocess
 
+import pytest
 
 from conftest import ROOT, require, user_env
 
@@ -29,14 +33,37 @@ def run_session(built_zip, out, tmp_path):
     return res, json.loads(report_file.read_text())
 
 
-def test_operator_from_the_graph_editor_menu_and_undo(built_zip, tmp_path):
+def test_the_add_on_in_a_window(built_zip, tmp_path):
     out = tmp_path / "shots"
     res, report = run_session(built_zip, out, tmp_path)
     assert "error" not in report, report["error"]
+    assert "Traceback" not in res.stderr, res.stderr[-3000:]       # no draw callback or panel raised
     assert report["menu_entries"] == {"GRAPH_MT_key": 1, "DOPESHEET_MT_key": 1, "VIEW3D_MT_object_animation": 1}
     assert report["operator_ran"] and report["last_operator"] == "ANIM_OT_slerp_keys"
     assert report["after_keys"] == 4 * 60 and report["before_keys"] == 4 * 4
     assert report["undo_restored"], "Ctrl+Z did not bring back the original curves exactly"
     assert "Info: Slerp Keys (From Keys): 1 target, 1 rotation, 4 keys read, 60 keys written" in res.stdout
     for name in ("graph_key_menu.png", "menu_entry_highlighted.png", "redo_panel.png"):
+        assert png_size(out / name) == (1600, 900)
+    # the sidebar panel: its status before, after a conversion, after a restore
+    assert report["tab_found"]
+    assert report["panel_before"] == ["Tumbler", "Rotation", "Quaternion", "Source", "4 keys", "Converted", "no"]
+    converted = report["panel_converted"]
+    assert converted[:7] == ["Tumbler", "Rotation", "Quaternion", "Source", "4 keys", "Converted", "From Keys"]
+    assert "Written" in converted and converted[converted.index("Written") + 1] == "60 keys"
+    assert "Deviation" in converted
+    assert report["panel_restored"] == report["panel_before"]
+    # its buttons run the operators with the panel's options (or the preset's)
+    assert report["clicked"] == ["convert", "speed_toggle", "restore", "mocap"]
+    convert = report["after_convert"]
+    assert convert["operator"] == "ANIM_OT_slerp_keys" and convert["keys"] == 4 * 60
+    assert convert["props"]["interpolation"] == "FROM_KEYS" and convert["props"]["density"] == "EVERY_STEP"
+    assert report["after_restore"] == {"operator": "ANIM_OT_slerp_keys_restore", "props": {}, "keys": 4 * 4}
+    mocap = report["after_mocap"]["props"]
+    assert (mocap["interpolation"], mocap["density"], mocap["keep_source_keys"]) == ("BEZIER", "ADAPTIVE", False)
+    assert mocap["tolerance"] == pytest.approx(0.5) and report["after_mocap"]["keys"] < 4 * 60
+    # the overlay switched on by its toggle, and drawn
+    assert report["speed_toggle_copied"].endswith("slerp_keys.show_speed") and report["show_speed"]
+    assert report["overlay_drawn"] > 0 and report["overlay_before_line"]
+    for name in ("panel_before.png", "panel_overlay.png", "other_active.png", "overlay_back.png"):
         assert png_size(out / name) == (1600, 900)

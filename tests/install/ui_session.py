@@ -5,6 +5,11 @@ xvfb-run with --enable-event-simulate):
   turn the 3D View into a Graph Editor, open its Key menu (screenshot), find
   "Slerp Rotation Keys" with menu search (F3) and run it, open the redo panel
   (screenshot), then Ctrl+Z: the original curves must be back exactly.
+  Then the sidebar: click the "Slerp Keys" tab, read the panel's status,
+  find its buttons and toggle by hovering (Ctrl+Shift+C copies what is under
+  the mouse) and click them: Convert, the angular-speed overlay (screenshot
+  with it on), Restore, Reduce Motion Capture; switch the active object and
+  the overlay off and on again.
 
     xvfb-run -a blender --factory-startup --enable-event-simulate --python ui_session.py -- ZIP OUT_DIR
 
@@ -170,8 +175,197 @@ def after_undo():
     report["undo_restored"] = report["after_undo"] == report["before"]
 
 
+# --- the sidebar panel and the overlay ---------------------------------------------------
+
+panel_draws = []          # panel classes drawn since the last clear
+status_labels = []        # what the panel's status box said at its last draw
+
+
+class _Recorder:
+    """A layout that notes the labels drawn into it (and draws them)."""
+
+    def __init__(self, layout):
+        object.__setattr__(self, "_layout", layout)
+
+    def label(self, *args, **kwargs):
+        status_labels.append(kwargs.get("text", args[0] if args else ""))
+        return self._layout.label(*args, **kwargs)
+
+    def box(self, *args, **kwargs):
+        return _Recorder(self._layout.box(*args, **kwargs))
+
+    def column(self, *args, **kwargs):
+        return _Recorder(self._layout.column(*args, **kwargs))
+
+    def row(self, *args, **kwargs):
+        return _Recorder(self._layout.row(*args, **kwargs))
+
+    def split(self, *args, **kwargs):
+        return _Recorder(self._layout.split(*args, **kwargs))
+
+    def __getattr__(self, name):
+        return getattr(self._layout, name)
+
+    def __setattr__(self, name, value):
+        setattr(self._layout, name, value)
+
+
+def spy_on_panel():
+    import slerp_keys.panel as panel
+    draw, status_box = panel._SlerpKeysPanel.draw, panel._status_box
+
+    def spied_draw(self, context):
+        panel_draws.append(type(self).__name__)
+        return draw(self, context)
+
+    def spied_status(layout, st):
+        status_labels.clear()
+        return status_box(_Recorder(layout), st)
+    panel._SlerpKeysPanel.draw = spied_draw
+    panel._status_box = spied_status
+    import slerp_keys.overlay as overlay
+    draw_lines = overlay._draw_lines
+
+    def spied_lines(region, lines):
+        draw_lines(region, lines)              # a failure propagates to Blender's draw loop, and stderr
+        report["overlay_drawn"] = report.get("overlay_drawn", 0) + 1
+        report["overlay_before_line"] = lines.before is not None
+    overlay._draw_lines = spied_lines
+
+
+def sidebar():
+    return region(area("GRAPH_EDITOR"), "UI")
+
+
+def click(x, y):
+    w = window()
+    w.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    w.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+    w.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+
+
+def open_sidebar():
+    spy_on_panel()
+    area("GRAPH_EDITOR").spaces.active.show_region_ui = True
+    report["tab_y"] = None
+
+
+def click_tab():
+    """Clicks down the sidebar's tab strip until our panel draws (the tabs'
+    positions depend on their labels' lengths)."""
+    ui = sidebar()
+    if "SLERPKEYS_PT_graph" in panel_draws:
+        report["tab_found"] = True
+        return
+    y = (report["tab_y"] or ui.y + ui.height) - 15
+    if y < ui.y:
+        raise RuntimeError("no Slerp Keys tab in the Graph Editor's sidebar")
+    report["tab_y"] = y
+    panel_draws.clear()
+    click(ui.x + ui.width - 8, y)
+    STEPS.insert(0, click_tab)
+
+
+def read_panel(name):
+    def step():
+        report[name] = list(status_labels)
+    step.__name__ = f"read_panel_{name}"
+    return step
+
+
+def find_in_panel(name, wanted, unwanted=(), prop=False, across=1 / 3):
+    """Hovers down the panel until the button under the mouse is the one
+    wanted: Blender's own "Copy Python Command" (of an operator button) or
+    "Copy Data Path" (of a property) on the button the hover activated must
+    hold `wanted`. The position is report[name]. Each try takes two ticks:
+    the hover, then the copy (the button activates on the hover's redraw).
+    across: where across the sidebar to hover (Restore is right of Convert)."""
+    state = {"y": None, "phase": "move"}
+
+    def hover():
+        a, ui = area("GRAPH_EDITOR"), sidebar()
+        x = ui.x + int(ui.width * across)
+        if state["phase"] == "copy":
+            wm = bpy.context.window_manager
+            wm.clipboard = ""
+            with bpy.context.temp_override(window=window(), area=a, region=ui):
+                copy = bpy.ops.ui.copy_data_path_button if prop else bpy.ops.ui.copy_python_command_button
+                if copy.poll():
+                    copy(full_path=True) if prop else copy()
+            clip = wm.clipboard
+            if wanted in clip and not any(u in clip for u in unwanted):
+                report[name] = (x, state["y"])
+                report[name + "_copied"] = clip
+                return
+            state["phase"] = "move"
+        y = (state["y"] or ui.y + ui.height - 20) - 8
+        if y < ui.y + ui.height // 3:
+            raise RuntimeError(f"{wanted!r} not found in the panel")
+        state["y"] = y
+        window().event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+        state["phase"] = "copy"
+        STEPS.insert(0, hover)
+    hover.__name__ = f"find_{name}"
+    return hover
+
+
+def press_found(name):
+    def step():
+        report.setdefault("clicked", []).append(name)
+        click(*report[name])
+    step.__name__ = f"press_{name}"
+    return step
+
+
+def note_operator(name):
+    def step():
+        ops = bpy.context.window_manager.operators
+        op = ops[-1] if ops else None
+        report[name] = {"operator": op.bl_idname if op else None,
+                        "props": {k: getattr(op.properties, k) for k in op.properties.keys()} if op else {},
+                        "keys": sum(len(v) for v in curves().values())}
+    step.__name__ = f"note_{name}"
+    return step
+
+
+def shot_overlay():
+    a = area("GRAPH_EDITOR")
+    with bpy.context.temp_override(window=window(), area=a, region=region(a)):
+        bpy.ops.graph.view_all()
+    report["show_speed"] = bpy.context.scene.slerp_keys.show_speed
+
+
+def shot(name):
+    def step():
+        screenshot(name)
+    step.__name__ = f"shot_{name.split('.')[0]}"
+    return step
+
+
+def switch_active():
+    """Another active object (no rotation keys), the overlay off and on: nothing may raise."""
+    other = bpy.data.objects.new("Other", None)
+    bpy.context.scene.collection.objects.link(other)
+    bpy.context.view_layer.objects.active = other
+    bpy.context.scene.slerp_keys.show_speed = False
+    bpy.context.scene.slerp_keys.show_speed = True
+
+
+def back_to_tumbler():
+    bpy.context.view_layer.objects.active = bpy.data.objects["Tumbler"]
+
+
 STEPS = [close_splash, to_graph_editor, frame_curves, open_key_menu, shot_menu, pick_from_key_menu,
-         last_item, shot_highlight, run_found, after_run, shot_redo, undo, after_undo]
+         last_item, shot_highlight, run_found, after_run, shot_redo, undo, after_undo,
+         open_sidebar, click_tab, read_panel("panel_before"), shot("panel_before.png"),
+         find_in_panel("convert", "bpy.ops.anim.slerp_keys(", ("keep_source_keys=False", "restore")),
+         press_found("convert"), note_operator("after_convert"), read_panel("panel_converted"),
+         find_in_panel("speed_toggle", "show_speed", prop=True), press_found("speed_toggle"), shot_overlay,
+         shot("panel_overlay.png"),
+         find_in_panel("restore", "bpy.ops.anim.slerp_keys_restore(", across=0.75), press_found("restore"),
+         note_operator("after_restore"), read_panel("panel_restored"),
+         find_in_panel("mocap", "keep_source_keys=False"), press_found("mocap"), note_operator("after_mocap"),
+         switch_active, shot("other_active.png"), back_to_tumbler, shot("overlay_back.png")]
 
 
 def finish():
@@ -190,11 +384,13 @@ def tick():
     step = STEPS.pop(0)
     try:
         step()
-        report["steps"].append(step.__name__)
+        if not (STEPS and STEPS[0] is step):          # a search step that goes on is noted once, when done
+            report["steps"].append(step.__name__)
     except Exception:
         report["error"] = f"{step.__name__}: {traceback.format_exc()}"
         STEPS.clear()
-    return 0.8
+    # hovering and clicking down the sidebar needs a redraw between tries, not a pause
+    return 0.25 if step.__name__.startswith(("find_", "click_tab")) else 0.8
 
 
 bpy.app.timers.register(tick, first_interval=2.0)
