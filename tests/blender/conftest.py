@@ -2,12 +2,16 @@
 
 The same files run in Debian's Blender binary (run_in_blender.py) and under
 the PyPI bpy module (python -m pytest). The add-on under test is the staged
-build ($SLERP_KEYS_ADDON_DIR, default build/stage: the package with its
-compiled module), imported as a plain package.
+build in $SLERP_KEYS_ADDON_DIR (scripts/test.sh sets it to build/stage: the
+package with its compiled modules), imported as a plain package; without
+the variable the suite stops before its first test.
 
 Reading F-curves and converting rotations here uses mathutils and
-bpy_extras directly, not the add-on's own glue, so the tests do not grade
-the code with itself.
+bpy_extras directly, not the add-on's own glue, and the curves the written
+keys must follow come from tests/native/reference.py (`Oracle`), never from
+the add-on's curve module, so the tests do not grade the code with itself.
+Every test runs with the backend the test command expects (`backend`),
+and a test that wants the NumPy fallback asks for it (`fallback`).
 """
 import math
 import os
@@ -20,7 +24,13 @@ import numpy as np
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-ADDON_DIR = pathlib.Path(os.environ.get("SLERP_KEYS_ADDON_DIR", REPO / "build" / "stage"))
+if not os.environ.get("SLERP_KEYS_ADDON_DIR"):
+    pytest.exit("SLERP_KEYS_ADDON_DIR is not set: point it at the staged add-on (the folder holding slerp_keys/, "
+                "build/stage after build_addon.py; scripts/test.sh sets it)", returncode=4)
+ADDON_DIR = pathlib.Path(os.environ["SLERP_KEYS_ADDON_DIR"]).resolve()
+if not (ADDON_DIR / "slerp_keys" / "__init__.py").is_file():
+    pytest.exit(f"SLERP_KEYS_ADDON_DIR={ADDON_DIR} holds no slerp_keys package: run build_addon.py first",
+                returncode=4)
 for p in (str(ADDON_DIR), str(REPO / "demo"), str(REPO / "tests" / "native")):
     if p not in sys.path:
         sys.path.insert(0, p)
@@ -28,7 +38,11 @@ for p in (str(ADDON_DIR), str(REPO / "demo"), str(REPO / "tests" / "native")):
 import reference  # noqa: E402  (tests/native/reference.py: MATH.md in plain NumPy, no code shared with the add-on)
 import scenes  # noqa: E402
 import slerp_keys  # noqa: E402
-from slerp_keys import api  # noqa: E402,F401  (re-exported to the tests)
+from slerp_keys import api, curves_numpy  # noqa: E402,F401  (re-exported to the tests)
+
+if pathlib.Path(slerp_keys.__file__).resolve().parent != ADDON_DIR / "slerp_keys":
+    pytest.exit(f"the add-on imported is {slerp_keys.__file__}, not the one in $SLERP_KEYS_ADDON_DIR ({ADDON_DIR})",
+                returncode=4)
 
 #: which curve module the tests expect the add-on to load: "native" unless the test command says otherwise
 EXPECTED_BACKEND = os.environ.get("SLERP_KEYS_EXPECT_BACKEND", "native")
@@ -43,13 +57,37 @@ def pytest_report_header(config):
             f"curves: {slerp_keys.native.describe()}")
 
 
-@pytest.fixture(autouse=True, scope="session")
-def backend():
-    """Every Blender test runs with the backend the test command expects."""
+def _check_backend(when):
     native = slerp_keys.native.is_native()
     assert native == (EXPECTED_BACKEND == "native"), (
-        f"the add-on runs {slerp_keys.native.describe()} but the tests expect {EXPECTED_BACKEND}: "
+        f"{when} the add-on runs {slerp_keys.native.describe()} but the tests expect {EXPECTED_BACKEND}: "
         f"{slerp_keys.native.notice()}")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def backend():
+    """Every Blender test file runs with the backend the test command expects
+    (checked once for the session and again around every test: a test that
+    forced the fallback and did not put the native module back fails)."""
+    _check_backend("for this session")
+
+
+@pytest.fixture(autouse=True)
+def backend_of_each_test(backend):
+    _check_backend("before this test")
+    yield
+    _check_backend("after this test")
+
+
+@pytest.fixture
+def fallback(monkeypatch):
+    """The add-on runs on its NumPy fallback (curves_numpy, reduce_numpy's
+    ADAPTIVE) for this one test, as it does where its compiled module cannot
+    load; the native module is back after it."""
+    monkeypatch.setitem(slerp_keys.native._state, "module", curves_numpy)
+    monkeypatch.setitem(slerp_keys.native._state, "native", False)
+    assert slerp_keys.native.describe() == "NumPy fallback"
+    yield curves_numpy
 
 
 @pytest.fixture(autouse=True)
@@ -147,7 +185,9 @@ def assert_rotations_close(got, want, tol_rad, frames, what):
 # --- snapshots: "nothing lost" ------------------------------------------------------------
 
 KEY_ATTRS = ("co", "handle_left", "handle_right", "interpolation", "handle_left_type", "handle_right_type",
-             "type", "easing", "back", "amplitude", "period")
+             "type", "easing", "back", "amplitude", "period", "select_control_point", "select_left_handle",
+             "select_right_handle")
+FCURVE_ATTRS = ("extrapolation", "lock", "mute", "hide", "select", "auto_smoothing")
 STATIC = ("rotation_mode", "rotation_quaternion", "rotation_euler", "rotation_axis_angle", "location", "scale")
 
 
@@ -158,7 +198,8 @@ def _keys(fc):
 
 def snapshot():
     """Every object's and bone's transform values and every F-curve's keys,
-    attribute by attribute (read key by key: independent of bulk access).
+    attribute by attribute (read key by key: independent of bulk access),
+    selection included, and the curve's own settings (FCURVE_ATTRS).
     Static values of animated channels are left out: Blender overwrites them
     from the animation whenever it evaluates, so they are not user data."""
     snap = {}
@@ -175,7 +216,7 @@ def snapshot():
                                             if p not in animated)
         for fc in fcurves(ob):
             snap[(ob.name, fc.data_path, fc.array_index)] = (
-                _keys(fc), fc.extrapolation, fc.lock, fc.mute, fc.group.name if fc.group else None)
+                _keys(fc), tuple(getattr(fc, a) for a in FCURVE_ATTRS), fc.group.name if fc.group else None)
     return snap
 
 
