@@ -112,10 +112,34 @@ def test_a_single_gap_beyond_the_tolerance_is_kept_and_reported():
     assert kept.tolist() == [0, 1] and worst > 1e-3
 
 
-def test_one_candidate_and_threads_do_not_change_the_result():
+def test_one_candidate_is_kept_with_no_error():
     curve = qb.Curve([0.0, 10.0], [[1, 0, 0, 0], [0.8, 0.6, 0, 0]], "bezier")
     kept, worst = curve.fewest_keys([3.0], [[1.0, 0, 0, 0]], np.zeros((1, 4)), np.zeros((1, 4)), [True], 0.1)
     assert kept.tolist() == [0] and worst == 0.0
+
+
+@pytest.mark.parametrize("kind, order", [("quaternion", "XYZ"), ("euler", "ZXY")])
+def test_threads_do_not_change_the_result(monkeypatch, kind, order):
+    """The stretches between forced keys are reduced on several threads
+    (QUATBEZIER_NUM_THREADS, read at each call): one thread or many, the
+    same keys and the same error, bit for bit."""
+    rng = np.random.default_rng(8)
+    t, q = gentle_curve(rng, 40)
+    curve = qb.Curve(t, q, "bezier")
+    frames = np.arange(t[0], t[-1], 0.5)
+    v, sl, sr = candidates(curve, frames, kind, order)
+    forced = np.zeros(len(frames), bool)
+    forced[::25] = True                     # dozens of independent stretches to share out
+    assert forced.sum() > 16
+    results = {}
+    for threads in ("1", "2", "7", "16"):
+        monkeypatch.setenv("QUATBEZIER_NUM_THREADS", threads)
+        kept, worst = curve.fewest_keys(frames, v, sl, sr, forced, math.radians(0.05), kind, order)
+        results[threads] = (kept.tolist(), worst)
+    one = results["1"]
+    assert len(one[0]) < len(frames) / 2 and set(np.flatnonzero(forced)) <= set(one[0])
+    for threads, got in results.items():
+        assert got == one, f"{threads} threads give another result"
 
 
 BAD = [
