@@ -131,24 +131,29 @@ def test_euler_output_is_continuous_and_keeps_the_animators_values():
                                                   (0.1, 0.3, math.radians(500))], atol=1e-5)
 
 
+def posed(ob, frame):
+    """The object's world orientation Blender poses at `frame` (the depsgraph, not the F-curves)."""
+    bpy.context.scene.frame_set(frame)
+    return ob.matrix_world.to_quaternion()
+
+
 def test_output_quaternion_switches_mode_and_replaces_curves():
     ob, prop, keys = keyed_object("EULER", "ZYX")
-    bpy.context.scene.frame_set(5)
-    pose_before = ob.matrix_world.copy()
+    keyed_poses = {f: posed(ob, f) for f, _ in keys if float(f).is_integer()}
     summary = api.convert([ob], output="QUATERNION", interpolation="SLERP")
     assert summary["status"] == "FINISHED"
     assert ob.rotation_mode == "QUATERNION"
     assert all(find(ob, "rotation_euler", i) is None for i in range(3))
     assert all(find(ob, "rotation_quaternion", i) is not None for i in range(4))
     assert find(ob, "rotation_quaternion", 0).group.name == "Object Transforms"
-    check_follows_curve(ob, "rotation_quaternion", "EULER", keys, "SLERP", "ZYX")
-    # the curve passes through the keys, so a keyed frame poses as before
-    bpy.context.scene.frame_set(7)
-    bpy.context.scene.frame_set(1)
-    q = ob.matrix_world.to_quaternion()
-    want = mathutils.Euler(keys[0][1], "ZYX").to_quaternion()
-    assert q.rotation_difference(want).angle < 1e-5
-    assert pose_before is not None
+    frames, curve = check_follows_curve(ob, "rotation_quaternion", "EULER", keys, "SLERP", "ZYX")
+    # the curve passes through the keys, so every keyed frame poses as before (in the new mode)
+    for f, before in keyed_poses.items():
+        assert posed(ob, f).rotation_difference(before).angle < 1e-5, f"frame {f} poses otherwise"
+    assert posed(ob, 1).rotation_difference(mathutils.Euler(keys[0][1], "ZYX").to_quaternion()).angle < 1e-5
+    # between keys the pose is the curve's (slerp between the keyed orientations), not the Euler path's
+    q5 = posed(ob, 5)
+    assert_rotations_close(np.array([tuple(q5)]), curve.evaluate([5.0]), 1e-5, [5.0], "posed between keys")
     # quaternion channels are continuous: no sign flips between keys
     vals = channel_values(ob, "rotation_quaternion", key_frames(ob, "rotation_quaternion"))
     assert np.all(np.sum(vals[1:] * vals[:-1], axis=1) > 0)
