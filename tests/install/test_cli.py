@@ -8,18 +8,19 @@ import subprocess
 
 import pytest
 
-from conftest import ROOT, blenders, require, run_in, user_env
+from conftest import ROOT, addon_dir, blenders, require, run_in, user_env
 
 HERE = ROOT / "tests" / "install"
-CLI = ROOT / "build" / "stage" / "slerp_keys" / "cli.py"
 
 
 def cli(kind, exe, blend, args, tmp_path):
-    """Runs the CLI on `blend` the documented way for this kind of Blender."""
+    """Runs the CLI of the staged add-on ($SLERP_KEYS_ADDON_DIR) on `blend`
+    the documented way for this kind of Blender."""
+    script = addon_dir() / "slerp_keys" / "cli.py"
     if kind == "binary":
-        cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(CLI), "--", *args]
+        cmd = [exe, "-b", str(blend), "--python-exit-code", "1", "--python", str(script), "--", *args]
     else:
-        cmd = [exe, str(CLI), "--input", str(blend), *args]
+        cmd = [exe, str(script), "--input", str(blend), *args]
     res = subprocess.run(cmd, capture_output=True, text=True, env=user_env(tmp_path), cwd=tmp_path, timeout=300)
     assert "NumPy fallback" not in res.stdout + res.stderr, res.stdout[-2000:]
     return res

@@ -21,10 +21,31 @@ import build_addon  # noqa: E402
 VERSION = (ROOT / "VERSION").read_text().strip()
 
 
+def env_path(name, what):
+    """A path the test command sets ($name), or a clear failure."""
+    value = os.environ.get(name)
+    if not value:
+        pytest.fail(f"{name} is not set: it names {what} (scripts/test.sh sets it)")
+    return pathlib.Path(value).resolve()
+
+
 def built_zip():
-    zips = sorted((ROOT / "dist").glob(f"slerp_keys-{VERSION}-*.zip"))
-    assert zips, "run build_addon.py first (scripts/test.sh does)"
-    return zips[-1]
+    """The zip build_addon.py wrote for this platform (dist/slerp_keys-<version>-<platform>.zip, not whatever
+    zip is there), and the very build staged in $SLERP_KEYS_ADDON_DIR: the same files, byte for byte."""
+    path = ROOT / "dist" / f"slerp_keys-{VERSION}-{build_addon.platform_tags()[0]}.zip"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: run build_addon.py first (scripts/test.sh does)")
+    pkg = env_path("SLERP_KEYS_ADDON_DIR", "the staged add-on, build/stage") / "slerp_keys"
+    staged = {f"slerp_keys/{f.relative_to(pkg)}": f for f in pkg.rglob("*")
+              if f.is_file() and "__pycache__" not in f.parts}
+    with zipfile.ZipFile(path) as zf:
+        names = {n for n in zf.namelist() if not n.endswith("/")}
+        differ = sorted(names ^ set(staged)) + sorted(n for n in names & set(staged)
+                                                      if zf.read(n) != staged[n].read_bytes())
+    if differ:
+        pytest.fail(f"{path} is not the build staged in {pkg} (they differ in {', '.join(differ[:4])}): "
+                    "build both with one build_addon.py run")
+    return path
 
 
 def test_help_documents_every_option():
@@ -93,7 +114,7 @@ def test_pybind11_is_pypis_pinned_release_in_the_builds_own_env():
     assert f'set(PACKAGE_VERSION "{pinned}")' in version_file
     assert json.loads(zipfile.ZipFile(built_zip()).read("slerp_keys/build_info.json"))["pybind11"] == pinned
     # the CMake build of the module and C++ tests (scripts/test.sh) uses it too, not Debian's 2.10
-    cache = pathlib.Path(os.environ.get("QUATBEZIER_PATH", str(ROOT / "build"))) / "CMakeCache.txt"
+    cache = env_path("QUATBEZIER_PATH", "the CMake build of the module, build/") / "CMakeCache.txt"
     used = next(l.split("=", 1)[1] for l in cache.read_text().splitlines() if l.startswith("pybind11_DIR:"))
     assert pathlib.Path(used).resolve() == cmakedir.resolve(), used
 
@@ -248,8 +269,10 @@ def test_versions_agree():
     bl_info = ast.literal_eval(init.split("bl_info = ", 1)[1].split("\n}\n", 1)[0] + "\n}")
     assert ".".join(map(str, bl_info["version"])) == VERSION
     assert tomllib.loads((ROOT / "addon" / "slerp_keys" / "blender_manifest.toml").read_text())["version"] == VERSION
-    sys.path.insert(0, os.environ.get("QUATBEZIER_PATH", str(ROOT / "build")))
+    where = env_path("QUATBEZIER_PATH", "the CMake build of the module, build/")
+    sys.path.insert(0, str(where))
     import quatbezier
+    assert pathlib.Path(quatbezier.__file__).resolve().parent == where, quatbezier.__file__
     assert quatbezier.__version__ == VERSION
 
 
