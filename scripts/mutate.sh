@@ -56,8 +56,14 @@ REDUCE = "addon/slerp_keys/reduce_numpy.py"
 CURVES = "addon/slerp_keys/curves_numpy.py"
 ALL = ("ctest", "pytest", "blender")
 
+class Each(list):
+    """Blender tests of which every one must fail (not just one of them)."""
+
+
 # name, what it breaks, file, the exact text (found exactly once), what replaces it,
-# the runs that must catch it, the Blender test files to run (None: the whole suite)
+# the runs that must catch it, the Blender tests to run (None: the whole suite; Each: all must fail)
+STATIC_TESTS = Each(f"tests/blender/test_convert.py::test_channels_without_curves_play_their_static_values[{k}-{m}]"
+                    for k in ("AXIS_ANGLE", "QUATERNION", "ZXY") for m in ("SLERP", "BEZIER"))
 MUTATIONS = [
     # --- issue 17's table -------------------------------------------------------------------
     ("cpp-third", "control point a_n at 0.34 instead of 1/3 (C++)",
@@ -84,7 +90,7 @@ MUTATIONS = [
      "CHECK_POINTS = 16\n", "CHECK_POINTS = 3\n", ("blender",), None),
     ("read-static", "a channel without a curve read as 0.0, not its static value (gather)", GATHER,
      "static = np.array(getattr(target.rna, job.prop), dtype=float)",
-     "static = np.zeros(len(getattr(target.rna, job.prop)))", ("blender",), None),
+     "static = np.zeros(len(getattr(target.rna, job.prop)))", ("blender",), STATIC_TESTS),
     ("undo-convert", "anim.slerp_keys without its UNDO flag", OPS,
      "    bl_label = \"Slerp Rotation Keys\"\n    bl_options = {'REGISTER', 'UNDO'}",
      "    bl_label = \"Slerp Rotation Keys\"\n    bl_options = {'REGISTER'}", ("blender",),
@@ -209,7 +215,8 @@ class Tree:
                                              "-rfE", "tests/native", "tests/addon"], env))
         if "blender" in runs:
             tests = blender_tests or ["tests/blender"]
-            args = ["-p", "native_only", *STOP, "-q", "-rfE", *tests]
+            each = isinstance(blender_tests, Each)
+            args = ["-p", "native_only", *([] if each else STOP), "-q", "-rfEp" if each else "-rfE", *tests]
             for b in BLENDERS:
                 if b == "binary":
                     out.append(("blender 3.4", "pytest", ["blender", "-b", "--factory-startup", "--python-exit-code",
@@ -225,8 +232,17 @@ class Tree:
         cmds = self.commands(runs, blender_tests)
         with ThreadPoolExecutor(max_workers=JOBS) as pool:
             results = list(pool.map(lambda c: (c[0], c[1], run(c[2], self.path, c[3])), cmds))
-        return {label: (None if code == 0 else first_failure(kind, out), secs, out)
-                for label, kind, (code, out, secs) in results}
+        out = {}
+        for label, kind, (code, text, secs) in results:
+            fail = None if code == 0 else first_failure(kind, text)
+            passed = re.findall(r"^PASSED (\S+)", text, re.M)
+            if isinstance(blender_tests, Each) and label.startswith(("blender", "bpy")) and code and passed:
+                fail = None                         # some of the tests that must all catch it did not
+                text += "\nmutate: these passed: " + " ".join(passed)
+            elif isinstance(blender_tests, Each) and label.startswith(("blender", "bpy")) and code:
+                fail = f"each of {len(blender_tests)} tests ({fail})"
+            out[label] = (fail, secs, text)
+        return out
 
 
 def apply(tree, rel, old, new):

@@ -12,6 +12,7 @@ from conftest import (EULER_ORDERS, api, assert_rotations_close, assert_unchange
                       to_quats)
 
 MODES = ("SLERP", "BEZIER", "SQUAD")
+DEG = math.pi / 180
 QUAT_KEYS = [(1, (1, 0, 0, 0)), (9, (0.8, 0.2, -0.5, 0.1)), (14, (-0.2, 0.9, 0.3, -0.1)),
              (30, (0.1, -0.3, 0.2, 0.9)), (33.5, (0.6, 0.6, -0.4, 0.3))]
 EULER_KEYS = [(1, (0, 0, 0)), (7, (0.5, -0.4, 1.2)), (20, (-0.3, 0.8, 2.0)), (26.5, (0.2, 0.1, 1.1)),
@@ -116,6 +117,42 @@ def test_delta_rotations(kind, order, prop):
     summary = api.convert([ob])
     assert summary["status"] == "FINISHED" and summary["converted"][0]["data_path"] == prop
     check_follows_curve(ob, prop, kind, keys, "BEZIER", order)
+
+
+STATIC_CASES = {   # rotation mode: (static value, the channels keyed, their values at frames 1, 15, 30)
+    "QUATERNION": ((0.9, 0.35, 0.0, 0.0), (0, 2, 3), [(0.9, 0.0, 0.0), (0.8, 0.4, 0.1), (0.6, 0.2, 0.7)]),
+    "ZXY": ((0.0, 0.0, 0.5), (0, 1), [(0.0, 0.0), (0.6, 0.3), (1.1, -0.2)]),
+    "AXIS_ANGLE": ((0.0, 0.2, 1.0, 0.3), (0, 1), [(0.1, 0.2), (0.9, -0.3), (1.8, 0.6)]),
+}
+
+
+@pytest.mark.parametrize("mode", ["SLERP", "BEZIER"])
+@pytest.mark.parametrize("rotation_mode", sorted(STATIC_CASES))
+def test_channels_without_curves_play_their_static_values(rotation_mode, mode):
+    """Blender plays a channel without a curve at its static value (README,
+    "What it keeps"): the conversion's curve goes through the orientations
+    Blender played at the keys with those values, and what Blender plays
+    after it, static channels included, is that curve between the keys too."""
+    static, keyed, values = STATIC_CASES[rotation_mode]
+    ob = scenes.add_empty("S", rotation_mode)
+    prop = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(rotation_mode,
+                                                                                         "rotation_euler")
+    setattr(ob, prop, static)
+    frames = np.array([1.0, 15.0, 30.0])
+    for f, v in zip(frames, values):
+        for i, x in zip(keyed, v):
+            getattr(ob, prop)[i] = x
+            ob.keyframe_insert(prop, index=i, frame=f)
+    for i in range(len(static)):
+        if i not in keyed:
+            assert find(ob, prop, i) is None and getattr(ob, prop)[i] == pytest.approx(static[i])
+    played = rotation_at(ob, prop, frames)          # the static channels as Blender plays them
+    summary = api.convert([ob], interpolation=mode, density="EVERY_STEP")
+    assert summary["status"] == "FINISHED"
+    t = np.arange(1.0, 30.0 + 1e-9, 0.05)
+    assert_rotations_close(rotation_at(ob, prop, t), reference_curve(frames, played, mode).evaluate(t), 0.01 * DEG,
+                           t, f"{rotation_mode} with static channels, {mode}")
+    assert summary["converted"][0]["spins"] == 0
 
 
 def test_euler_output_is_continuous_and_keeps_the_animators_values():
