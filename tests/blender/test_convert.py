@@ -12,6 +12,7 @@ from conftest import (EULER_ORDERS, api, assert_rotations_close, assert_unchange
                       to_quats)
 
 MODES = ("SLERP", "BEZIER", "SQUAD")
+DEG = math.pi / 180
 QUAT_KEYS = [(1, (1, 0, 0, 0)), (9, (0.8, 0.2, -0.5, 0.1)), (14, (-0.2, 0.9, 0.3, -0.1)),
              (30, (0.1, -0.3, 0.2, 0.9)), (33.5, (0.6, 0.6, -0.4, 0.3))]
 EULER_KEYS = [(1, (0, 0, 0)), (7, (0.5, -0.4, 1.2)), (20, (-0.3, 0.8, 2.0)), (26.5, (0.2, 0.1, 1.1)),
@@ -118,6 +119,42 @@ def test_delta_rotations(kind, order, prop):
     check_follows_curve(ob, prop, kind, keys, "BEZIER", order)
 
 
+STATIC_CASES = {   # rotation mode: (static value, the channels keyed, their values at frames 1, 15, 30)
+    "QUATERNION": ((0.9, 0.35, 0.0, 0.0), (0, 2, 3), [(0.9, 0.0, 0.0), (0.8, 0.4, 0.1), (0.6, 0.2, 0.7)]),
+    "ZXY": ((0.0, 0.0, 0.5), (0, 1), [(0.0, 0.0), (0.6, 0.3), (1.1, -0.2)]),
+    "AXIS_ANGLE": ((0.0, 0.2, 1.0, 0.3), (0, 1), [(0.1, 0.2), (0.9, -0.3), (1.8, 0.6)]),
+}
+
+
+@pytest.mark.parametrize("mode", ["SLERP", "BEZIER"])
+@pytest.mark.parametrize("rotation_mode", sorted(STATIC_CASES))
+def test_channels_without_curves_play_their_static_values(rotation_mode, mode):
+    """Blender plays a channel without a curve at its static value (README,
+    "What it keeps"): the conversion's curve goes through the orientations
+    Blender played at the keys with those values, and what Blender plays
+    after it, static channels included, is that curve between the keys too."""
+    static, keyed, values = STATIC_CASES[rotation_mode]
+    ob = scenes.add_empty("S", rotation_mode)
+    prop = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(rotation_mode,
+                                                                                         "rotation_euler")
+    setattr(ob, prop, static)
+    frames = np.array([1.0, 15.0, 30.0])
+    for f, v in zip(frames, values):
+        for i, x in zip(keyed, v):
+            getattr(ob, prop)[i] = x
+            ob.keyframe_insert(prop, index=i, frame=f)
+    for i in range(len(static)):
+        if i not in keyed:
+            assert find(ob, prop, i) is None and getattr(ob, prop)[i] == pytest.approx(static[i])
+    played = rotation_at(ob, prop, frames)          # the static channels as Blender plays them
+    summary = api.convert([ob], interpolation=mode, density="EVERY_STEP")
+    assert summary["status"] == "FINISHED"
+    t = np.arange(1.0, 30.0 + 1e-9, 0.05)
+    assert_rotations_close(rotation_at(ob, prop, t), reference_curve(frames, played, mode).evaluate(t), 0.01 * DEG,
+                           t, f"{rotation_mode} with static channels, {mode}")
+    assert summary["converted"][0]["spins"] == 0
+
+
 def test_euler_output_is_continuous_and_keeps_the_animators_values():
     ob = scenes.add_empty("E", "XYZ")
     # keyed beyond +-180 degrees and with a 2 pi offset: Euler values an animator meant
@@ -131,24 +168,29 @@ def test_euler_output_is_continuous_and_keeps_the_animators_values():
                                                   (0.1, 0.3, math.radians(500))], atol=1e-5)
 
 
+def posed(ob, frame):
+    """The object's world orientation Blender poses at `frame` (the depsgraph, not the F-curves)."""
+    bpy.context.scene.frame_set(frame)
+    return ob.matrix_world.to_quaternion()
+
+
 def test_output_quaternion_switches_mode_and_replaces_curves():
     ob, prop, keys = keyed_object("EULER", "ZYX")
-    bpy.context.scene.frame_set(5)
-    pose_before = ob.matrix_world.copy()
+    keyed_poses = {f: posed(ob, f) for f, _ in keys if float(f).is_integer()}
     summary = api.convert([ob], output="QUATERNION", interpolation="SLERP")
     assert summary["status"] == "FINISHED"
     assert ob.rotation_mode == "QUATERNION"
     assert all(find(ob, "rotation_euler", i) is None for i in range(3))
     assert all(find(ob, "rotation_quaternion", i) is not None for i in range(4))
     assert find(ob, "rotation_quaternion", 0).group.name == "Object Transforms"
-    check_follows_curve(ob, "rotation_quaternion", "EULER", keys, "SLERP", "ZYX")
-    # the curve passes through the keys, so a keyed frame poses as before
-    bpy.context.scene.frame_set(7)
-    bpy.context.scene.frame_set(1)
-    q = ob.matrix_world.to_quaternion()
-    want = mathutils.Euler(keys[0][1], "ZYX").to_quaternion()
-    assert q.rotation_difference(want).angle < 1e-5
-    assert pose_before is not None
+    frames, curve = check_follows_curve(ob, "rotation_quaternion", "EULER", keys, "SLERP", "ZYX")
+    # the curve passes through the keys, so every keyed frame poses as before (in the new mode)
+    for f, before in keyed_poses.items():
+        assert posed(ob, f).rotation_difference(before).angle < 1e-5, f"frame {f} poses otherwise"
+    assert posed(ob, 1).rotation_difference(mathutils.Euler(keys[0][1], "ZYX").to_quaternion()).angle < 1e-5
+    # between keys the pose is the curve's (slerp between the keyed orientations), not the Euler path's
+    q5 = posed(ob, 5)
+    assert_rotations_close(np.array([tuple(q5)]), curve.evaluate([5.0]), 1e-5, [5.0], "posed between keys")
     # quaternion channels are continuous: no sign flips between keys
     vals = channel_values(ob, "rotation_quaternion", key_frames(ob, "rotation_quaternion"))
     assert np.all(np.sum(vals[1:] * vals[:-1], axis=1) > 0)
