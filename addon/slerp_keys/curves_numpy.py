@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .quaternion import exp as _exp, log as _log, qconj, qmul  # noqa: F401
+from .reduce_numpy import fit_keys  # noqa: F401  (quatbezier.fit_keys' twin)
 
 __version__ = "numpy-fallback"
 

@@ -69,6 +69,19 @@ class PlanOptions:
     replace_shaped: bool = False
     ease: bool = True
 
+    @property
+    def reduction(self):
+        """ADAPTIVE with the source keys free: key reduction of dense samples
+        (motion capture). Each segment's handles are fitted to the samples,
+        and equal samples a frame step apart are data, not a hold."""
+        return self.density == "ADAPTIVE" and not self.keep_source_keys
+
+    @property
+    def min_hold(self):
+        """Frames a hold must span to be one (0: any): under reduction, more
+        than one frame step (1.5, never at the boundary of a whole step)."""
+        return 1.5 * self.frame_step if self.reduction else 0.0
+
     @staticmethod
     def of(options, start=None, end=None, scale=1.0):
         """From ConvertOptions (degrees, scene frames) for an action whose
@@ -376,7 +389,7 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     check_source(src)
     out_kind = out_kind or src.kind
     out_order = (out_order or src.order) if out_kind == "EULER" else None
-    seg = classify(src, opts.replace_shaped)
+    seg = classify(src, opts.replace_shaped, opts.min_hold)
     seg.verbatim = _copyable(src, seg, out_kind)
     for attempt in range(2):
         truth = truth_curve(src, opts, curves, seg)
@@ -404,7 +417,7 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     p.tolerance = opts.tolerance
     p.counts = _counts(seg, src.frames, lo, hi, truth.closed)
     if opts.density == "ADAPTIVE":
-        _adapt(p, truth, seg, src)
+        _adapt(p, truth, seg, src, fitted=opts.reduction)
     else:
         _measure(p, truth, seg, src)
     _check_locks(src, p, out_kind)
@@ -742,10 +755,12 @@ def _measure(p, truth, seg, src):
         p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
-def _adapt(p, truth, seg, src):
+def _adapt(p, truth, seg, src, fitted=False):
     """ADAPTIVE: the fewest candidates within the tolerance, piece by piece
     between holds, steps and cuts (their keys are forced and nothing is
-    played between them but what their interpolation says)."""
+    played between them but what their interpolation says). fitted: each
+    kept segment's handles fitted to the samples (_fitted_piece), not the
+    curve's own derivative."""
     breaks = np.flatnonzero(_jump_gaps(seg, src.frames, p.frames))   # steps and cuts: pieces end there
     bounds = np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [len(p.frames) - 1]])
     kept, worst, where = [], 0.0, float(p.frames[0])
@@ -760,10 +775,14 @@ def _adapt(p, truth, seg, src):
             kept.append(np.array([a]))
             continue
         sl = slice(a, b + 1)
-        fewest = getattr(p.curve, "fewest_keys", None)
-        call = fewest if fewest is not None else (lambda *args: reduce_numpy.fewest_keys(p.curve, *args))
-        idx, err = call(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl], p.forced[sl],
-                        tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
+        found = _fitted_piece(p, src, seg, a, b, tolerance) if fitted else None
+        if found is not None:
+            idx, err = found
+        else:
+            fewest = getattr(p.curve, "fewest_keys", None)
+            call = fewest if fewest is not None else (lambda *args: reduce_numpy.fewest_keys(p.curve, *args))
+            idx, err = call(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl], p.forced[sl],
+                            tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
         kept.append(np.asarray(idx) + a)
         if err > worst:
             worst = err
@@ -774,6 +793,37 @@ def _adapt(p, truth, seg, src):
     frame, err = _worst_subframe(p, truth, seg, src)
     p.deviation_frame = frame if err > 0 else where
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
+
+
+def _fitted_piece(p, src, seg, a, b, tolerance):
+    """(kept indices within the piece, largest error) of candidates a..b
+    with each kept segment's two slopes fitted to the truth at every
+    SUBFRAME sample (quatbezier.fit_keys, docs/MATH.md "Fewest keys,
+    fitted"); the fitted slopes go into p. Still segments stay flat. None
+    where the truth's channel values cannot be put on the candidates' branch
+    (an Euler or axis-angle key written back on its own turns): the
+    derivative's slopes are used there."""
+    F = p.frames[a:b + 1]
+    inner, _ = subframes(F)
+    X = union_sorted(F, inner)
+    Q = p.curve.evaluate(X)
+    Y = rot.from_quats(p.kind, p.order, Q, p.values[a])
+    if p.kind == src.kind and p.kind in ("QUATERNION", "AXIS_ANGLE"):
+        zero = np.zeros_like(Y)
+        Y = _with_source_lengths(src, X, Y, zero, zero)[0]
+    at = member_sorted(X, F)
+    if not np.allclose(Y[at], p.values[a:b + 1], rtol=0.0, atol=1e-6):
+        return None
+    fit = getattr(p.curve, "fit_keys", None)
+    kept, sl, sr, err = (fit if fit is not None else reduce_numpy.fit_keys)(
+        F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance, p.kind.lower(), p.order or "XYZ")
+    kept = np.asarray(kept)
+    p.slopes_right[a + kept[:-1]] = sr[kept[:-1]]
+    p.slopes_left[a + kept[1:]] = sl[kept[1:]]
+    f, still = src.frames, seg.still()
+    p.slopes_right[member_sorted(p.frames, f32(f[:-1][still]))] = 0.0
+    p.slopes_left[member_sorted(p.frames, f32(f[1:][still]))] = 0.0
+    return kept, err
 
 
 def _worst_subframe(p, truth, seg, src):

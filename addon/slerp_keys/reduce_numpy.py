@@ -1,6 +1,6 @@
 """ADAPTIVE's key reduction in NumPy, for when the compiled quatbezier is
 missing: `fewest_keys` takes what `quatbezier.Curve.fewest_keys` takes and
-gives what it gives (no bpy here).
+gives what it gives, `fit_keys` what `quatbezier.fit_keys` does (no bpy here).
 
 The fewest candidate keys such that Blender's Hermite between consecutive
 kept keys stays within the tolerance of the curve (docs/MATH.md, "Keys
@@ -227,3 +227,106 @@ def fewest_keys(curve, frames, values, slopes_left, slopes_right, forced, tolera
     except StopIteration as done:
         chosen = done.value
     return _verify_and_split(p, chosen, spacing)
+
+
+# --- fewest keys with fitted handles: quatbezier.fit_keys --------------------------------
+
+def _fit_segment(F, V, X, Q, Y, first, i, j, big, order, limit):
+    """As the native Fit::check: the least-squares slopes of segment (i, j)
+    (a = h * leaving slope at i, b = h * arriving slope at j, per channel)
+    and the largest chord over the samples strictly between, returning early
+    (above limit) as the native loop does not: the same verdict."""
+    h = F[j] - F[i]
+    s0, s1 = first[i] + 1, first[j]
+    a = b = V[j] - V[i]                              # no sample inside: the straight line
+    if s1 <= s0:
+        return 0.0, a.copy(), b.copy()
+    u = (X[s0:s1] - F[i]) / h
+    u2, u3 = u * u, u * u * u
+    A, B, D, E = 2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2
+    bb, be, ee = B @ B, B @ E, E @ E
+    det = bb * ee - be * be
+    if det > 1e-12 * (bb * ee + 1e-300):
+        r = Y[s0:s1] - A[:, None] * V[i] - D[:, None] * V[j]
+        rb, re = B @ r, E @ r
+        a, b = (ee * rb - be * re) / det, (bb * re - be * rb) / det
+    y = A[:, None] * V[i] + B[:, None] * a + D[:, None] * V[j] + E[:, None] * b
+    q = rot.to_quats(big, order, y)
+    q = np.where(np.einsum("ij,ij->i", q, Q[s0:s1])[:, None] < 0, -q, q)
+    chord = np.linalg.norm(q - Q[s0:s1], axis=1)
+    worst = float(np.max(chord)) if len(chord) else 0.0
+    return (worst if math.isfinite(worst) else math.inf), np.array(a, float), np.array(b, float)
+
+
+def fit_keys(frames, values, samples, sample_quats, sample_values, forced, tolerance, kind="quaternion",
+             order="XYZ"):
+    """As quatbezier.fit_keys: (kept (K,), slopes_left (M, C), slopes_right
+    (M, C), largest error in radians). The same greedy walk (doubled, then
+    bisected) over the same samples, so the same keys to rounding."""
+    F, (V, _, _), forced = _check(frames, values, values, values, forced, tolerance, kind, order, 1.0)
+    big = _KINDS[kind]
+    order = order if big == "EULER" else None
+    m, width = len(F), rot.channels(big)
+    X = np.asarray(samples, dtype=float)
+    if X.ndim != 1:
+        raise ValueError(f"samples must have shape (M,), got {X.shape}")
+    Q = np.asarray(sample_quats, dtype=float)
+    Y = np.asarray(sample_values, dtype=float)
+    if Q.shape != (len(X), 4):
+        raise ValueError(f"sample_quats must have shape ({len(X)}, 4), got {Q.shape}")
+    if Y.shape != (len(X), width):
+        raise ValueError(f"sample_values must have shape ({len(X)}, {width}), got {Y.shape}")
+    for name, a in (("samples", X), ("sample_quats", Q), ("sample_values", Y)):
+        bad = np.flatnonzero(~np.isfinite(a.ravel()))
+        if bad.size:
+            raise ValueError(f"{name}[{bad[0]}] is {_fmt(a.ravel()[bad[0]])}: times must be finite")
+    bad = np.flatnonzero(~(np.diff(X) > 0))
+    if bad.size:
+        s = int(bad[0]) + 1
+        raise ValueError(f"samples must be strictly increasing: samples[{s}] = {_fmt(X[s])} is not after "
+                         f"samples[{s - 1}] = {_fmt(X[s - 1])}")
+    first = np.searchsorted(X, F)
+    missing = np.flatnonzero((first >= len(X)) | (X[np.minimum(first, len(X) - 1)] != F))
+    if missing.size:
+        k = int(missing[0])
+        raise ValueError(f"frames[{k}] = {_fmt(F[k])} is not one of the samples: the samples must hold every "
+                         "candidate frame")
+    limit = 2.0 if tolerance >= 2 * math.pi else 2.0 * math.sin(0.25 * tolerance)
+    SL, SR = np.zeros((m, width)), np.zeros((m, width))
+    ends = [0] + [k for k in range(1, m - 1) if forced[k]] + ([m - 1] if m > 1 else [])
+    kept, worst = [0], 0.0
+
+    def passes(i, j):
+        return _fit_segment(F, V, X, Q, Y, first, i, j, big, order, limit)[0] <= limit
+
+    for lo_key, hi_key in zip(ends[:-1], ends[1:]):
+        i, reach = lo_key, 2
+        while i < hi_key:
+            lo, hi = i + 1, hi_key + 1
+            probe = min(i + max(reach, 2), hi_key)
+            while probe > lo:
+                if passes(i, probe):
+                    lo = probe
+                    if probe == hi_key:
+                        break
+                    probe = min(i + 2 * (probe - i), hi_key)
+                else:
+                    hi = probe
+                    break
+            while hi <= hi_key and hi - lo > 1:
+                mid = lo + (hi - lo) // 2
+                if passes(i, mid):
+                    lo = mid
+                else:
+                    hi = mid
+            chord, a, b = _fit_segment(F, V, X, Q, Y, first, i, lo, big, order, math.inf)
+            h = F[lo] - F[i]
+            SR[i], SL[lo] = a / h, b / h
+            kept.append(lo)
+            worst = max(worst, chord)
+            reach = lo - i
+            i = lo
+    if m > 1:
+        SL[0], SR[m - 1] = SR[0], SL[m - 1]
+    angle = 4.0 * math.atan2(worst, math.sqrt(max(0.0, 4.0 - worst * worst)))
+    return np.array(kept, dtype=np.int64), SL, SR, angle

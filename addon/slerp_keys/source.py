@@ -219,8 +219,10 @@ class Segments:
         return int(np.sum(self.rule == rule))
 
 
-def classify(src, replace_shaped=False):
-    """The Segments of a Source (see the module docs for the rules)."""
+def classify(src, replace_shaped=False, min_hold=0.0):
+    """The Segments of a Source (see the module docs for the rules).
+    min_hold: frames a hold must span to be one (key reduction: equal
+    samples a frame apart are data, not an animator's hold)."""
     f = src.frames
     k = max(len(f) - 1, 0)
     a, b = f[:-1], f[1:]
@@ -241,7 +243,7 @@ def classify(src, replace_shaped=False):
     rule[curve_like & (turns >= SPIN_TURN)] = SPIN
     q = src.quats()
     same = rot.rotation_angle(q[:-1], q[1:]) <= HOLD_ANGLE if k else np.zeros(0, bool)
-    rule[(rule == CURVE) & same] = HOLD
+    rule[(rule == CURVE) & same & (np.diff(f) > min_hold)] = HOLD
     rule[stepped] = STEP
     rule[np.diff(f) < SAME_FRAME] = CUT
     auto_or_still = (codes == _AUTO) | (codes == _STILL)

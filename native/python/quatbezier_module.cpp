@@ -155,6 +155,48 @@ py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py
     return py::make_tuple(kept, r.max_error);
 }
 
+py::tuple fit_keys(const py::object& frames_obj, const py::object& values_obj, const py::object& samples_obj,
+                   const py::object& quats_obj, const py::object& sample_values_obj, const py::object& forced_obj,
+                   double tolerance, const std::string& kind, const std::string& order) {
+    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
+    const auto width = static_cast<py::ssize_t>(layout.channels());
+    const Array frames = to_array(frames_obj, "frames"), samples = to_array(samples_obj, "samples");
+    for (const auto* a : {&frames, &samples}) {
+        if (a->ndim() != 1) {
+            throw qb::InputError(std::string(a == &frames ? "frames" : "samples") + " must have shape (M,), got " +
+                                 shape_text(*a));
+        }
+    }
+    const auto m = static_cast<py::ssize_t>(frames.shape(0)), n = static_cast<py::ssize_t>(samples.shape(0));
+    auto rows = [&](const py::object& obj, const char* name, py::ssize_t count, py::ssize_t cols) {
+        Array a = to_array(obj, name);
+        if (a.ndim() != 2 || a.shape(0) != count || a.shape(1) != cols) {
+            throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(count) + ", " +
+                                 std::to_string(cols) + "), got " + shape_text(a));
+        }
+        return a;
+    };
+    const Array values = rows(values_obj, "values", m, width), quats = rows(quats_obj, "sample_quats", n, 4),
+                sample_values = rows(sample_values_obj, "sample_values", n, width);
+    using Flags = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+    const Flags forced = Flags::ensure(forced_obj);
+    if (!forced || forced.ndim() != 1 || forced.shape(0) != m) {
+        throw qb::InputError("forced must be a (" + std::to_string(m) + ",) array of booleans");
+    }
+    qb::FittedReduction r;
+    {
+        py::gil_scoped_release nogil;
+        r = qb::fit_keys(layout, frames.data(), values.data(), static_cast<std::size_t>(m), samples.data(),
+                         quats.data(), sample_values.data(), static_cast<std::size_t>(n), forced.data(), tolerance);
+    }
+    py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
+    std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
+    Array left(std::vector<py::ssize_t>{m, width}), right(std::vector<py::ssize_t>{m, width});
+    std::copy(r.slopes_left.begin(), r.slopes_left.end(), left.mutable_data());
+    std::copy(r.slopes_right.begin(), r.slopes_right.end(), right.mutable_data());
+    return py::make_tuple(kept, left, right, r.max_error);
+}
+
 const char* const kSegmentNames[] = {"constant", "slerp", "bezier", "squad"};
 
 /// Segment kinds from None (every segment of the interpolation), an integer
@@ -385,6 +427,19 @@ PYBIND11_MODULE(quatbezier, m) {
         py::arg("quats"),
         "Copy of quats (N, 4) with q[n] negated where dot(q[n-1], q[n]) < 0; q[0] keeps its "
         "sign; not normalised.");
+
+    m.def("fit_keys", &fit_keys, py::arg("frames"), py::arg("values"), py::arg("samples"),
+          py::arg("sample_quats"), py::arg("sample_values"), py::arg("forced"), py::arg("tolerance"),
+          py::arg("kind") = "quaternion", py::arg("order") = "XYZ",
+          "Key reduction with fitted handles: the fewest of the candidate keys (frames (M,), values "
+          "(M, C) in the channels of `kind`, as for Curve.fewest_keys) keeping every `forced` one and "
+          "both ends, such that between kept keys Blender's per-channel cubic, with both slopes of "
+          "each segment fitted to the samples by least squares, stays within `tolerance` radians of "
+          "the truth at every sample between them. samples (N,) increasing, holding every candidate "
+          "frame; sample_quats (N, 4) the truth (w, x, y, z); sample_values (N, C) the truth in the "
+          "candidates' channels and branch. Returns (kept (K,) int64, slopes_left (M, C), "
+          "slopes_right (M, C) -- per frame, fitted at the kept keys, 0 elsewhere -- largest error in "
+          "radians).");
 
     m.def(
         "slerp",

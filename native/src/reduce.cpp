@@ -153,7 +153,175 @@ struct Problem {
     }
 };
 
+// Fitting one segment: Blender's cubic from key i to key j, channel k, is
+// y(u) = A(u) v_i + B(u) a + D(u) v_j + E(u) b, u = (x - f_i) / h, with the
+// Hermite basis A, B, D, E and a = h s_i (leaving slope), b = h s_j (arriving).
+// a, b minimise the squared channel residuals over the samples in between:
+// the 2x2 normal equations, solved per channel.
+struct Fit {
+    const ChannelLayout& layout;
+    std::size_t c;
+    const double *f, *v;             // candidates
+    const double *x, *q, *y;         // samples, their truth (quaternions, channel values)
+    std::vector<std::size_t> first;  // first[k]: index in x of candidate k
+
+    // Fits segment (i, j) into a[c], b[c]; the largest chord over the samples
+    // strictly between (returning early, > limit, at the first above limit).
+    double check(std::size_t i, std::size_t j, double limit, double* a, double* b) const {
+        const double x0 = f[i], h = f[j] - f[i];
+        const std::size_t s0 = first[i] + 1, s1 = first[j];
+        double bb = 0, be = 0, ee = 0;
+        for (std::size_t s = s0; s < s1; ++s) {
+            const double u = (x[s] - x0) / h, u2 = u * u, u3 = u2 * u;
+            const double B = u3 - 2 * u2 + u, E = u3 - u2;
+            bb += B * B, be += B * E, ee += E * E;
+        }
+        const double det = bb * ee - be * be;
+        for (std::size_t k = 0; k < c; ++k) {
+            const double chord_slope = v[j * c + k] - v[i * c + k];   // no sample inside: the straight line
+            a[k] = b[k] = chord_slope;
+        }
+        if (s1 > s0 && det > 1e-12 * (bb * ee + 1e-300)) {
+            double rb[4] = {0, 0, 0, 0}, re[4] = {0, 0, 0, 0};
+            for (std::size_t s = s0; s < s1; ++s) {
+                const double u = (x[s] - x0) / h, u2 = u * u, u3 = u2 * u;
+                const double A = 2 * u3 - 3 * u2 + 1, B = u3 - 2 * u2 + u, D = -2 * u3 + 3 * u2, E = u3 - u2;
+                for (std::size_t k = 0; k < c; ++k) {
+                    const double r = y[s * c + k] - A * v[i * c + k] - D * v[j * c + k];
+                    rb[k] += B * r, re[k] += E * r;
+                }
+            }
+            for (std::size_t k = 0; k < c; ++k) {
+                a[k] = (ee * rb[k] - be * re[k]) / det;
+                b[k] = (bb * re[k] - be * rb[k]) / det;
+            }
+        }
+        double worst = 0, row[4];
+        for (std::size_t s = s0; s < s1; ++s) {
+            const double u = (x[s] - x0) / h, u2 = u * u, u3 = u2 * u;
+            const double A = 2 * u3 - 3 * u2 + 1, B = u3 - 2 * u2 + u, D = -2 * u3 + 3 * u2, E = u3 - u2;
+            for (std::size_t k = 0; k < c; ++k) row[k] = A * v[i * c + k] + B * a[k] + D * v[j * c + k] + E * b[k];
+            const double ch = chord(channels_to_quat(layout, row), load_wxyz<double>(&q[4 * s]));
+            if (!(ch <= limit)) return std::isnan(ch) ? std::numeric_limits<double>::infinity() : ch;
+            worst = std::max(worst, ch);
+        }
+        return worst;
+    }
+
+    // Greedy over the stretch [lo_key, hi_key]: kept indices after lo_key, the fitted
+    // slopes of each kept segment, and the largest chord.
+    double stretch(std::size_t lo_key, std::size_t hi_key, double limit, std::vector<std::size_t>& kept,
+                   double* sl, double* sr) const {
+        double worst_kept = 0, a[4], b[4];
+        std::size_t i = lo_key, reach = 2;
+        while (i < hi_key) {
+            std::size_t lo = i + 1;       // a single gap is always accepted
+            std::size_t hi = hi_key + 1;  // first end known to fail (none yet)
+            std::size_t probe = std::min(i + std::max<std::size_t>(reach, 2), hi_key);
+            while (probe > lo) {
+                if (check(i, probe, limit, a, b) <= limit) {
+                    lo = probe;
+                    if (probe == hi_key) break;
+                    probe = std::min(i + 2 * (probe - i), hi_key);
+                } else {
+                    hi = probe;
+                    break;
+                }
+            }
+            while (hi <= hi_key && hi - lo > 1) {
+                const std::size_t mid = lo + (hi - lo) / 2;
+                if (check(i, mid, limit, a, b) <= limit) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            const double ch = check(i, lo, std::numeric_limits<double>::infinity(), a, b);   // the one kept
+            const double h = f[lo] - f[i];
+            for (std::size_t k = 0; k < c; ++k) {
+                sr[i * c + k] = a[k] / h;
+                sl[lo * c + k] = b[k] / h;
+            }
+            kept.push_back(lo);
+            worst_kept = std::max(worst_kept, ch);
+            reach = lo - i;
+            i = lo;
+        }
+        return worst_kept;
+    }
+};
+
 }  // namespace
+
+FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, const double* values, std::size_t m,
+                         const double* samples, const double* sample_quats, const double* sample_values,
+                         std::size_t n, const std::uint8_t* forced, double tolerance, unsigned threads) {
+    if (m == 0) throw InputError("no candidate keys: frames is empty");
+    if (!(std::isfinite(tolerance) && tolerance > 0)) {
+        throw InputError("tolerance must be a positive angle in radians, got " + format_number(tolerance));
+    }
+    const std::size_t c = layout.channels();
+    validate_finite(frames, m, "frames");
+    validate_finite(values, m * c, "values");
+    validate_finite(samples, n, "samples");
+    validate_finite(sample_quats, 4 * n, "sample_quats");
+    validate_finite(sample_values, n * c, "sample_values");
+    for (std::size_t k = 1; k < m; ++k) {
+        if (!(frames[k] > frames[k - 1])) {
+            throw InputError("frames must be strictly increasing: frames[" + std::to_string(k) + "] = " +
+                             format_number(frames[k]) + " is not after frames[" + std::to_string(k - 1) +
+                             "] = " + format_number(frames[k - 1]));
+        }
+    }
+    for (std::size_t s = 1; s < n; ++s) {
+        if (!(samples[s] > samples[s - 1])) {
+            throw InputError("samples must be strictly increasing: samples[" + std::to_string(s) + "] = " +
+                             format_number(samples[s]) + " is not after samples[" + std::to_string(s - 1) +
+                             "] = " + format_number(samples[s - 1]));
+        }
+    }
+    Fit fit{layout, c, frames, values, samples, sample_quats, sample_values, std::vector<std::size_t>(m)};
+    for (std::size_t k = 0, s = 0; k < m; ++k) {   // every candidate frame is a sample
+        while (s < n && samples[s] < frames[k]) ++s;
+        if (s == n || samples[s] != frames[k]) {
+            throw InputError("frames[" + std::to_string(k) + "] = " + format_number(frames[k]) +
+                             " is not one of the samples: the samples must hold every candidate frame");
+        }
+        fit.first[k] = s;
+    }
+
+    FittedReduction out;
+    out.slopes_left.assign(m * c, 0.0);
+    out.slopes_right.assign(m * c, 0.0);
+    std::vector<std::size_t> ends{0};
+    for (std::size_t k = 1; k + 1 < m; ++k) {
+        if (forced[k]) ends.push_back(k);
+    }
+    if (m > 1) ends.push_back(m - 1);
+    const std::size_t stretches = ends.size() - 1;
+    std::vector<std::vector<std::size_t>> kept(stretches);
+    std::vector<double> worst(stretches, 0.0);
+    const double limit = angle_to_chord(tolerance);
+    // stretches write disjoint rows of the slopes (a shared forced key: its
+    // arriving slope from one stretch, its leaving slope from the next)
+    parallel_for(stretches, 1, threads, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t s = lo; s < hi; ++s) {
+            worst[s] = fit.stretch(ends[s], ends[s + 1], limit, kept[s], out.slopes_left.data(),
+                                   out.slopes_right.data());
+        }
+    });
+    out.kept.push_back(0);
+    for (std::size_t s = 0; s < stretches; ++s) {
+        out.kept.insert(out.kept.end(), kept[s].begin(), kept[s].end());
+        out.max_error = std::max(out.max_error, chord_to_angle(worst[s]));
+    }
+    // the ends: no segment beyond them, so one slope on both sides
+    for (std::size_t k = 0; k < c && m > 1; ++k) {
+        out.slopes_left[k] = out.slopes_right[k];
+        out.slopes_right[(m - 1) * c + k] = out.slopes_left[(m - 1) * c + k];
+    }
+    return out;
+}
 
 Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const double* frames,
                       const double* values, const double* slopes_left, const double* slopes_right,

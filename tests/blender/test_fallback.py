@@ -13,7 +13,7 @@ import pytest
 
 from conftest import (EULER_ORDERS, api, assert_rotations_close, key_frames, reference_curve, rotation_at, scenes,
                       slerp_keys)
-from slerp_keys import curves_numpy, gather, plan, reduce_numpy, rotations
+from slerp_keys import curves_numpy, gather, options, plan, reduce_numpy, rotations
 
 pytestmark = pytest.mark.skipif(not slerp_keys.native.is_native(), reason="needs the native module to compare")
 
@@ -132,6 +132,16 @@ def splits(monkeypatch):
     return added
 
 
+@pytest.fixture
+def derivative_walk(monkeypatch):
+    """ADAPTIVE's walk with the curve's own slopes (Curve.fewest_keys and
+    reduce_numpy.fewest_keys: hand-keyed animation, and pieces whose values
+    cannot be put on one branch) where motion capture with the source keys
+    free would fit its handles (plan._fitted_piece): dense capture is what
+    stresses that walk."""
+    monkeypatch.setattr(plan, "_fitted_piece", lambda *args: None)
+
+
 def mocap_sources(names=None):
     arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
     bones = [pb for pb in arm.pose.bones if names is None or pb.name in names]
@@ -141,7 +151,7 @@ def mocap_sources(names=None):
 
 
 @pytest.mark.parametrize("tol", [0.05, 0.5])
-def test_fallback_adaptive_holds_its_tolerance_where_it_must_split(fallback, splits, tol):
+def test_fallback_adaptive_holds_its_tolerance_where_it_must_split(fallback, splits, derivative_walk, tol):
     """Motion capture with the source keys free: on these bones the walk's
     few checks per trial pass segments that stray between them, and only the
     split keeps Blender's playback within the tolerance of the curve (the
@@ -161,7 +171,7 @@ def test_fallback_adaptive_holds_its_tolerance_where_it_must_split(fallback, spl
         f"the split path ran for {sum(n > 0 for n in splits)} of {len(bones)} bones: this case no longer tests it")
 
 
-def test_fallback_adaptive_keeps_about_as_many_keys_as_the_native_search(monkeypatch):
+def test_fallback_adaptive_keeps_about_as_many_keys_as_the_native_search(monkeypatch, derivative_walk):
     """The native search checks every sample of every trial; the fallback
     checks at most reduce_numpy.CHECK_POINTS points of each and splits what
     its final check finds. On the whole mocap rig (tolerance 0.5 deg, source
@@ -182,3 +192,24 @@ def test_fallback_adaptive_keeps_about_as_many_keys_as_the_native_search(monkeyp
         assert summary["max_deviation_deg"] <= 0.5
         counts[backend] = summary["keys_written"]
     assert counts["numpy"] <= 1.05 * counts["native"], counts
+
+
+@pytest.mark.parametrize("mode", ["QUATERNION", "NATIVE"])
+def test_fallback_fits_the_same_keys_as_the_native_module(monkeypatch, mode):
+    """Reduce Motion Capture on the fallback (reduce_numpy.fit_keys): the
+    same walk as quatbezier.fit_keys, so the same keys on every bone, the
+    tolerance held against the curve through the samples."""
+    keys, worst = {}, {}
+    for backend in ("native", "numpy"):
+        scenes.empty_scene()
+        arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", mode)
+        if backend == "numpy":
+            monkeypatch.setitem(slerp_keys.native._state, "module", curves_numpy)
+            monkeypatch.setitem(slerp_keys.native._state, "native", False)
+        summary = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance=0.5)
+        assert summary["backend"].endswith("(native)" if backend == "native" else "NumPy fallback")
+        prop = "rotation_quaternion" if mode == "QUATERNION" else "rotation_euler"
+        keys[backend] = {pb.name: key_frames(pb, prop).tolist() for pb in arm.pose.bones}
+        worst[backend] = summary["max_deviation_deg"]
+    assert keys["numpy"] == keys["native"]
+    assert 0.25 < worst["numpy"] <= 0.5 and worst["numpy"] == pytest.approx(worst["native"], abs=1e-6)

@@ -56,4 +56,31 @@ Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const dou
                       const std::uint8_t* forced, std::size_t m, double tolerance, double spacing,
                       unsigned threads = 0);
 
+/// A reduction whose kept keys carry their own slopes, fitted to the samples.
+struct FittedReduction {
+    std::vector<std::size_t> kept;    // increasing candidate indices, first and last included
+    std::vector<double> slopes_left;  // m rows of channels(): at kept keys the fitted slope arriving
+    std::vector<double> slopes_right; // ... and leaving (other rows 0); d(value)/d(frame)
+    double max_error = 0;             // radians, the largest over every sample of every kept segment
+};
+
+/// Key reduction with fitted handles (motion-capture reduction, docs/MATH.md
+/// "Fewest keys, fitted"): the fewest candidates (frames: m increasing;
+/// values: m rows) keeping every `forced` one (and both ends), such that
+/// between consecutive kept keys i and j Blender's per-channel cubic with the
+/// two keys' values and slopes fitted there stays within `tolerance` radians
+/// of the truth at every sample strictly between them. The samples (n
+/// increasing frames, holding every candidate frame) carry the truth as unit
+/// quaternions (n rows w, x, y, z) and as channel values on the candidates'
+/// branch (n rows). Each segment's two slopes (the leaving one at i, the
+/// arriving one at j) are the least-squares fit of the cubic to the samples'
+/// channel values, so kept keys may have a corner (different slopes on each
+/// side). Greedy from each kept key to the farthest end that passes (doubled,
+/// then bisected); a single candidate gap is always accepted, and max_error
+/// says if even it exceeds the tolerance. Stretches between forced keys run
+/// on several threads (threads = 0: default).
+FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, const double* values, std::size_t m,
+                         const double* samples, const double* sample_quats, const double* sample_values,
+                         std::size_t n, const std::uint8_t* forced, double tolerance, unsigned threads = 0);
+
 }  // namespace quatbezier
