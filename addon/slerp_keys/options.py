@@ -58,8 +58,10 @@ class ConvertOptions:
     SQUAD (docs/MATH.md). frame_step: frames between written keys (>= 0.01).
     frame_range: KEYS (each target's first to last rotation key), SCENE, or
     CUSTOM with frame_start/frame_end. output: KEEP the rotation mode or
-    QUATERNION. density: EVERY_STEP or ADAPTIVE (fewest keys within
-    `tolerance`). keep_source_keys: every source key frame stays a key.
+    QUATERNION. density: ADAPTIVE (the default: the fewest keys within
+    `tolerance`, few enough to keep animating on) or EVERY_STEP (a key every
+    `frame_step`, within 0.01 deg: for baking and export).
+    keep_source_keys: every source key frame stays a key.
     shaped_segments: KEEP eased and hand-shaped segments as they play, or
     REPLACE them by the curve. ends: EASE (at rest at the first and last key
     where their handles are automatic) or NATURAL (moving). max_keys: the
@@ -72,7 +74,7 @@ class ConvertOptions:
     frame_start: Optional[float] = None
     frame_end: Optional[float] = None
     output: str = "KEEP"
-    density: str = "EVERY_STEP"
+    density: str = "ADAPTIVE"
     tolerance: float = 0.1
     keep_source_keys: bool = True
     shaped_segments: str = "KEEP"

@@ -118,7 +118,7 @@ def test_zero_quaternion_is_refused_with_its_frame():
 def test_huge_frame_numbers():
     keys = [(1_000_000, (1, 0, 0, 0)), (1_000_040, (0.6, 0.8, 0, 0)), (1_000_100, (0, 0, 1, 0))]
     ob = quat_object(keys=keys)
-    summary = api.convert([ob])
+    summary = api.convert([ob], density="EVERY_STEP")
     assert summary["status"] == "FINISHED"
     written = key_frames(ob, "rotation_quaternion")
     np.testing.assert_array_equal(written, np.arange(1_000_000, 1_000_101))
@@ -129,7 +129,7 @@ def test_huge_frame_numbers():
 
 def test_step_finer_than_float32_frames_is_reported():
     ob = quat_object(keys=[(1_000_000, (1, 0, 0, 0)), (1_000_002, (0.6, 0.8, 0, 0))])
-    summary = api.convert([ob], frame_step=0.01)
+    summary = api.convert([ob], frame_step=0.01, density="EVERY_STEP")
     assert summary["status"] == "FINISHED"
     frames = key_frames(ob, "rotation_quaternion")
     assert np.all(np.diff(frames) > 0) and len(frames) == 33   # float32 resolves 1/16 frame there

@@ -57,7 +57,7 @@ def test_every_source_type_and_mode_on_objects(mode, kind, order):
     scenes.key(other, "rotation_euler", 1, (0.1, 0.2, 0.3))
     scenes.key(ob, "location", 5, (1, 2, 3))
     before = snapshot()
-    summary = api.convert([ob], interpolation=mode)
+    summary = api.convert([ob], interpolation=mode, density="EVERY_STEP")
     assert summary["status"] == "FINISHED", summary
     assert summary["rotations"] == 1 and summary["keys_read"] == len(keys)
     assert summary["converted"][0]["spins"] == 0  # ordinary keys: the curve through them
@@ -96,7 +96,7 @@ def test_pose_bones_in_every_rotation_mode(mode):
         scenes.key(pb["Euler.ZXY"], "rotation_euler", f, v)
     for f, v in AA_KEYS:
         scenes.key(pb["AxisAngle"], "rotation_axis_angle", f, v)
-    summary = api.convert(list(pb), interpolation=mode)
+    summary = api.convert(list(pb), interpolation=mode, density="EVERY_STEP")
     assert summary["status"] == "FINISHED" and summary["rotations"] == 4, summary
     check_follows_curve(pb["Quat"], "rotation_quaternion", "QUATERNION", QUAT_KEYS, mode)
     check_follows_curve(pb['Odd "name"'], "rotation_quaternion", "QUATERNION", QUAT_KEYS, mode)
@@ -161,7 +161,7 @@ def test_euler_output_is_continuous_and_keeps_the_animators_values():
     for f, e in ((1, (0, 0, math.radians(350))), (10, (0.2, 0.1, math.radians(400))),
                  (20, (0.1, 0.3, math.radians(500)))):
         scenes.key(ob, "rotation_euler", f, e)
-    api.convert([ob])
+    api.convert([ob], density="EVERY_STEP")
     vals = channel_values(ob, "rotation_euler", key_frames(ob, "rotation_euler"))
     assert np.max(np.abs(np.diff(vals, axis=0))) < math.radians(20), "Euler values jump"
     np.testing.assert_allclose(vals[[0, 9, 19]], [(0, 0, math.radians(350)), (0.2, 0.1, math.radians(400)),
@@ -177,7 +177,7 @@ def posed(ob, frame):
 def test_output_quaternion_switches_mode_and_replaces_curves():
     ob, prop, keys = keyed_object("EULER", "ZYX")
     keyed_poses = {f: posed(ob, f) for f, _ in keys if float(f).is_integer()}
-    summary = api.convert([ob], output="QUATERNION", interpolation="SLERP")
+    summary = api.convert([ob], output="QUATERNION", interpolation="SLERP", density="EVERY_STEP")
     assert summary["status"] == "FINISHED"
     assert ob.rotation_mode == "QUATERNION"
     assert all(find(ob, "rotation_euler", i) is None for i in range(3))
@@ -199,7 +199,7 @@ def test_output_quaternion_switches_mode_and_replaces_curves():
 @pytest.mark.parametrize("step", [0.25, 1.0, 2.5])
 def test_frame_step_and_sub_frames(step):
     ob, prop, keys = keyed_object("QUATERNION")
-    summary = api.convert([ob], frame_step=step)
+    summary = api.convert([ob], frame_step=step, density="EVERY_STEP")
     frames = key_frames(ob, prop)
     grid = np.arange(1, keys[-1][0] + 1e-9, step)
     grid = grid[[np.min(np.abs(g - np.array([f for f, _ in keys]))) >= 0.01 for g in grid]]

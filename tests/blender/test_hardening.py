@@ -217,7 +217,7 @@ def test_output_quaternion_of_a_shared_action_switches_every_selected_player():
     a, b = shared_spinner()
     t = np.arange(1, 80.0001, 0.05)
     before = rotation_at(b, "rotation_euler", t)
-    summary = api.convert([a, b], output="QUATERNION")
+    summary = api.convert([a, b], output="QUATERNION", density="EVERY_STEP")
     assert summary["status"] == "FINISHED", summary["message"]
     assert (a.rotation_mode, b.rotation_mode) == ("QUATERNION", "QUATERNION")
     assert np.degrees(angle_between(rotation_at(b, "rotation_quaternion", t), before).max()) <= 0.01

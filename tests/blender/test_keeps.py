@@ -121,7 +121,7 @@ def test_every_easing_plays_as_before_in_quaternions_too(easing, direction):
         scenes.empty_scene()
         ob = scenes.eased(interpolation=easing)
         scenes.set_interpolation(ob, "rotation_euler", easing, direction, frames=[10])
-        summary, copy, prop = converted(ob, output="QUATERNION", frame_step=step)
+        summary, copy, prop = converted(ob, output="QUATERNION", frame_step=step, density="EVERY_STEP")
         t = frames_over(10, 40)
         off = np.degrees(angle_between(rotation_at(ob, "rotation_quaternion", t),
                                        rotation_from_copy(copy, ob, prop, t, "XYZ")).max())

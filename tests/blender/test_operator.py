@@ -69,7 +69,7 @@ def test_properties_and_defaults(registered):
     assert {e.identifier for e in props["output"].enum_items} == {"KEEP", "QUATERNION"}
     assert props["output"].default == "KEEP"
     assert {e.identifier for e in props["density"].enum_items} == {"EVERY_STEP", "ADAPTIVE"}
-    assert props["density"].default == "EVERY_STEP"
+    assert props["density"].default == "ADAPTIVE"          # keys an animator keeps working on (issue 16)
     assert props["tolerance"].default == pytest.approx(0.1) and props["keep_source_keys"].default is True
     for name in ("frame_start", "frame_end"):
         assert name in props
@@ -81,10 +81,12 @@ def test_only_the_selected_objects_are_converted(registered, capfd):
     select_only(a)
     before = snapshot()
     assert bpy.ops.anim.slerp_keys() == {"FINISHED"}
-    assert len(key_frames(a, "rotation_quaternion")) == 20
-    assert_unchanged(before, snapshot(), ignore=[("A", "rotation_quaternion")])
+    n = len(key_frames(a, "rotation_quaternion"))
+    after = snapshot()
+    assert after[("A", "rotation_quaternion", 0)] != before[("A", "rotation_quaternion", 0)], "A was not converted"
+    assert_unchanged(before, after, ignore=[("A", "rotation_quaternion")])
     out = capfd.readouterr().out
-    assert "Info: Slerp Keys (From Keys): 1 target, 1 rotation, 3 keys read, 20 keys written in" in out
+    assert f"Info: Slerp Keys (From Keys): 1 target, 1 rotation, 3 keys read, {n} keys written in" in out
 
 
 def test_options_reach_the_conversion(registered):
@@ -109,10 +111,11 @@ def test_in_pose_mode_only_the_selected_bones(registered):
     before = snapshot()
     assert bpy.ops.anim.slerp_keys() == {"FINISHED"}
     bpy.ops.object.mode_set(mode="OBJECT")
+    after = snapshot()
     for name, converted in (("A", True), ("B", False), ("C", True)):
-        n = len(key_frames(arm.pose.bones[name], "rotation_quaternion"))
-        assert n == (20 if converted else 3), name
-    assert_unchanged(before, snapshot(), ignore=[("Rig", 'pose.bones["A"].rotation_quaternion'),
+        key = ("Rig", f'pose.bones["{name}"].rotation_quaternion', 0)
+        assert (after[key] != before[key]) == converted, name
+    assert_unchanged(before, after, ignore=[("Rig", 'pose.bones["A"].rotation_quaternion'),
                                                  ("Rig", 'pose.bones["C"].rotation_quaternion')])
 
 

@@ -86,7 +86,7 @@ def test_other_options_give_what_they_give_on_the_original(first, second, name):
 
 def test_an_edited_source_key_converts_as_if_it_had_been_keyed_so():
     ob = scenes.tumbler()
-    api.convert([ob], interpolation="BEZIER")
+    api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
     # the animator moves the key at 50 to 55 and changes its pose, in every channel (the
     # added key at 55 goes, as Blender's transform merges a moved key with the one it lands on)
     edited = (0.1, -0.5, -0.5, 0.7)

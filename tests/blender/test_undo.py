@@ -98,7 +98,7 @@ def test_undo_and_redo_a_conversion_of_an_object(registered):
         q = bpy.data.objects["Q"]
         assert len(key_frames(q, "rotation_quaternion")) == 20 != n_before
         assert "slerp_keys" in q.animation_data.action
-    undo_and_redo(lambda: bpy.ops.anim.slerp_keys("EXEC_DEFAULT", True), before, converted)
+    undo_and_redo(lambda: bpy.ops.anim.slerp_keys("EXEC_DEFAULT", True, density="EVERY_STEP"), before, converted)
 
 
 def test_undo_and_redo_output_quaternion_on_pose_bones(registered):

@@ -77,6 +77,10 @@ def test_help(blender, tmp_path):
                 "--frame-end", "--rotation-output", "--density", "--tolerance", "--no-keep-source-keys",
                 "--shaped-segments", "--ends", "--output", "--overwrite", "--dry-run", "--input", "--summary-json"):
         assert opt in res.stdout, opt
+    # the defaults an animator keeps working on (ADAPTIVE within 0.1 deg, source keys kept), as the operator's
+    text = " ".join(res.stdout.split())
+    assert "default ADAPTIVE" in text and "(default 0.1)" in text, text
+    assert "let ADAPTIVE drop source key frames" in text      # keeping them is the default: the flag turns it off
 
 
 @pytest.mark.parametrize("args, message", [

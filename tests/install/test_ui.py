@@ -40,9 +40,11 @@ def test_the_add_on_in_a_window(built_zip, tmp_path):
     assert "Traceback" not in res.stderr, res.stderr[-3000:]       # no draw callback or panel raised
     assert report["menu_entries"] == {"GRAPH_MT_key": 1, "DOPESHEET_MT_key": 1, "VIEW3D_MT_object_animation": 1}
     assert report["operator_ran"] and report["last_operator"] == "ANIM_OT_slerp_keys"
-    assert report["after_keys"] == 4 * 60 and report["before_keys"] == 4 * 4
+    # the defaults: ADAPTIVE within 0.1 deg, the source keys kept: a few keys an animator can edit, not a bake
+    per_channel = report["after_keys"] // 4
+    assert report["before_keys"] == 4 * 4 and report["after_keys"] == 4 * per_channel and 4 < per_channel < 60 / 3
     assert report["undo_restored"], "Ctrl+Z did not bring back the original curves exactly"
-    assert "Info: Slerp Keys (From Keys): 1 target, 1 rotation, 4 keys read, 60 keys written" in res.stdout
+    assert f"Info: Slerp Keys (From Keys): 1 target, 1 rotation, 4 keys read, {per_channel} keys written" in res.stdout
     for name in ("graph_key_menu.png", "menu_entry_highlighted.png", "redo_panel.png"):
         assert png_size(out / name) == (1600, 900)
     # the sidebar panel: its status before, after a conversion, after a restore
@@ -50,14 +52,15 @@ def test_the_add_on_in_a_window(built_zip, tmp_path):
     assert report["panel_before"] == ["Tumbler", "Rotation", "Quaternion", "Source", "4 keys", "Converted", "no"]
     converted = report["panel_converted"]
     assert converted[:7] == ["Tumbler", "Rotation", "Quaternion", "Source", "4 keys", "Converted", "From Keys"]
-    assert "Written" in converted and converted[converted.index("Written") + 1] == "60 keys"
+    assert "Written" in converted and converted[converted.index("Written") + 1] == f"{per_channel} keys"
     assert "Deviation" in converted
     assert report["panel_restored"] == report["panel_before"]
     # its buttons run the operators with the panel's options (or the preset's)
     assert report["clicked"] == ["convert", "speed_toggle", "restore", "mocap"]
     convert = report["after_convert"]
-    assert convert["operator"] == "ANIM_OT_slerp_keys" and convert["keys"] == 4 * 60
-    assert convert["props"]["interpolation"] == "FROM_KEYS" and convert["props"]["density"] == "EVERY_STEP"
+    assert convert["operator"] == "ANIM_OT_slerp_keys" and convert["keys"] == 4 * per_channel
+    assert convert["props"]["interpolation"] == "FROM_KEYS" and convert["props"]["density"] == "ADAPTIVE"
+    assert convert["props"]["tolerance"] == pytest.approx(0.1) and convert["props"]["keep_source_keys"] is True
     assert report["after_restore"] == {"operator": "ANIM_OT_slerp_keys_restore", "props": {}, "keys": 4 * 4}
     mocap = report["after_mocap"]["props"]
     assert (mocap["interpolation"], mocap["density"], mocap["keep_source_keys"]) == ("BEZIER", "ADAPTIVE", False)
