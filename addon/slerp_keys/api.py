@@ -20,7 +20,7 @@ import time
 import bpy
 import numpy as np
 
-from . import native, options as opts_mod, plan as planner, write
+from . import distance as dist, native, options as opts_mod, plan as planner, rotations as rot, write
 from .gather import QUATERNION_TWIN, Gatherer, targets_from_context, unique_targets
 from .options import ConvertOptions
 from .source import SourceError
@@ -59,6 +59,8 @@ class _Run:
         self.planned = []                 # (job, plan, out_prop, out_kind)
         self.estimated = 0                # keys the planned rotations will take, channels counted
         self.clock = {"read": 0.0, "plan": 0.0, "write": 0.0}
+        self.tolerances = {}              # id(job) -> radians: DISTANCE's budget per rotation
+        self.distance = None              # DISTANCE: (scene units, where) the largest shell displacement
         wm = getattr(context, "window_manager", None) if progress else None
         self.wm = wm
         self.total = 1
@@ -116,8 +118,12 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
             jobs += found
         jobs = _one_job_per_curve_set(run, jobs)
         run.start_progress(2 * len(jobs))
+        if opts.density == "ADAPTIVE" and opts.tolerance_mode == "DISTANCE":
+            run.tolerances = _distance_budgets(jobs, opts.distance)
         for job in jobs:
             _plan_job(run, job)
+        if run.tolerances:
+            _tighten_distances(run)
         _notes_after_planning(run)
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
@@ -162,8 +168,8 @@ def _plan_job(run, job):
         return
     t0 = time.perf_counter()
     try:
-        p = planner.plan(src, planner.PlanOptions.of(opts, start, end, spot.scale()), run.curves, out_kind,
-                         job.order)
+        p = planner.plan(src, planner.PlanOptions.of(opts, start, end, spot.scale(), run.tolerances.get(id(job))),
+                         run.curves, out_kind, job.order)
     except SourceError as e:
         run.skip(job, str(e))
         return
@@ -172,7 +178,7 @@ def _plan_job(run, job):
         run.tick(0.75)
     run.planned.append((job, p, out_prop, out_kind))
     name = job.name
-    promise = opts.tolerance if opts.density == "ADAPTIVE" else planner.EVERY_STEP_PROMISE
+    promise = (math.degrees(p.tolerance) if opts.density == "ADAPTIVE" else planner.EVERY_STEP_PROMISE)
     if math.degrees(p.max_deviation) > promise * (1 + 1e-9):
         shaped = "shaped segment" in p.deviation_cause and out_kind != job.kind
         advice = ("output KEEP writes shaped segments as their own keys, exactly" if shaped else
@@ -302,6 +308,162 @@ def _refusal_before_planning(run, job, out_prop, start, end):
     return None
 
 
+# --- DISTANCE: a tolerance in scene units through the hierarchy (distance.py) ----------------
+
+def _rig_of(arm):
+    """The Rig of an armature object (parents before children) and its pose bones in that order."""
+    order, queue = [], [b for b in arm.data.bones if b.parent is None]
+    while queue:
+        b = queue.pop(0)
+        order.append(b)
+        queue += list(b.children)
+    index = {b.name: i for i, b in enumerate(order)}
+    rig = dist.Rig([b.name for b in order], [index[b.parent.name] if b.parent else -1 for b in order],
+                   np.array([np.array(b.matrix_local) for b in order]), [b.length for b in order])
+    return rig, [arm.pose.bones[b.name] for b in order]
+
+
+def _object_radius(ob):
+    """How far an object's shell reaches from its origin: half its bounding box's diagonal, scaled (an
+    empty: its display size)."""
+    r = 0.5 * float(np.linalg.norm(np.array(ob.dimensions)))
+    if r <= 0 and ob.type == "EMPTY":
+        r = ob.empty_display_size * float(np.max(np.abs(np.array(ob.scale))))
+    return r
+
+
+def _distance_budgets(jobs, distance):
+    """id(job) -> radians: each rotation's share of the distance
+    (distance.budget over its armature; an object's own, from its radius)."""
+    out, rigs = {}, {}
+    for job in jobs:
+        t = job.target
+        if t.is_bone:
+            if t.owner.name not in rigs:
+                rig, _ = _rig_of(t.owner)
+                rigs[t.owner.name] = (rig, dist.budget(rig, distance))
+            rig, theta = rigs[t.owner.name]
+            out[id(job)] = float(theta[rig.names.index(t.rna.name)])
+        else:
+            r = _object_radius(t.owner)
+            out[id(job)] = float(min(dist.MAX_ANGLE, distance / r)) if r > 0 else float(dist.MAX_ANGLE)
+    return out
+
+
+def _channel_values(owner, base, prop, static, frames):
+    """(T, C) what the curves of base+prop play at frames now (the static values without a curve)."""
+    path = base + prop
+    fcs = {fc.array_index: fc for fc in _curves_of(owner) if fc.data_path == path}
+    out = np.empty((len(frames), len(static)))
+    for i, v in enumerate(static):
+        fc = fcs.get(i)
+        out[:, i] = [fc.evaluate(f) for f in frames] if fc is not None else v
+    return out
+
+
+def _measure_distances(run):
+    """The displacement of every bone's shell between the curve and what
+    Blender will play, every SUBFRAME, through each armature's hierarchy
+    (bones not converted play what they play now); objects: their radius
+    turned by their largest deviation."""
+    by_arm = {}
+    for job, p, _, _ in run.planned:
+        if job.target.is_bone:
+            by_arm.setdefault(job.target.owner.name, (job.target.owner, {}))[1][job.target.rna.name] = (job, p)
+        else:
+            p.max_distance = 2 * _object_radius(job.target.owner) * math.sin(0.5 * p.max_deviation)
+            p.distance_frame = p.deviation_frame
+    worst, maxima = (0.0, "", 0.0), {}
+    for arm, converted in by_arm.values():
+        rig, bones = _rig_of(arm)
+        lo = min(p.frames[0] for _, p in converted.values())
+        hi = max(p.frames[-1] for _, p in converted.values())
+        t = np.append(np.arange(lo, hi, planner.SUBFRAME), hi)
+        old = np.empty((len(t), len(bones), 4))
+        new = np.empty_like(old)
+        loc = np.empty((len(t), len(bones), 3))
+        scale = np.empty_like(loc)
+        for b, pb in enumerate(bones):
+            base = pb.path_from_id() + "."
+            loc[:, b] = _channel_values(arm, base, "location", list(pb.location), t)
+            scale[:, b] = _channel_values(arm, base, "scale", list(pb.scale), t)
+            if pb.name in converted:
+                job, p = converted[pb.name]
+                inside = (t >= p.frames[0]) & (t <= p.frames[-1])
+                now = _played_now(arm, base, pb, t[~inside]) if not np.all(inside) else np.zeros((0, 4))
+                old[inside, b] = p.curve.evaluate(t[inside])
+                new[inside, b] = planner.played_quats(p, t[inside], job.source)
+                old[~inside, b] = new[~inside, b] = now
+            else:
+                old[:, b] = new[:, b] = _played_now(arm, base, pb, t)
+        moved = np.concatenate([dist.displacement(rig, dist.basis(old[i:i + 2048], loc[i:i + 2048], scale[i:i + 2048]),
+                                                  dist.basis(new[i:i + 2048], loc[i:i + 2048], scale[i:i + 2048]))
+                                for i in range(0, len(t), 2048)])
+        for b, name in enumerate(rig.names):
+            if name in converted:
+                p = converted[name][1]
+                p.max_distance, p.distance_frame = float(moved[:, b].max()), float(t[np.argmax(moved[:, b])])
+        b, k = np.unravel_index(np.argmax(moved), moved.shape)
+        maxima[arm.name] = float(moved[b, k])
+        if moved[b, k] > worst[0]:
+            worst = (float(moved[b, k]), f"{arm.name}: {rig.names[k]}", float(t[b]))
+    for job, p, _, _ in run.planned:
+        if not job.target.is_bone and p.max_distance > worst[0]:
+            worst = (p.max_distance, job.target.name, p.distance_frame)
+    run.distance = worst
+    return maxima
+
+
+def _tighten_distances(run, rounds=3):
+    """distance.budget is a bound for errors that all add up; they rarely
+    do. Where an armature's measured displacement stays well inside the
+    distance, its rotations' tolerances are widened in proportion and
+    planned again, kept only if the measurement (exact, every SUBFRAME)
+    still holds: the fewest keys within the distance, never more than it."""
+    d = run.options.distance
+    done = set()
+    for _ in range(rounds):
+        maxima = _measure_distances(run)
+        loose = {a: m for a, m in maxima.items() if a not in done and 0 < m < 0.8 * d}
+        if not loose:
+            return
+        before = list(run.planned), dict(run.tolerances)
+        for i, (job, p, out_prop, out_kind) in enumerate(run.planned):
+            arm = job.target.owner.name if job.target.is_bone else None
+            if arm not in loose:
+                continue
+            tol = min(float(dist.MAX_ANGLE), run.tolerances[id(job)] * min(3.0, 0.95 * d / loose[arm]))
+            if tol <= run.tolerances[id(job)]:
+                continue
+            run.tolerances[id(job)] = tol
+            start, end = _action_range(run, job)
+            t0 = time.perf_counter()
+            try:
+                p = planner.plan(job.source, planner.PlanOptions.of(run.options, start, end, job.spot.scale(), tol),
+                                 run.curves, out_kind, job.order)
+            finally:
+                run.clock["plan"] += time.perf_counter() - t0
+            run.planned[i] = (job, p, out_prop, out_kind)
+        after = _measure_distances(run)
+        for arm in loose:
+            if after.get(arm, 0.0) > d:           # too far: that armature's plans as they were
+                done.add(arm)
+                for i, entry in enumerate(run.planned):
+                    if entry[0].target.is_bone and entry[0].target.owner.name == arm:
+                        run.planned[i] = before[0][i]
+                        run.tolerances[id(entry[0])] = before[1][id(entry[0])]
+    _measure_distances(run)
+
+
+def _played_now(owner, base, pb, frames):
+    """(T, 4) the rotation a pose bone's curves play now at frames."""
+    mode = pb.rotation_mode
+    prop = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler")
+    kind = {"QUATERNION": "QUATERNION", "AXIS_ANGLE": "AXIS_ANGLE"}.get(mode, "EULER")
+    values = _channel_values(owner, base, prop, list(getattr(pb, prop)), frames)
+    return rot.to_quats(kind, mode if kind == "EULER" else None, values)
+
+
 def _notes_after_planning(run):
     g = run.gather
     seen = set()
@@ -420,6 +582,9 @@ def _rotation_summary(job, p, out_prop, options):
         "max_deviation_deg": math.degrees(p.max_deviation), "deviation_frame": p.deviation_frame,
         "deviation_cause": p.deviation_cause, "refined_keys": p.refined,
         "channels_written": int(np.sum(p.write)), "options": options.describe(),
+        "tolerance_deg": math.degrees(p.tolerance),
+        **({"max_distance": p.max_distance, "distance_frame": p.distance_frame} if p.max_distance is not None
+           else {}),
         **{name: p.counts.get(name, 0) for name in KEPT},
     }
 
@@ -466,6 +631,8 @@ def _summary(status, message, run, t0):
         "timing": {"read": run.clock["read"], "native": run.curves.seconds,
                    "arrays": max(0.0, run.clock["plan"] - run.curves.seconds), "write": run.clock["write"]},
         "max_deviation_deg": worst["max_deviation_deg"] if worst else 0.0,
+        **({"max_distance": run.distance[0], "distance_where": run.distance[1], "distance_frame": run.distance[2]}
+           if run.distance is not None else {}),
         "options": run.options.as_dict(),
         "skipped": g.skipped, "warnings": warnings, "backend": native.describe(), "converted": rotations,
     }

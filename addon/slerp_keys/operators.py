@@ -49,6 +49,12 @@ class OptionProperties:
     tolerance: FloatProperty(
         name="Tolerance", description="Largest angle Adaptive keys may deviate from the curve, degrees",
         default=_DEFAULTS.tolerance, min=1e-4, soft_max=5.0, precision=3)
+    tolerance_mode: _enum("tolerance_mode", "Tolerance", options.TOLERANCE_MODES,
+                          "What Adaptive's tolerance bounds: each rotation's angle, or how far bones move")
+    distance: FloatProperty(
+        name="Distance", description="Largest distance points around each bone may move (parents' errors "
+                                     "included), scene units", default=_DEFAULTS.distance, min=1e-6, soft_max=1.0,
+        precision=4, subtype='DISTANCE', unit='LENGTH')
     keep_source_keys: BoolProperty(
         name="Keep Source Keys", description="Every frame that had a rotation key keeps one",
         default=_DEFAULTS.keep_source_keys)
@@ -70,7 +76,8 @@ class OptionProperties:
         layout.prop(self, "frame_step")
         layout.prop(self, "density")
         if self.density == 'ADAPTIVE':
-            layout.prop(self, "tolerance")
+            layout.prop(self, "tolerance_mode")
+            layout.prop(self, "distance" if self.tolerance_mode == 'DISTANCE' else "tolerance")
         layout.prop(self, "keep_source_keys")
         layout.prop(self, "shaped_segments")
         layout.prop(self, "ends")
@@ -134,8 +141,8 @@ class ANIM_OT_slerp_keys_restore(bpy.types.Operator):
 
 # --- the presets of the redo panel ---------------------------------------------------
 
-PRESET_FIELDS = ("interpolation", "frame_step", "output", "density", "tolerance", "keep_source_keys",
-                  "shaped_segments", "ends")
+PRESET_FIELDS = ("interpolation", "frame_step", "output", "density", "tolerance", "tolerance_mode", "distance",
+                  "keep_source_keys", "shaped_segments", "ends")
 
 
 PRESET_MARK = "# Slerp Keys' own preset: rewritten when the add-on's changes (save yours under another name)"

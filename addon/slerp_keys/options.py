@@ -34,6 +34,11 @@ DENSITIES = (
     ("EVERY_STEP", "Every Step", "A key every Frame Step, with exact handles (for baking and export)"),
     ("ADAPTIVE", "Adaptive", "The fewest keys that stay within Tolerance of the curve"),
 )
+TOLERANCE_MODES = (
+    ("ANGLE", "Angle", "Tolerance is the largest rotation angle each rotation may stray, degrees"),
+    ("DISTANCE", "Distance", "Distance is how far points around each bone (head, tail, one bone length around) "
+                             "may move in the armature's space, parents' errors included, scene units"),
+)
 SHAPED_SEGMENTS = (
     ("KEEP", "Keep", "Segments with easing or hand-set handles play as they did"),
     ("REPLACE", "Replace", "Segments with easing or hand-set handles get the chosen curve too"),
@@ -61,7 +66,11 @@ class ConvertOptions:
     QUATERNION. density: ADAPTIVE (the default: the fewest keys within
     `tolerance`, few enough to keep animating on) or EVERY_STEP (a key every
     `frame_step`, within 0.01 deg: for baking and export).
-    keep_source_keys: every source key frame stays a key.
+    keep_source_keys: every source key frame stays a key. tolerance_mode:
+    ANGLE (`tolerance` bounds each rotation) or DISTANCE (`distance`, scene
+    units, bounds how far points on a shell around each bone move through
+    the armature's hierarchy: docs/MATH.md "Distance tolerance"; objects:
+    around their bounding box).
     shaped_segments: KEEP eased and hand-shaped segments as they play, or
     REPLACE them by the curve. ends: EASE (at rest at the first and last key
     where their handles are automatic) or NATURAL (moving). max_keys: the
@@ -77,6 +86,8 @@ class ConvertOptions:
     density: str = "ADAPTIVE"
     tolerance: float = 0.1
     keep_source_keys: bool = True
+    tolerance_mode: str = "ANGLE"
+    distance: float = 0.01
     shaped_segments: str = "KEEP"
     ends: str = "EASE"
     max_keys: int = 10_000_000
@@ -92,7 +103,7 @@ class ConvertOptions:
     def checked(self):
         """Self, or ValueError naming the first bad option."""
         for name, choices in (("interpolation", INTERPOLATIONS), ("frame_range", FRAME_RANGES),
-                              ("output", OUTPUTS), ("density", DENSITIES),
+                              ("output", OUTPUTS), ("density", DENSITIES), ("tolerance_mode", TOLERANCE_MODES),
                               ("shaped_segments", SHAPED_SEGMENTS), ("ends", ENDS)):
             value = getattr(self, name)
             if value not in names(choices):
@@ -103,6 +114,8 @@ class ConvertOptions:
                              f"got {self.frame_step!r}")
         if not (_real(self.tolerance) and math.isfinite(self.tolerance) and self.tolerance > 0):
             raise ValueError(f"tolerance must be a positive angle in degrees, got {self.tolerance!r}")
+        if not (_real(self.distance) and math.isfinite(self.distance) and self.distance > 0):
+            raise ValueError(f"distance must be a positive length in scene units, got {self.distance!r}")
         if not isinstance(self.keep_source_keys, bool):
             raise ValueError(f"keep_source_keys must be True or False, got {self.keep_source_keys!r}")
         if not (isinstance(self.max_keys, numbers.Integral) and not isinstance(self.max_keys, bool)
@@ -121,7 +134,7 @@ class ConvertOptions:
         """One line for the summary and the panel: the options that matter."""
         text = f"{self.interpolation.replace('_', ' ').title()}, {self.density.replace('_', ' ').lower()}"
         if self.density == "ADAPTIVE":
-            text += f" {self.tolerance:g} deg"
+            text += f" {self.distance:g} units" if self.tolerance_mode == "DISTANCE" else f" {self.tolerance:g} deg"
         else:
             text += f" {self.frame_step:g} frame"
         if not self.keep_source_keys:

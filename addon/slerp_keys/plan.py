@@ -83,12 +83,14 @@ class PlanOptions:
         return 1.5 * self.frame_step if self.reduction else 0.0
 
     @staticmethod
-    def of(options, start=None, end=None, scale=1.0):
+    def of(options, start=None, end=None, scale=1.0, tolerance=None):
         """From ConvertOptions (degrees, scene frames) for an action whose
         frames run `scale` times as fast as the scene's (an NLA strip), with
-        the range already in action frames (None: the keys)."""
+        the range already in action frames (None: the keys). tolerance:
+        radians for this rotation (DISTANCE's budget), else the options'."""
         return PlanOptions(options.interpolation, options.frame_step / scale, start, end, options.density,
-                           math.radians(options.tolerance), options.keep_source_keys,
+                           math.radians(options.tolerance) if tolerance is None else tolerance,
+                           options.keep_source_keys,
                            options.shaped_segments == "REPLACE", options.ends == "EASE")
 
 
@@ -125,6 +127,8 @@ class Plan:
     refined: int = 0
     merged: int = 0
     counts: dict = field(default_factory=dict)
+    max_distance: Optional[float] = None     # DISTANCE: scene units its bone's shell moves at most, and where
+    distance_frame: Optional[float] = None
 
     def keep(self, idx):
         """Keeps only the keys at indices idx (ADAPTIVE)."""
@@ -712,6 +716,27 @@ def hermite(frames, values, slopes_left, slopes_right, x, seg=None):
     s2, s3 = s * s, s * s * s
     return ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 +
             (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * m1)
+
+
+def played_quats(p, x, src=None):
+    """(N, 4) what Blender will play from the plan's keys at frames x within
+    [p.frames[0], p.frames[-1]]: the cubic Hermite of each channel, held
+    after CONSTANT keys; inside segments copied as they are (their source
+    keys, exact) the truth."""
+    f = p.frames
+    if len(f) < 2:
+        return rot.to_quats(p.kind, p.order, np.repeat(p.values[:1], len(x), axis=0))
+    seg = np.clip(np.searchsorted(f, x, side="right") - 1, 0, len(f) - 2)
+    v = hermite(f, p.values, p.slopes_left, p.slopes_right, x, seg)
+    held = p.interpolation[seg] == IPO_CONSTANT
+    v[held] = p.values[seg[held]]
+    q = rot.to_quats(p.kind, p.order, v)
+    if src is not None and len(p.copied):
+        a, b = src.frames[p.copied], src.frames[p.copied + 1]
+        inside = np.any((x[:, None] > a) & (x[:, None] < b), axis=1)
+        if np.any(inside):
+            q[inside] = p.curve.evaluate(x[inside])
+    return q
 
 
 def hermite_midpoints(frames, values, slopes_left, slopes_right):

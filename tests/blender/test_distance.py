@@ -1,0 +1,120 @@
+"""The DISTANCE tolerance (tolerance_mode='DISTANCE', distance in scene
+units): points on a shell around each bone, measured through the armature's
+hierarchy, checked against Blender's own pose evaluation (pose.bones[...].matrix
+after frame_set), not against the add-on's forward kinematics."""
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import api, scenes
+from slerp_keys import distance, options
+
+DEG = math.pi / 180
+
+
+def shells(arm, names):
+    """(B, 7, 3) the shell points of the named bones as Blender poses them
+    (armature space), from pose.bones[...].matrix."""
+    out = []
+    for name in names:
+        pb = arm.pose.bones[name]
+        m = np.array(pb.matrix)
+        pts = distance.shell(pb.bone.length)
+        out.append((m @ pts.T).T[:, :3])
+    return np.array(out)
+
+
+def rig_of(arm):
+    from slerp_keys import api as glue
+    return glue._rig_of(arm)[0]
+
+
+def test_the_shell_through_the_hierarchy_is_blenders_pose():
+    """distance.pose_points from the pose bones' basis matrices against
+    Blender's pose matrices, on the capture's rig in poses it never had:
+    random rotations, a scaled parent, moved and scaled children."""
+    arm = scenes.import_mocap("freebvh.bvh", "ARMATURE", "QUATERNION")
+    rig = rig_of(arm)
+    rng = np.random.default_rng(3)
+    for trial in range(3):
+        for pb in arm.pose.bones:
+            q = rng.normal(size=4)
+            pb.rotation_quaternion = q / np.linalg.norm(q)
+        for name in rig.names[1:12:3]:
+            arm.pose.bones[name].location = rng.uniform(-3, 3, 3)
+            arm.pose.bones[name].scale = rng.uniform(0.7, 1.4, 3)
+        bpy.context.view_layer.update()
+        basis = np.array([[np.array(arm.pose.bones[n].matrix_basis) for n in rig.names]])
+        ours = distance.pose_points(rig, basis)[0]
+        theirs = shells(arm, rig.names)
+        size = float(np.abs(theirs).max())
+        np.testing.assert_allclose(ours, theirs, atol=2e-6 * size, err_msg=f"trial {trial}")
+
+
+def copy_of(arm):
+    twin = arm.copy()
+    twin.animation_data.action = arm.animation_data.action.copy()
+    bpy.context.scene.collection.objects.link(twin)
+    if hasattr(arm.animation_data, "action_slot") and arm.animation_data.action_slot is not None:
+        twin.animation_data.action_slot = twin.animation_data.action.slots[0]
+    return twin
+
+
+def displacement_at(arm, twin, frames):
+    """(B,) the most each bone's shell is apart between the two armatures at frames, by Blender's pose."""
+    names = [pb.name for pb in arm.pose.bones]
+    worst = np.zeros(len(names))
+    for f in frames:
+        bpy.context.scene.frame_set(int(f), subframe=float(f) - int(f))
+        worst = np.maximum(worst, np.linalg.norm(shells(arm, names) - shells(twin, names), axis=-1).max(axis=1))
+    return dict(zip(names, worst))
+
+
+@pytest.mark.parametrize("name", ["mocapbank.bvh", "freebvh.bvh"])
+def test_distance_holds_through_the_hierarchy_by_blenders_pose(name):
+    arm = scenes.import_mocap(name, "ARMATURE", "QUATERNION")
+    twin = copy_of(arm)
+    height = float(max(arm.dimensions))
+    d = 0.002 * height                             # 3-4 mm on a 1.7 m figure
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=d)
+    assert s["status"] == "FINISHED" and "max_distance" in s
+    f0, f1 = bpy.context.scene.frame_start, bpy.context.scene.frame_end
+    # at the sample frames (between them the capture plays LINEAR, the reduction follows the curve
+    # through the samples: the summary measures against that curve every 0.05 frame)
+    measured = displacement_at(arm, twin, np.arange(f0, f1 + 1, 2))
+    worst = max(measured.values())
+    assert worst <= d * (1 + 1e-4), f"{worst:.4g} > {d:.4g}"
+    # the summary measures the same thing every 0.05 frame: at least what Blender shows at these frames
+    assert worst <= s["max_distance"] * (1 + 1e-3) + 1e-6 and s["max_distance"] <= d * (1 + 1e-4)
+    for r in s["converted"]:
+        assert r["max_distance"] <= s["max_distance"] + 1e-9
+    # the root carries the whole figure: it gets the tightest angle
+    tol = {r["target"].split(": ", 1)[1]: r["tolerance_deg"] for r in s["converted"]}
+    root = rig_of(arm).names[0]
+    assert tol[root] == min(tol.values()) and max(tol.values()) > 3 * tol[root]
+
+
+def test_a_childs_error_includes_its_parents():
+    """Only the root converted: its error moves every bone below it; the
+    largest displacement is at the far end of a chain, not at the root."""
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    twin = copy_of(arm)
+    root = rig_of(arm).names[0]
+    d = 0.003 * float(max(arm.dimensions))
+    s = api.convert([arm.pose.bones[root]], options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=d)
+    assert s["rotations"] == 1 and s["distance_where"] != f"{arm.name}: {root}"
+    assert s["max_distance"] > s["converted"][0]["max_distance"]
+    f0, f1 = bpy.context.scene.frame_start, bpy.context.scene.frame_end
+    measured = displacement_at(arm, twin, np.arange(f0, f1 + 1, 2))
+    assert max(measured.values()) <= d * (1 + 1e-4)
+    far = max(measured, key=measured.get)
+    assert far != root and measured[far] > 1.5 * measured[root]
+
+
+def test_bad_distance_is_refused_by_name():
+    with pytest.raises(ValueError, match="distance must be a positive length in scene units, got -1"):
+        options.build(None, tolerance_mode="DISTANCE", distance=-1)
+    with pytest.raises(ValueError, match="tolerance_mode must be one of 'ANGLE', 'DISTANCE', got 'MM'"):
+        options.build(None, tolerance_mode="MM")
