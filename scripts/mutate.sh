@@ -141,6 +141,25 @@ MUTATIONS = [
      "            write[c] = False", "            write[c] = True", ("blender",), None),
     ("rule-rerun-record", "a re-run ignores the record and converts the converted keys (gather._records)", GATHER,
      "            if rec.base == target.base:", "            if False:", ("blender",), None),
+    # --- the defaults, mocap reduction and the distance tolerance ----------------------------
+    ("default-density", "the default density back to EVERY_STEP (options.ConvertOptions)", "addon/slerp_keys/options.py",
+     '    density: str = "ADAPTIVE"', '    density: str = "EVERY_STEP"', ("blender",), None),
+    ("fit-slopes", "the fitted slopes not written: the derivative's kept (plan._fitted_piece)", PLAN,
+     "    p.slopes_right[a + kept[:-1]] = sr[kept[:-1]]\n    p.slopes_left[a + kept[1:]] = sl[kept[1:]]\n",
+     "", ("blender",), ["tests/blender/test_mocap.py"]),
+    ("fit-holds", "under reduction equal samples a frame apart are holds again (PlanOptions.min_hold)", PLAN,
+     "        return 1.5 * self.frame_step if self.reduction else 0.0", "        return 0.0", ("blender",),
+     ["tests/blender/test_mocap.py"]),
+    ("cpp-fit-lstsq", "fit_keys' least squares drops the cross term (C++)", "native/src/reduce.cpp",
+     "a[k] = (ee * rb[k] - be * re[k]) / det;", "a[k] = (ee * rb[k]) / det;", ("pytest",), None),
+    ("distance-chain", "DISTANCE's budget forgets that errors add along a chain (distance.budget)",
+     "addon/slerp_keys/distance.py",
+     "theta = np.where(far > 0, distance / (longest * np.maximum(far, 1e-300)), cap)",
+     "theta = np.where(far > 0, distance / np.maximum(far, 1e-300), cap)", ("pytest", "blender"),
+     ["tests/blender/test_distance.py"]),
+    ("distance-measure", "DISTANCE keeps widened budgets that break the distance (api._tighten_distances)",
+     "addon/slerp_keys/api.py", "            if after.get(arm, 0.0) > d:", "            if after.get(arm, 0.0) > 10 * d:",
+     ("blender",), ["tests/blender/test_distance.py"]),
 ]
 
 
