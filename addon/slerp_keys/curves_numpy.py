@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .quaternion import exp as _exp, log as _log, qconj, qmul  # noqa: F401
+from . import reduce_numpy
 from .reduce_numpy import fit_keys  # noqa: F401  (quatbezier.fit_keys' twin)
 
 __version__ = "numpy-fallback"
@@ -481,6 +482,12 @@ class Curve:
                 w[m] = _body_angular_velocity(q, dq) * self._inv_dt[k[m]][:, None]
         w[before | after] = 0.0
         return w.reshape(shape + (3,))
+
+    def fewest_keys(self, frames, values, slopes_left, slopes_right, forced, tolerance, kind="quaternion",
+                    order="XYZ", spacing=0.05):
+        """As quatbezier.Curve.fewest_keys (reduce_numpy.fewest_keys on this curve)."""
+        return reduce_numpy.fewest_keys(self, frames, values, slopes_left, slopes_right, forced, tolerance, kind,
+                                        order, spacing)
 
     def evaluate_with_velocity(self, times):
         """(evaluate(times), angular_velocity(times)), as quatbezier's one-pass call."""

@@ -103,10 +103,16 @@ class Timed:
         self.seconds += time.perf_counter() - t0
         return _TimedCurve(curve, self)
 
+    def fit_keys(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return self._module.fit_keys(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
 
 class _TimedCurve:
-    """A curve whose every method call is timed (AttributeError for methods
-    the wrapped curve lacks: the NumPy fallback has no fewest_keys)."""
+    """A curve whose every method call is timed."""
 
     def __init__(self, curve, timer):
         self._curve, self._timer = curve, timer

@@ -23,7 +23,7 @@ from typing import Optional
 
 import numpy as np
 
-from . import reduce_numpy, rotations as rot
+from . import rotations as rot
 from .source import (CURVE, CUT, HOLD, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32,
                      kept_samples, member_sorted, playback, playback_velocity, union_sorted)
 
@@ -421,7 +421,7 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     p.tolerance = opts.tolerance
     p.counts = _counts(seg, src.frames, lo, hi, truth.closed)
     if opts.density == "ADAPTIVE":
-        _adapt(p, truth, seg, src, fitted=opts.reduction)
+        _adapt(p, truth, seg, src, curves, fitted=opts.reduction)
     else:
         _measure(p, truth, seg, src)
     _check_locks(src, p, out_kind)
@@ -780,7 +780,7 @@ def _measure(p, truth, seg, src):
         p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
-def _adapt(p, truth, seg, src, fitted=False):
+def _adapt(p, truth, seg, src, curves, fitted=False):
     """ADAPTIVE: the fewest candidates within the tolerance, piece by piece
     between holds, steps and cuts (their keys are forced and nothing is
     played between them but what their interpolation says). fitted: each
@@ -800,14 +800,12 @@ def _adapt(p, truth, seg, src, fitted=False):
             kept.append(np.array([a]))
             continue
         sl = slice(a, b + 1)
-        found = _fitted_piece(p, src, seg, a, b, tolerance) if fitted else None
+        found = _fitted_piece(p, src, seg, a, b, tolerance, curves) if fitted else None
         if found is not None:
             idx, err = found
         else:
-            fewest = getattr(p.curve, "fewest_keys", None)
-            call = fewest if fewest is not None else (lambda *args: reduce_numpy.fewest_keys(p.curve, *args))
-            idx, err = call(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl], p.forced[sl],
-                            tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
+            idx, err = p.curve.fewest_keys(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl],
+                                           p.forced[sl], tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
         kept.append(np.asarray(idx) + a)
         if err > worst:
             worst = err
@@ -820,7 +818,7 @@ def _adapt(p, truth, seg, src, fitted=False):
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
-def _fitted_piece(p, src, seg, a, b, tolerance):
+def _fitted_piece(p, src, seg, a, b, tolerance, curves):
     """(kept indices within the piece, largest error) of candidates a..b
     with each kept segment's two slopes fitted to the truth at every
     SUBFRAME sample (quatbezier.fit_keys, docs/MATH.md "Fewest keys,
@@ -839,9 +837,8 @@ def _fitted_piece(p, src, seg, a, b, tolerance):
     at = member_sorted(X, F)
     if not np.allclose(Y[at], p.values[a:b + 1], rtol=0.0, atol=1e-6):
         return None
-    fit = getattr(p.curve, "fit_keys", None)
-    kept, sl, sr, err = (fit if fit is not None else reduce_numpy.fit_keys)(
-        F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance, p.kind.lower(), p.order or "XYZ")
+    kept, sl, sr, err = curves.fit_keys(F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance, p.kind.lower(),
+                                        p.order or "XYZ")
     kept = np.asarray(kept)
     p.slopes_right[a + kept[:-1]] = sr[kept[:-1]]
     p.slopes_left[a + kept[1:]] = sl[kept[1:]]
