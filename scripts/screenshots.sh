@@ -14,5 +14,6 @@ cp "$tmp/shots/menu_entry_highlighted.png" docs/images/graph_key_menu.png
 cp "$tmp/shots/redo_panel.png" docs/images/redo_panel.png
 cp "$tmp/shots/panel_overlay.png" docs/images/panel_overlay.png
 [ -f out/demo.png ] && cp out/demo.png docs/images/demo.png
+blender -b --factory-startup --python-exit-code 1 --python demo/mocap_plot.py -- docs/images/mocap_reduction.png >/dev/null 2>&1
 [ -f bench/results/bench.png ] && cp bench/results/bench.png docs/images/bench.png
 ls -la docs/images
