@@ -259,6 +259,8 @@ def _knots(f, q, vl, vr, kinds, pieces, closed, period):
     """The truth curve's knots: the keys plus the samples of kept segments;
     for a closed cycle, the last segment again before the first key and the
     first again after the last (their neighbours wrap around)."""
+    if not pieces and not closed:                  # the keys themselves (what the loop below gives then)
+        return f, q, vl, vr, np.asarray(kinds, np.uint8)
     order = list(range(len(f) - 1))
     shifts = [0.0] * len(order)
     if closed:
