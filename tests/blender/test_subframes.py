@@ -122,22 +122,26 @@ def test_demo_tumbler_and_mocap_rig_stay_under_a_hundredth_of_a_degree():
     assert worst < 0.01, f"mocap rig: {worst:.4f} deg"
 
 
+@pytest.mark.parametrize("density, tol", [("EVERY_STEP", 0.01), ("ADAPTIVE", 0.1)])
 @pytest.mark.parametrize("mode", MODES)
-def test_demo_spinner_plays_its_720_degrees_as_before(mode):
+def test_demo_spinner_plays_its_720_degrees_as_before(mode, density, tol):
     """A spin (more than half a turn between keys) follows the source's own
     playback whatever the interpolation (MATH.md, "Spins"): here LINEAR Euler
-    keys, whose path is known exactly."""
+    keys, whose path is known exactly; within 0.01 deg every step, within the
+    tolerance with the fewest keys."""
     spinner = scenes.spinner(order="XYZ")
     for i in range(3):
         for k in find(spinner, "rotation_euler", i).keyframe_points:
             k.interpolation = "LINEAR"
     keys = [(1, (0.0, 0.0, 0.0)), (40, (0.4, 0.2, math.radians(360))), (80, (0.0, 0.5, math.radians(720)))]
-    summary = api.convert([spinner], interpolation=mode, density="EVERY_STEP")
+    summary = api.convert([spinner], interpolation=mode, density=density, tolerance=tol)
     assert summary["converted"][0]["spins"] == 2
     x = subframes(key_frames(spinner, "rotation_euler"))
     path = np.stack([np.interp(x, [f for f, _ in keys], [e[c] for _, e in keys]) for c in range(3)], axis=1)
     err = angle_between(rotation_at(spinner, "rotation_euler", x, "XYZ"), to_quats(path, "EULER", "XYZ"))
-    assert np.degrees(err.max()) < 0.01, f"{mode}: {np.degrees(err.max()):.4f} deg at frame {x[np.argmax(err)]:.2f}"
+    assert np.degrees(err.max()) < tol, f"{mode}: {np.degrees(err.max()):.4f} deg at frame {x[np.argmax(err)]:.2f}"
+    if density == "ADAPTIVE":
+        assert len(key_frames(spinner, "rotation_euler")) < 80 / 4
     z = np.array([find(spinner, "rotation_euler", 2).evaluate(f) for f in (1, 40, 80)])
     np.testing.assert_allclose(z, np.radians([0, 360, 720]), atol=1e-5)
 
