@@ -106,6 +106,17 @@ def markdown(kernel, e2e, kernel_md):
     return "\n".join(lines) + "\n"
 
 
+def mocap_markdown(folder):
+    """Mocap reduction against the Graph Editor's Decimate and Clean (bench/mocap.py), if measured."""
+    rows = [json.loads(p.read_text()) for p in sorted(folder.glob("mocap-*.json"), key=release)]
+    if not rows:
+        return ""
+    lines = ["", "## Motion capture reduction against Decimate and Clean (matched max error)", ""]
+    for r in rows:
+        lines += [f"Blender {r.get('blender', '?')}:", "", r["table"], ""]
+    return "\n".join(lines)
+
+
 def panel_markdown(folder):
     """The sidebar panel's and the overlay's costs (bench/panel.py), if measured."""
     rows = [json.loads(p.read_text()) for p in sorted(folder.glob("panel-*.json"), key=release)]
@@ -173,7 +184,8 @@ def main(folder):
     folder = pathlib.Path(folder)
     kernel, e2e = load(folder)
     kernel_md = (folder / "kernel.md").read_text().strip()
-    (folder / "RESULTS.md").write_text(markdown(kernel, e2e, kernel_md) + panel_markdown(folder))
+    (folder / "RESULTS.md").write_text(markdown(kernel, e2e, kernel_md) + panel_markdown(folder) +
+                                       mocap_markdown(folder))
     plot(kernel, e2e, folder / "bench.png")
     print(f"wrote {folder / 'RESULTS.md'} and {folder / 'bench.png'}")
 

@@ -31,5 +31,10 @@ echo "== the sidebar panel and the overlay: in a window in Debian's Blender (Xvf
 xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup --enable-event-simulate --python-exit-code 1 \
   --python bench/panel.py -- "$OUT/panel-$DEBIAN_BLENDER.json" --window >/dev/null
 "$CACHE/bpy-$NEWEST_BPY/bin/python" bench/panel.py "$OUT/panel-$NEWEST_BPY.json" >/dev/null
+rm -f "$OUT"/mocap-*.json
+echo "== mocap reduction against Decimate and Clean: in a window in Debian's Blender (Xvfb), headless in bpy $NEWEST_BPY"
+xvfb-run -a -s "-screen 0 1600x900x24" blender --factory-startup --python bench/mocap.py -- "$OUT/mocap-$DEBIAN_BLENDER.json" \
+  --window >/dev/null
+"$CACHE/bpy-$NEWEST_BPY/bin/python" bench/mocap.py "$OUT/mocap-$NEWEST_BPY.json" >/dev/null
 /usr/bin/python3 bench/report.py "$OUT"
 cat "$OUT/RESULTS.md"
