@@ -110,7 +110,7 @@ def test_converts_and_saves_without_touching_the_input(blender, tmp_path):
     kind, exe, blend = blender
     before = digest(blend)
     out = tmp_path / "out" / "converted.blend"
-    res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--output", str(out),
+    res = cli(kind, exe, blend, ["--all", "--interpolation", "squad", "--density", "every_step", "--output", str(out),
                                  "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert "Slerp Keys (Squad): 6 targets, 6 rotations" in res.stdout and f"Saved {out}" in res.stdout
@@ -129,7 +129,7 @@ def test_bones_options_and_quaternion_output(blender, tmp_path):
     kind, exe, blend = blender
     out = tmp_path / "bones.blend"
     res = cli(kind, exe, blend, ["Spinner", "--bones", "Rig:Knee", "--rotation-output", "quaternion",
-                                 "--frame-step", "2", "--output", str(out),
+                                 "--frame-step", "2", "--density", "every_step", "--output", str(out),
                                  "--summary-json", str(tmp_path / "summary.json")], tmp_path)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert_native(tmp_path / "summary.json")
@@ -153,7 +153,7 @@ def test_input_is_overwritten_only_when_asked(blender, tmp_path):
     assert digest(blend) == before
     res = cli(kind, exe, blend, ["Tumbler", "--dry-run"], tmp_path)
     assert res.returncode == 0 and "Dry run: nothing saved" in res.stdout and digest(blend) == before
-    res = cli(kind, exe, blend, ["Tumbler", "--overwrite"], tmp_path)
+    res = cli(kind, exe, blend, ["Tumbler", "--density", "every_step", "--overwrite"], tmp_path)
     assert res.returncode == 0 and digest(blend) != before
     assert counts(kind, exe, blend, tmp_path)["counts"]["Tumbler|rotation_quaternion|0"] == 140
 
