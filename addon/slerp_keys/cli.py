@@ -1,20 +1,28 @@
-"""Command line: convert rotation keys in a .blend file without opening the UI.
+"""Command line: convert rotation keys in a .blend file (or a .bvh or .fbx
+Blender imports), or a batch of them, without opening the UI.
 
     blender -b scene.blend --python path/to/slerp_keys/cli.py -- --all --output out.blend
     blender -b rig.blend --python path/to/slerp_keys/cli.py -- --bones Armature --interpolation SQUAD --overwrite
     python -m slerp_keys.cli --input scene.blend Cube --output out.blend      (the PyPI bpy module)
+    blender -b --python path/to/slerp_keys/cli.py -- --input mocap/ --preset reduce-mocap \
+            --output-dir out --format glb --jobs 2                            (a batch)
 
 Exit status: 0 converted and saved; 1 nothing converted, or nothing saved (a
-path that cannot be written, a failed conversion or save); 2 bad arguments or
-unknown names. Every failure is one line on stderr. Every path is checked
-before any work is done; the .blend is saved before the summary JSON. The
-input file is never overwritten unless --overwrite is given.
+path that cannot be written, a failed conversion or save, an input Blender
+could not open or import); 2 bad arguments or unknown names. Every failure
+is one line on stderr. Every path is checked before any work is done; the
+.blend is saved before the summary JSON. The input file is never
+overwritten unless --overwrite is given. A batch (batch.py) exits 0 when
+every file was converted or up to date, 1 when it could not start, 2 for bad
+arguments, and 10 + N when N files failed (109: 99 or more).
 """
 import argparse
 import json
 import os
 import pathlib
+import shlex
 import sys
+import time
 
 if __package__ in (None, ""):
     # Run as a script (blender --python .../slerp_keys/cli.py): import the
@@ -24,8 +32,10 @@ if __package__ in (None, ""):
     _pkg = importlib.import_module(pathlib.Path(__file__).resolve().parent.name)
     api = importlib.import_module(_pkg.__name__ + ".api")
     options = importlib.import_module(_pkg.__name__ + ".options")
+    batch = importlib.import_module(_pkg.__name__ + ".batch")
 else:
-    from . import api, options
+    from . import api, batch, options
+    _pkg = sys.modules[__package__]
 
 import bpy  # noqa: E402
 
@@ -53,14 +63,52 @@ def _upper(choices):
     return parse
 
 
+def _preset(text):
+    value = text.strip().upper().replace("-", "_").replace(" ", "_")
+    if value not in options.PRESETS:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a preset: {', '.join(_preset_names())}")
+    return value
+
+
+def _preset_names():
+    return [name.lower().replace("_", "-") for name in options.PRESETS]
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not at least 1")
+    return value
+
+
+#: The conversion options' flags: argparse dest -> ConvertOptions field. Their
+#: argparse default is None ("not given"), so that a --preset's value is
+#: overridden only by flags given on the command line.
+OPTION_FLAGS = {"interpolation": "interpolation", "frame_step": "frame_step", "frame_range": "frame_range",
+                "frame_start": "frame_start", "frame_end": "frame_end", "rotation_output": "output",
+                "density": "density", "tolerance": "tolerance", "keep_source_keys": "keep_source_keys",
+                "shaped_segments": "shaped_segments", "ends": "ends", "max_keys": "max_keys"}
+
+
 def parser():
+    presets = "; ".join(f"{name.lower().replace('_', '-')} ({label}: {rec.describe()})"
+                        for name, (label, rec) in options.PRESETS.items())
     p = _Parser(
         prog="blender -b FILE.blend --python slerp_keys/cli.py --",
         description="Replace the rotation keys of objects and pose bones by keys on a true quaternion "
-                    "curve (slerp, spherical Bezier or squad), then save the result.",
+                    "curve (slerp, spherical Bezier or squad), then save the result. With several "
+                    "--input files or folders (or --output-dir), a batch: one Blender process per file.",
         epilog="Names are object names; bones are given as --bones ARMATURE or ARMATURE:BONE,BONE. "
-               "Frames are scene frames, angles degrees. Exit status: 0 converted, 1 nothing converted "
-               "or failed (nothing saved), 2 bad arguments or unknown names.")
+               "Frames are scene frames, angles degrees. .bvh and .fbx inputs are imported by Blender's "
+               "importers into an empty scene; without names, --bones or --all their every object and bone "
+               f"is converted (in a batch, every file's). Presets: {presets}. "
+               "Exit status: 0 converted, 1 nothing converted "
+               "or failed (nothing saved), 2 bad arguments or unknown names; a batch: 0 every file converted "
+               f"or up to date, 1 it could not start, 2 bad arguments, {batch.FAILED_BASE}+N when N files failed "
+               f"({batch.FAILED_BASE + batch.FAILED_CAP}: {batch.FAILED_CAP} or more).")
     p.add_argument("names", nargs="*", metavar="OBJECT", help="objects to convert, by name")
     p.add_argument("--all", action="store_true", help="every object and every pose bone in the scene")
     p.add_argument("--bones", action="append", default=[], metavar="ARMATURE[:BONE,...]",
@@ -68,42 +116,66 @@ def parser():
                         "armature whose name has a ':' is found too)")
     p.add_argument("--bone", action="append", default=[], nargs=2, metavar=("ARMATURE", "BONE"),
                    help="one pose bone, named exactly (repeatable): for names with ',' or ':'")
-    p.add_argument("--input", metavar="FILE.blend",
-                   help="open this file first (for the bpy module; with the blender binary give the file "
-                        "before --python instead)")
+    p.add_argument("--input", action="append", default=[], metavar="FILE|FOLDER",
+                   help="open (.blend) or import (.bvh, .fbx) this file first; repeatable, and a folder "
+                        "means its .blend, .bvh and .fbx files (searched recursively): more than one file is a "
+                        "batch (with the blender binary a single .blend can also be given before --python)")
     d = options.ConvertOptions()
-    p.add_argument("--interpolation", type=_upper(options.names(options.INTERPOLATIONS)), default=d.interpolation,
+    p.add_argument("--preset", type=_preset, metavar="NAME",
+                   help=f"start from a preset's options, which the option flags given override: {presets}")
+    p.add_argument("--interpolation", type=_upper(options.names(options.INTERPOLATIONS)),
                    help=f"FROM_KEYS (default: each segment as its keys say), SLERP, BEZIER or SQUAD")
-    p.add_argument("--frame-step", type=float, default=d.frame_step, metavar="FRAMES",
+    p.add_argument("--frame-step", type=float, metavar="FRAMES",
                    help=f"frames between written keys, at least {options.MIN_FRAME_STEP} (default {d.frame_step:g})")
     p.add_argument("--frame-range", type=_upper(options.names(options.FRAME_RANGES)), default=None,
                    help="KEYS (default: each target's first to last rotation key), SCENE, or CUSTOM "
                         "(implied by --frame-start/--frame-end)")
     p.add_argument("--frame-start", type=float, metavar="FRAME")
     p.add_argument("--frame-end", type=float, metavar="FRAME")
-    p.add_argument("--rotation-output", type=_upper(options.names(options.OUTPUTS)), default=d.output,
+    p.add_argument("--rotation-output", type=_upper(options.names(options.OUTPUTS)),
                    help="KEEP each target's rotation mode (default) or switch to QUATERNION "
                         "(the operator's 'output' option)")
-    p.add_argument("--density", type=_upper(options.names(options.DENSITIES)), default=d.density,
+    p.add_argument("--density", type=_upper(options.names(options.DENSITIES)),
                    help=f"EVERY_STEP (a key every frame step) or ADAPTIVE (fewest keys within --tolerance); "
                         f"default {d.density}")
-    p.add_argument("--tolerance", type=float, default=d.tolerance, metavar="DEGREES",
+    p.add_argument("--tolerance", type=float, metavar="DEGREES",
                    help=f"largest deviation of ADAPTIVE keys from the curve (default {d.tolerance:g})")
-    p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_false",
+    p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_const", const=False,
                    help="let ADAPTIVE drop source key frames where the curve stays within tolerance")
+    p.add_argument("--keep-source-keys", dest="keep_source_keys", action="store_const", const=True,
+                   help="keep a key at every source key frame (the default; overrides a preset)")
     p.add_argument("--shaped-segments", type=_upper(options.names(options.SHAPED_SEGMENTS)),
-                   default=d.shaped_segments,
                    help="KEEP (default) segments with easing or hand-set handles as they play, or REPLACE them")
-    p.add_argument("--ends", type=_upper(options.names(options.ENDS)), default=d.ends,
+    p.add_argument("--ends", type=_upper(options.names(options.ENDS)),
                    help="EASE (default: at rest at the first and last key where their handles are automatic) "
                         "or NATURAL")
-    p.add_argument("--output", metavar="FILE.blend", help="save the result here")
+    p.add_argument("--output", metavar="FILE",
+                   help="save the result here: a .fbx or .glb file through Blender's exporter, anything else "
+                        "as a .blend")
     p.add_argument("--overwrite", action="store_true", help="save over the input file")
     p.add_argument("--dry-run", action="store_true", help="convert and report, but save nothing")
-    p.add_argument("--summary-json", metavar="FILE", help="also write the summary as JSON (after the .blend)")
-    p.add_argument("--max-keys", type=int, default=d.max_keys, metavar="N",
+    p.add_argument("--summary-json", metavar="FILE",
+                   help="also write the summary as JSON (after the .blend); in a batch the batch's summary "
+                        f"(default OUTPUT_DIR/{batch.BATCH_JSON})")
+    p.add_argument("--max-keys", type=int, metavar="N",
                    help=f"refuse a rotation that would take more keys than this, channels counted "
                         f"(default {d.max_keys:,})")
+    p.add_argument("--table-rows", type=int, metavar="N",
+                   help="print at most N rows of the per-rotation table (default: all; 0: no table)")
+    g = p.add_argument_group("batches", "several --input files or folders, or any of these, make a batch: each "
+                             "file is converted by a Blender process of its own, writing OUTPUT_DIR/NAME.FORMAT "
+                             "and its summary NAME.FORMAT.json (with the settings; a re-run skips outputs newer "
+                             "than their input made with the same settings) and the log NAME.FORMAT.log")
+    g.add_argument("--output-dir", metavar="DIR", help="where a batch writes (folders are made)")
+    g.add_argument("--format", type=str.lower, choices=batch.FORMATS, default=None,
+                   help="what a batch writes: blend (default), fbx or glb (Blender's exporters)")
+    g.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
+                   help="run N Blender processes at a time (default 1)")
+    g.add_argument("--force", action="store_true", help="convert every file, also those up to date")
+    g.add_argument("--list-jobs", metavar="FILE",
+                   help="write the batch's command lines (one shell command per file that is not up to date, "
+                        "runnable as written on a machine with the same paths) to FILE, '-' for stdout, and "
+                        "convert nothing")
     return p
 
 
@@ -184,72 +256,321 @@ def resolve_targets(args, scene):
 
 
 def run(argv=None):
-    """Parses arguments, converts, saves. Returns the exit status."""
+    """Parses arguments, converts, saves (one file, or a batch). Returns the exit status."""
     args = parser().parse_args(_argv(argv))
     try:
-        return _run(args)
+        return _run_batch(args) if _is_batch(args) else _run(args)
     except (UsageError, ValueError) as e:
         sys.stderr.write(f"slerp_keys: error: {e}\n")
         return 2
-    except PathError as e:
+    except (PathError, InputError) as e:
         sys.stderr.write(f"slerp_keys: error: {e}; nothing saved\n")
         return 1
     except api.ConvertError as e:
         sys.stderr.write(f"{e}\n")
         return 1
     except Exception as e:      # noqa: BLE001  (never a traceback and status 0: one line, nothing saved)
-        sys.stderr.write(f"slerp_keys: error: {type(e).__name__}: {e}; nothing saved\n")
+        sys.stderr.write(f"slerp_keys: error: {type(e).__name__}: {_one_line(e)}; nothing saved\n")
         return 1
 
 
+def _one_line(error):
+    """The line of an exception's text that says what went wrong: for an
+    operator's RuntimeError (which carries the traceback), its last
+    'SomeError: ...' line."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if not lines:
+        return type(error).__name__
+    last = [line for line in lines if line.split(":", 1)[0].endswith(("Error", "Exception"))
+            and not line.startswith("Error: Python")]
+    line = last[-1] if len(lines) > 1 and last else lines[0]
+    return line[len("Error: "):] if line.startswith("Error: ") else line
+
+
+# --- what is converted, with which options ---------------------------------------------
+
+def requested_options(args):
+    """The options asked for, as ConvertOptions fields: the preset's record
+    (or the defaults), then every option flag given on the command line.
+    frame_start/frame_end may still be None (the scene's, once it is open)."""
+    base = options.PRESETS[args.preset][1] if args.preset else options.ConvertOptions()
+    values = base.as_dict()
+    for dest, field in OPTION_FLAGS.items():
+        value = getattr(args, dest)
+        if value is not None:
+            values[field] = value
+    if args.frame_range is None and (args.frame_start is not None or args.frame_end is not None):
+        values["frame_range"] = "CUSTOM"
+    return values
+
+
+def _selection_given(args):
+    return bool(args.names or args.bones or args.bone or args.all)
+
+
+def settings(args):
+    """What makes one output: recorded in its summary JSON, compared by a re-run."""
+    return {"slerp_keys": ".".join(str(v) for v in _pkg.bl_info["version"]),
+            "options": requested_options(args),
+            "selection": {"names": list(args.names), "bones": list(args.bones),
+                          "bone": [list(b) for b in args.bone], "all": bool(args.all)}}
+
+
+def _option_args(args):
+    """The flags that ask for the same conversion in another process."""
+    out = ["--preset", args.preset.lower().replace("_", "-")] if args.preset else []
+    for dest in OPTION_FLAGS:
+        value = getattr(args, dest)
+        if value is None:
+            continue
+        if dest == "keep_source_keys":
+            out.append("--keep-source-keys" if value else "--no-keep-source-keys")
+        else:
+            out += ["--" + dest.replace("_", "-"), repr(value) if isinstance(value, float) else str(value)]
+    if args.table_rows is not None:
+        out += ["--table-rows", str(args.table_rows)]
+    for spec in args.bones:
+        out += ["--bones", spec]
+    for arm, bone in args.bone:
+        out += ["--bone", arm, bone]
+    if args.all:
+        out.append("--all")
+    return out + list(args.names)
+
+
+# --- one file ---------------------------------------------------------------------------
+
+class InputError(Exception):
+    """An input Blender could not open or import: exit status 1 (nothing saved)."""
+
+
+def _bvh_open(opened):
+    """An `open` for Blender's BVH importer that drops the 'U' of mode 'rU'
+    (Blender 3.4's importer passes it, Python 3.11 refuses it) and records
+    the file, which the importer never closes. Blender is not edited: the
+    name is set on the importer's module for the one call."""
+    import builtins
+
+    def open_for_importer(file, mode="r", *a, **kw):
+        fh = builtins.open(file, mode.replace("U", ""), *a, **kw)
+        opened.append(fh)
+        return fh
+    return open_for_importer
+
+
+def _import(path, ext):
+    """Imports a .bvh or .fbx into an empty scene with Blender's importer."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    what = "BVH" if ext == ".bvh" else "FBX"
+    try:
+        if ext == ".bvh":
+            import io_anim_bvh.import_bvh as importer
+            opened = []
+            importer.open = _bvh_open(opened)
+            try:
+                result = bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
+            finally:
+                del importer.open
+                for fh in opened:
+                    fh.close()
+        else:
+            result = bpy.ops.import_scene.fbx(filepath=path)
+    except RuntimeError as e:
+        raise InputError(f"--input {path!r}: Blender's {what} importer failed: {_one_line(e)}") from None
+    if "FINISHED" not in result:
+        raise InputError(f"--input {path!r}: Blender's {what} importer did not finish ({', '.join(result)})")
+
+
+def _open_input(given):
+    path = os.path.abspath(given)
+    if not os.path.isfile(path):
+        raise UsageError(f"--input {given!r}: no such file")
+    ext = os.path.splitext(path)[1].lower()
+    if ext in (".bvh", ".fbx"):
+        _import(path, ext)
+        return path, True
+    try:
+        bpy.ops.wm.open_mainfile(filepath=path)
+    except RuntimeError as e:
+        raise InputError(f"--input {given!r}: Blender could not open it: {_one_line(e)}") from None
+    return path, False
+
+
+def _save(path, copy):
+    """Saves the scene at `path`: .fbx and .glb through Blender's exporters,
+    anything else as a .blend."""
+    ext = os.path.splitext(path)[1].lower()
+    what = {".fbx": "export the FBX", ".glb": "export the glTF binary"}.get(ext, "save")
+    try:
+        if ext == ".fbx":
+            result = bpy.ops.export_scene.fbx(filepath=path)
+        elif ext == ".glb":
+            result = bpy.ops.export_scene.gltf(filepath=path, export_format="GLB")
+        else:
+            result = bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=copy)
+    except RuntimeError as e:
+        raise PathError(f"Blender could not {what} {path!r}: {_one_line(e)}") from None
+    if "FINISHED" not in result or not os.path.isfile(path):
+        raise PathError(f"Blender could not {what} {path!r}")
+
+
+def report_table(summary, rows=None):
+    """The per-rotation table: target, rotation, keys before and after, the
+    largest error and its frame, one row per rotation in the order converted
+    (at most `rows` of them, then a line saying how many more), and a total."""
+    converted = summary["converted"]
+    if not converted or rows == 0:
+        return ""
+    shown = converted if rows is None else converted[:rows]
+
+    def frame(value):
+        return "-" if value is None else f"{value:g}"
+    body = [[r["target"], r["data_path"].rpartition(".")[2], f"{r['keys_read']:,}", f"{r['keys_written']:,}",
+             f"{r['max_deviation_deg']:.3g}", frame(r["deviation_frame"])] for r in shown]
+    worst = max(converted, key=lambda r: r["max_deviation_deg"])
+    if len(shown) < len(converted):
+        body.append([f"... {len(converted) - len(shown):,} more (all in --summary-json)", "", "", "", "", ""])
+    body.append([f"all {len(converted):,} rotations", "", f"{summary['keys_read']:,}",
+                 f"{summary['keys_written']:,}", f"{worst['max_deviation_deg']:.3g}", frame(worst["deviation_frame"])])
+    return batch.table(body, ["target", "rotation", "keys before", "keys after", "largest error (deg)", "at frame"])
+
+
 def _run(args):
+    if len(args.input) > 1:
+        raise UsageError("several --input files make a batch: give --output-dir DIR")
+    imported = False
     if args.input:
-        if not os.path.isfile(args.input):
-            raise UsageError(f"--input {args.input!r}: no such file")
-        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.input))
-    source = bpy.data.filepath
+        source, imported = _open_input(args.input[0])
+    else:
+        source = bpy.data.filepath
     if not (args.output or args.overwrite or args.dry_run):
         raise UsageError("nothing would be saved: give --output FILE.blend, --overwrite or --dry-run")
     if args.output and args.overwrite:
         raise UsageError("give --output or --overwrite, not both")
+    if args.overwrite and imported:
+        raise UsageError(f"--overwrite: {source!r} was imported, not opened: give --output FILE")
     if args.overwrite and not source:
         raise UsageError("--overwrite: this session has no input file to save over")
     if args.output and source and os.path.abspath(args.output) == os.path.abspath(source):
         raise UsageError(f"--output {args.output!r} is the input file: pass --overwrite to save over it")
+    if imported and not _selection_given(args):
+        args.all = True          # an imported file: everything it brought
     # every path, before any work
     path = None
     if not args.dry_run:
         path = _writable(args.output, "--output") if args.output else _writable(source, "--overwrite")
     summary_path = _writable(args.summary_json, "--summary-json") if args.summary_json else None
-    frame_range = args.frame_range or ("CUSTOM" if args.frame_start is not None or
-                                       args.frame_end is not None else "KEYS")
     scene = bpy.context.scene
-    start = args.frame_start if args.frame_start is not None else float(scene.frame_start)
-    end = args.frame_end if args.frame_end is not None else float(scene.frame_end)
+    values = requested_options(args)
+    for name, scene_frame in (("frame_start", scene.frame_start), ("frame_end", scene.frame_end)):
+        if values[name] is None:
+            values[name] = float(scene_frame)
     targets = resolve_targets(args, scene)
-    opts = options.build(None, interpolation=args.interpolation, frame_step=args.frame_step,
-                         frame_range=frame_range, frame_start=start, frame_end=end,
-                         output=args.rotation_output, density=args.density, tolerance=args.tolerance,
-                         keep_source_keys=args.keep_source_keys, shaped_segments=args.shaped_segments,
-                         ends=args.ends, max_keys=args.max_keys)
+    opts = options.build(None, **values)
     summary = api.convert(targets, opts, progress=False)
     for line in summary["warnings"]:
         print(f"Warning: {line}")
     print(summary["message"])
     status = 0 if summary["status"] == "FINISHED" else 1
+    if status == 0:
+        text = report_table(summary, args.table_rows)
+        if text:
+            print(text)
     if status == 0 and args.dry_run:
         print("Dry run: nothing saved")
     elif status == 0:
         os.makedirs(os.path.dirname(path), exist_ok=True)
-        result = bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=bool(args.output))
-        if "FINISHED" not in result or not os.path.isfile(path):
-            raise PathError(f"Blender could not save {path!r}")
+        _save(path, copy=bool(args.output))
         print(f"Saved {path}")
     if summary_path is not None:
         os.makedirs(os.path.dirname(summary_path), exist_ok=True)
+        record = dict(summary, input=source or None, output=path if status == 0 else None, settings=settings(args))
         with open(summary_path, "w") as fh:
-            json.dump(summary, fh, indent=2, default=str)
+            json.dump(record, fh, indent=2, default=str)
     return status
+
+
+# --- a batch ----------------------------------------------------------------------------
+
+def _is_batch(args):
+    return bool(len(args.input) > 1 or any(os.path.isdir(i) for i in args.input) or args.output_dir
+                or args.jobs or args.list_jobs or args.format or args.force)
+
+
+def _command(args, job):
+    """The command line that converts one file of the batch, in this Blender."""
+    child = ["--input", job.input, "--output", job.output, "--summary-json", job.summary, *_option_args(args)]
+    script = os.path.abspath(__file__)
+    if bpy.app.binary_path:
+        return [bpy.app.binary_path, "-b", "--factory-startup", "--python-exit-code", "1", "--python", script,
+                "--", *child]
+    return [sys.executable, script, *child]
+
+
+def _run_batch(args):
+    t0 = time.monotonic()
+    for flag, given in (("--output", args.output), ("--overwrite", args.overwrite), ("--dry-run", args.dry_run)):
+        if given:
+            raise UsageError(f"{flag} is for one file; a batch writes each file's result into --output-dir DIR")
+    if not args.output_dir:
+        raise UsageError("a batch needs --output-dir DIR")
+    inputs = args.input or ([bpy.data.filepath] if bpy.data.filepath else [])
+    if not inputs:
+        raise UsageError("a batch needs --input FILE or FOLDER")
+    if not _selection_given(args):
+        args.all = True          # every object and bone of every file
+    values = requested_options(args)      # checked here: bad options are a usage error before any file runs
+    start = values["frame_start"] if values["frame_start"] is not None else values["frame_end"]
+    end = values["frame_end"] if values["frame_end"] is not None else start
+    options.build(None, **dict(values, frame_start=start if start is not None else 0.0,
+                               frame_end=end if end is not None else 0.0))
+    jobs = batch.plan(inputs, args.output_dir, args.format or "blend", UsageError)
+    wanted = settings(args)
+    for job in jobs:
+        job.command = _command(args, job)
+        if not args.force and batch.up_to_date(job, wanted):
+            job.state = "UP_TO_DATE"
+    todo = [j for j in jobs if j.state != "UP_TO_DATE"]
+    if args.list_jobs:
+        lines = "".join(shlex.join(j.command) + "\n" for j in todo)
+        if args.list_jobs == "-":
+            sys.stdout.write(lines)
+            sys.stdout.flush()
+        else:
+            target = _writable(args.list_jobs, "--list-jobs")
+            os.makedirs(os.path.dirname(target), exist_ok=True)
+            with open(target, "w") as fh:
+                fh.write(lines)
+            print(f"Listed {len(todo)} job{'s' if len(todo) != 1 else ''} in {target}"
+                  + (f" ({len(jobs) - len(todo)} up to date, not listed)" if len(todo) < len(jobs) else ""))
+        return 0
+    out_dir = os.path.abspath(args.output_dir)
+    summary_path = _writable(args.summary_json or os.path.join(out_dir, batch.BATCH_JSON), "--summary-json")
+    for job in jobs:
+        _writable(job.output, "--output-dir")
+    os.makedirs(out_dir, exist_ok=True)
+    n = args.jobs or 1
+    runner = "blender" if bpy.app.binary_path else "bpy"
+    print(f"Batch: {len(jobs)} file{'s' if len(jobs) != 1 else ''}, {len(todo)} to convert, "
+          f"{len(jobs) - len(todo)} up to date, {min(n, max(1, len(todo)))} at a time ({runner} "
+          f"{bpy.app.version_string}), into {out_dir}")
+    for job in jobs:
+        if job.state == "UP_TO_DATE":
+            print(f"[{job.number}/{job.total}] up to date {job.name} -> {job.output}")
+    sys.stdout.flush()
+    batch.run(jobs, wanted, n)
+    summary = batch.batch_summary(jobs, wanted, n, time.monotonic() - t0, summary_path)
+    os.makedirs(os.path.dirname(summary_path), exist_ok=True)
+    with open(summary_path, "w") as fh:
+        json.dump(summary, fh, indent=2, default=str)
+    print(batch.files_table(jobs))
+    print(f"Batch: {summary['converted']} converted, {summary['up_to_date']} up to date, {summary['failed']} "
+          f"failed; summary {summary_path}")
+    if summary["failed"]:
+        names = ", ".join(j.name for j in jobs if j.state == "FAILED")
+        sys.stderr.write(f"slerp_keys: error: {summary['failed']} of {len(jobs)} files failed ({names}): exit status "
+                         f"{summary['exit_status']}; each one's log and JSON are next to its output\n")
+    return summary["exit_status"]
 
 
 def main(argv=None):

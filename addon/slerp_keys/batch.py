@@ -1,0 +1,234 @@
+"""Batches for the command line (no bpy here): many input files or folders,
+one Blender process per file, N of them at a time.
+
+The parent (cli.py in batch mode) lists the files, maps each to its output
+in --output-dir, skips those whose output is newer than the input and was
+made with the same settings (recorded in the per-file JSON next to the
+output), and runs the rest, each as a command line of its own: the
+single-file CLI in the same Blender binary or bpy interpreter. --list-jobs
+writes those same command lines instead of running them.
+
+Exit status of a batch: 0 every file converted (or up to date); 1 the batch
+could not start (a path that cannot be written); 2 bad arguments; 10 + N
+when N files failed (N up to 99; 109 is 99 or more).
+"""
+import concurrent.futures
+import json
+import os
+import shlex
+import subprocess
+import sys
+import threading
+import time
+
+#: What --input reads: Blender files, and what Blender's own importers read.
+INPUT_EXTENSIONS = (".blend", ".bvh", ".fbx")
+#: What --format (and --output's extension) writes.
+FORMATS = ("blend", "fbx", "glb")
+FAILED_BASE = 10
+FAILED_CAP = 99
+BATCH_JSON = "slerp_keys_batch.json"
+
+
+def exit_status(failed):
+    """The batch's exit status for `failed` failed files."""
+    return 0 if failed == 0 else FAILED_BASE + min(failed, FAILED_CAP)
+
+
+class Job:
+    """One file of a batch: where it comes from, where it goes, how it runs."""
+
+    def __init__(self, number, total, source, output):
+        self.number, self.total = number, total
+        self.input = source
+        self.output = output
+        self.summary = output + ".json"
+        self.log = output + ".log"
+        self.command = None
+        self.state = None          # UP_TO_DATE, CONVERTED, FAILED
+        self.exit_status = None
+        self.error = None
+        self.result = {}
+        self.seconds = 0.0
+
+    @property
+    def name(self):
+        return os.path.basename(self.input)
+
+
+def expand(inputs, output_dir, usage_error):
+    """(absolute input file, path relative to the output folder without its
+    extension) for every input: files as given, folders searched (recursively,
+    sorted; hidden folders and the output folder left out) for .blend, .bvh
+    and .fbx files. Raises usage_error for a missing input, a file of another
+    kind, or no files at all."""
+    out_dir = os.path.abspath(output_dir) if output_dir else None
+    found, seen = [], set()
+    for given in inputs:
+        path = os.path.abspath(given)
+        if os.path.isdir(path):
+            inside = []
+            for root, dirs, files in os.walk(path):
+                dirs[:] = sorted(d for d in dirs if not d.startswith(".")
+                                 and os.path.join(root, d) != out_dir)
+                for f in sorted(files):
+                    if os.path.splitext(f)[1].lower() in INPUT_EXTENSIONS:
+                        full = os.path.join(root, f)
+                        inside.append((full, os.path.splitext(os.path.relpath(full, path))[0]))
+            if not inside:
+                raise usage_error(f"--input {given!r}: the folder holds no {', '.join(INPUT_EXTENSIONS)} file")
+            pairs = inside
+        elif os.path.isfile(path):
+            if os.path.splitext(path)[1].lower() not in INPUT_EXTENSIONS:
+                raise usage_error(f"--input {given!r}: not a {', '.join(INPUT_EXTENSIONS)} file")
+            pairs = [(path, os.path.splitext(os.path.basename(path))[0])]
+        else:
+            raise usage_error(f"--input {given!r}: no such file or folder")
+        for full, rel in pairs:
+            if full not in seen:
+                seen.add(full)
+                found.append((full, rel))
+    return found
+
+
+def plan(inputs, output_dir, fmt, usage_error):
+    """The jobs of a batch, numbered; raises usage_error where two inputs
+    would write one output, or an output would be an input."""
+    found = expand(inputs, output_dir, usage_error)
+    out_dir = os.path.abspath(output_dir)
+    by_output = {}
+    for full, rel in found:
+        out = os.path.join(out_dir, rel + "." + fmt)
+        if out in by_output:
+            raise usage_error(f"{by_output[out]!r} and {full!r} would both be written to {out!r}: "
+                              "give them separately, from different folders")
+        by_output[out] = full
+    inputs_ = {full for full, _ in found}
+    for out, full in by_output.items():
+        if out in inputs_:
+            raise usage_error(f"the output of {full!r} would be the input {out!r}: pick another --output-dir "
+                              "or --format")
+    return [Job(i + 1, len(by_output), full, out) for i, (out, full) in enumerate(by_output.items())]
+
+
+def _load(path):
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
+def up_to_date(job, settings):
+    """Whether `job`'s output is newer than its input and its JSON says it
+    was converted from this input with these settings."""
+    try:
+        if os.stat(job.output).st_mtime_ns <= os.stat(job.input).st_mtime_ns:
+            return False
+    except OSError:
+        return False
+    data = _load(job.summary)
+    if (isinstance(data, dict) and data.get("status") == "FINISHED" and data.get("input") == job.input
+            and data.get("output") == job.output and data.get("settings") == json.loads(json.dumps(settings))):
+        job.result = data
+        return True
+    return False
+
+
+def _error_line(stdout, stderr):
+    """The one line that says why a file failed: ours on stderr, else the
+    last line there, else the last on stdout."""
+    err = [line.strip() for line in stderr.splitlines() if line.strip()]
+    ours = [line for line in err if line.startswith("slerp_keys:") or line.startswith("Slerp Keys")]
+    out = [line.strip() for line in stdout.splitlines() if line.strip().startswith("Slerp Keys")]
+    for lines in (ours, out, err):
+        if lines:
+            line = lines[-1]
+            return line[len("slerp_keys: error: "):] if line.startswith("slerp_keys: error: ") else line
+    return "no output"
+
+
+def _run_one(job, settings, env, say):
+    say(f"[{job.number}/{job.total}] started {job.input}")
+    for stale in (job.summary,):
+        if os.path.exists(stale):
+            os.remove(stale)
+    t0 = time.monotonic()
+    try:
+        res = subprocess.run(job.command, capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL)
+        stdout, stderr, code = res.stdout, res.stderr, res.returncode
+    except OSError as e:
+        stdout, stderr, code = "", f"slerp_keys: error: could not start {job.command[0]!r}: {e}", 1
+    job.seconds = time.monotonic() - t0
+    os.makedirs(os.path.dirname(job.log), exist_ok=True)
+    with open(job.log, "w") as fh:
+        fh.write("$ " + shlex.join(job.command) + "\n" + stdout + ("\n--- stderr ---\n" + stderr if stderr else ""))
+    data = _load(job.summary)
+    job.exit_status = code
+    if code == 0 and isinstance(data, dict) and data.get("status") == "FINISHED" and os.path.isfile(job.output):
+        job.state, job.result = "CONVERTED", data
+        say(f"[{job.number}/{job.total}] converted {job.name} -> {job.output}: {data['rotations']} rotations, "
+            f"{data['keys_read']:,} -> {data['keys_written']:,} keys, largest error "
+            f"{data['max_deviation_deg']:.3g} deg ({job.seconds:.1f} s)")
+        return
+    job.state = "FAILED"
+    job.error = _error_line(stdout, stderr) if code != 0 or not isinstance(data, dict) else (
+        data.get("message") or "no output written")
+    failed = {"status": "FAILED", "input": job.input, "output": job.output, "settings": settings,
+              "exit_status": code, "error": job.error, "log": job.log}
+    with open(job.summary, "w") as fh:
+        json.dump(failed, fh, indent=2)
+    say(f"[{job.number}/{job.total}] FAILED {job.name}: {job.error} (exit {code}; log {job.log})")
+
+
+def run(jobs, settings, n_parallel, env=None, out=None):
+    """Runs the jobs that are not up to date, n_parallel at a time; returns
+    the jobs (each with its state)."""
+    out = out or sys.stdout
+    lock = threading.Lock()
+
+    def say(line):
+        with lock:
+            out.write(line + "\n")
+            out.flush()
+
+    todo = [j for j in jobs if j.state != "UP_TO_DATE"]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, n_parallel)) as pool:
+        for f in [pool.submit(_run_one, j, settings, env, say) for j in todo]:
+            f.result()
+    return jobs
+
+
+def batch_summary(jobs, settings, n_parallel, seconds, path):
+    failed = [j for j in jobs if j.state == "FAILED"]
+    files = []
+    for j in jobs:
+        r = j.result
+        files.append({"input": j.input, "output": j.output, "summary_json": j.summary, "log": j.log,
+                      "state": j.state, "exit_status": j.exit_status, "error": j.error,
+                      "rotations": r.get("rotations"), "keys_read": r.get("keys_read"),
+                      "keys_written": r.get("keys_written"), "max_deviation_deg": r.get("max_deviation_deg"),
+                      "seconds": j.seconds if j.state != "UP_TO_DATE" else 0.0})
+    return {"status": "FAILED" if failed else "FINISHED", "exit_status": exit_status(len(failed)),
+            "files": len(jobs), "converted": sum(j.state == "CONVERTED" for j in jobs),
+            "up_to_date": sum(j.state == "UP_TO_DATE" for j in jobs), "failed": len(failed),
+            "jobs": n_parallel, "seconds": seconds, "settings": settings, "summary_json": path, "results": files}
+
+
+def table(rows, header):
+    """Plain text, aligned: the first column left, the others right."""
+    rows = [header] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    return "\n".join("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+                     .rstrip() for r in rows)
+
+
+def files_table(jobs):
+    rows = []
+    for j in jobs:
+        r = j.result
+        rows.append([j.name, {"CONVERTED": "converted", "UP_TO_DATE": "up to date", "FAILED": "FAILED"}[j.state],
+                     r.get("rotations", "-"), f"{r['keys_read']:,}" if "keys_read" in r else "-",
+                     f"{r['keys_written']:,}" if "keys_written" in r else "-",
+                     f"{r['max_deviation_deg']:.3g}" if "max_deviation_deg" in r else "-"])
+    return table(rows, ["file", "state", "rotations", "keys before", "keys after", "largest error (deg)"])
