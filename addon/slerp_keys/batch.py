@@ -150,9 +150,8 @@ def _error_line(stdout, stderr):
 
 def _run_one(job, settings, env, say):
     say(f"[{job.number}/{job.total}] started {job.input}")
-    for stale in (job.summary,):
-        if os.path.exists(stale):
-            os.remove(stale)
+    if os.path.exists(job.summary):        # a stale success must not stand for this run
+        os.remove(job.summary)
     t0 = time.monotonic()
     try:
         res = subprocess.run(job.command, capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL)
