@@ -89,7 +89,8 @@ def _positive_int(text):
 #: overridden only by flags given on the command line.
 OPTION_FLAGS = {"interpolation": "interpolation", "frame_step": "frame_step", "frame_range": "frame_range",
                 "frame_start": "frame_start", "frame_end": "frame_end", "rotation_output": "output",
-                "density": "density", "tolerance": "tolerance", "keep_source_keys": "keep_source_keys",
+                "density": "density", "tolerance": "tolerance", "tolerance_mode": "tolerance_mode",
+                "distance": "distance", "keep_source_keys": "keep_source_keys",
                 "shaped_segments": "shaped_segments", "ends": "ends", "max_keys": "max_keys"}
 
 
@@ -140,6 +141,11 @@ def parser():
                         f"default {d.density}")
     p.add_argument("--tolerance", type=float, metavar="DEGREES",
                    help=f"largest deviation of ADAPTIVE keys from the curve (default {d.tolerance:g})")
+    p.add_argument("--tolerance-mode", type=_upper(options.names(options.TOLERANCE_MODES)),
+                   help=f"what ADAPTIVE's tolerance bounds: ANGLE (--tolerance, each rotation) or DISTANCE "
+                        f"(--distance: points around each bone, through the hierarchy); default {d.tolerance_mode}")
+    p.add_argument("--distance", type=float, metavar="UNITS",
+                   help=f"largest displacement under --tolerance-mode DISTANCE, scene units (default {d.distance:g})")
     p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_const", const=False,
                    help="let ADAPTIVE drop source key frames where the curve stays within tolerance")
     p.add_argument("--keep-source-keys", dest="keep_source_keys", action="store_const", const=True,

@@ -71,7 +71,7 @@ for f, q in ((1, (1, 0, 0, 0)), (12, (0.6, 0.8, 0, 0)), (30, (0, 0, 0.8, 0.6))):
     ob.keyframe_insert("rotation_quaternion", frame=f, group="Object Transforms")
 bpy.context.view_layer.objects.active = ob
 ob.select_set(True)
-report["operator_result"] = sorted(bpy.ops.anim.slerp_keys(interpolation="BEZIER"))
+report["operator_result"] = sorted(bpy.ops.anim.slerp_keys(interpolation="BEZIER", density="EVERY_STEP"))
 if bpy.app.version >= (4, 4, 0):
     from bpy_extras import anim_utils
     fcs = anim_utils.action_get_channelbag_for_slot(ob.animation_data.action, ob.animation_data.action_slot).fcurves

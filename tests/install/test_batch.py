@@ -265,3 +265,16 @@ def test_report_table(blender, tmp_path):
     assert len(table) == 5 and table[3].startswith("... 4 more (all in --summary-json)")
     res = cli(kind, exe, blend, ["--all", "--dry-run", "--table-rows", "0"], tmp_path)
     assert "keys before" not in res.stdout and "Dry run: nothing saved" in res.stdout
+
+
+def test_distance_tolerance_from_the_command_line(blender, tmp_path):
+    kind, exe, blend = blender
+    res = cli(kind, exe, blend, ["--all", "--preset", "reduce-mocap", "--tolerance-mode", "distance", "--distance",
+                                 "0.02", "--dry-run", "--summary-json", str(tmp_path / "d.json")], tmp_path)
+    assert res.returncode == 0, (res.stdout + res.stderr)[-3000:]
+    s = read(tmp_path / "d.json")
+    assert (s["options"]["tolerance_mode"], s["options"]["distance"]) == ("DISTANCE", 0.02)
+    assert 0 < s["max_distance"] <= 0.02 and all(r["max_distance"] <= 0.02 for r in s["converted"])
+    res = cli(kind, exe, blend, ["--all", "--tolerance-mode", "distance", "--distance", "-1", "--dry-run"], tmp_path)
+    assert res.returncode == 2 and errors(res) == [
+        "slerp_keys: error: distance must be a positive length in scene units, got -1.0"]
