@@ -424,6 +424,8 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     p.counts = _counts(seg, src.frames, lo, hi, truth.closed)
     if opts.density == "ADAPTIVE":
         _adapt(p, truth, seg, src, curves, fitted=opts.reduction)
+        if opts.reduction:
+            _one_key_if_still(p, src, seg, truth)
     else:
         _measure(p, truth, seg, src)
     _check_locks(src, p, out_kind)
@@ -818,6 +820,30 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     frame, err = _worst_subframe(p, truth, seg, src)
     p.deviation_frame = frame if err > 0 else where
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
+
+
+def _one_key_if_still(p, src, seg, truth):
+    """Key reduction of a rotation that stays within the tolerance of its
+    first key over all its keys (a capture's finger at rest): that key
+    alone, which Blender holds before and after (constant extrapolation; not
+    a cycle, not a range with keys outside it). Measured every SUBFRAME
+    against the curve, as the kept keys are."""
+    f = src.frames
+    if (len(p.frames) != 2 or seg.moving_ends or truth.closed or src.period is not None
+            or abs(p.frames[0] - f[0]) > 1e-6 or abs(p.frames[-1] - f[-1]) > 1e-6
+            or np.any(p.interpolation != IPO_BEZIER)):
+        return
+    inner, _ = subframes(p.frames)
+    x = union_sorted(p.frames, inner)
+    held = rot.to_quats(p.kind, p.order, p.values[:1])
+    err = rot.rotation_angle(np.repeat(held, len(x), axis=0), p.curve.evaluate(x), unit=True)
+    worst = int(np.argmax(err))
+    if err[worst] > p.tolerance:
+        return
+    p.keep(np.array([0]))
+    p.slopes_left[:] = p.slopes_right[:] = 0.0
+    p.max_deviation, p.deviation_frame = float(err[worst]), float(x[worst])
+    p.deviation_cause = "one key held over a rotation that stays within the tolerance"
 
 
 def _fitted_piece(p, src, seg, a, b, tolerance, curves):

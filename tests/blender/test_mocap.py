@@ -139,3 +139,31 @@ def test_an_animators_hold_stays_held_and_a_repeated_sample_is_not_one():
     curve = through_samples(copy, ob, holds=(35.0,))[2]
     assert math.degrees(angle_between(rotation_at(ob, prop, t), curve.evaluate(t)).max()) <= 0.5
     assert len(keys) < 20
+
+
+def test_a_rotation_at_rest_within_the_tolerance_keeps_one_key():
+    """A capture's finger that barely moves (0.05 deg of sensor noise): its
+    first key alone, held by Blender, within the tolerance; not where the
+    curve extrapolates linearly or keys lie outside the range."""
+    rng = np.random.default_rng(2)
+    z = 12.0 + rng.normal(0, 0.05, 60)
+    for case in ("plain", "linear extrapolation", "custom range"):
+        scenes.empty_scene()
+        ob = sampled(z)
+        copy = source_copy(ob)
+        if case == "linear extrapolation":
+            for fc in fcurves(ob):
+                fc.extrapolation = "LINEAR"
+        extra = dict(frame_range="CUSTOM", frame_start=10, frame_end=50) if case == "custom range" else {}
+        s = api.convert([ob], options.REDUCE_MOCAP, tolerance=0.5, **extra)
+        keys = key_frames(ob, "rotation_euler")
+        if case == "plain":
+            assert keys.tolist() == [1.0] and s["keys_written"] == 1, keys
+            t = np.arange(-5.0, 70.0, 0.05)
+            curve = through_samples(copy, ob)[2]
+            inside = (t >= 1) & (t <= 60)
+            assert math.degrees(angle_between(rotation_at(ob, "rotation_euler", t[inside]),
+                                              curve.evaluate(t[inside])).max()) <= 0.5
+            assert 0 < s["max_deviation_deg"] <= 0.5
+        else:
+            assert len(keys) >= 2, (case, keys)
