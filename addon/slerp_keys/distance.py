@@ -38,6 +38,7 @@ class Rig:
         for b, a in enumerate(self.parent):
             if a >= b:
                 raise ValueError(f"bone {self.names[b]!r} comes before its parent {self.names[a]!r}")
+        self._relative = None
 
     def path(self, b):
         """Bone b and its ancestors, b first."""
@@ -47,11 +48,13 @@ class Rig:
         return out
 
     def rest_relative(self):
-        """(B, 4, 4) each bone's rest matrix in its parent's rest space."""
-        rel = self.rest.copy()
-        has = self.parent >= 0
-        rel[has] = np.linalg.inv(self.rest[self.parent[has]]) @ self.rest[has]
-        return rel
+        """(B, 4, 4) each bone's rest matrix in its parent's rest space (computed once)."""
+        if self._relative is None:
+            rel = self.rest.copy()
+            has = self.parent >= 0
+            rel[has] = np.linalg.inv(self.rest[self.parent[has]]) @ self.rest[has]
+            self._relative = rel
+        return self._relative
 
 
 def shell(length):
@@ -132,8 +135,8 @@ def pose_points(rig, basis_):
     for b in range(n):
         local = rel[b] @ basis_[:, b]
         pose[:, b] = local if rig.parent[b] < 0 else pose[:, rig.parent[b]] @ local
-    pts = np.stack([shell(rig.length[b]) for b in range(n)])           # (B, P, 4)
-    return np.einsum("tbij,bpj->tbpi", pose, pts)[..., :3]
+    pts = np.stack([shell(rig.length[b]).T for b in range(n)])         # (B, 4, P)
+    return np.swapaxes(pose[:, :, :3] @ pts, -1, -2)                    # (T, B, P, 3)
 
 
 def displacement(rig, basis_a, basis_b):
