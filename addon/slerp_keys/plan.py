@@ -189,16 +189,19 @@ class Truth:
     closed: bool = False      # a cycle: the ends wrap around
 
 
-def _kind_of_segment(rule, linear, interpolation):
-    if rule in (STEP, CUT):
-        return 0                                  # constant
-    if rule == HOLD:
-        return 1                                  # slerp between two equal keys: still
-    if rule in (SHAPED, SPIN):
-        return 2                                  # Bezier through dense samples with their velocities
+def _segment_kinds(rule, linear, interpolation):
+    """(K-1,) uint8 the truth's kind per segment: 0 constant (steps, cuts),
+    1 slerp (holds: two equal keys, still; linear keys under FROM_KEYS), 2
+    Bezier (shaped segments and spins, through their dense samples; automatic
+    keys under FROM_KEYS), 3 squad; else the chosen interpolation."""
+    chosen = {"FROM_KEYS": 2, "SLERP": 1, "BEZIER": 2, "SQUAD": 3}[interpolation]
+    kinds = np.full(len(rule), chosen, np.uint8)
     if interpolation == "FROM_KEYS":
-        return 1 if linear else 2
-    return {"SLERP": 1, "BEZIER": 2, "SQUAD": 3}[interpolation]
+        kinds[np.asarray(linear, bool)] = 1
+    kinds[np.isin(rule, (SHAPED, SPIN))] = 2
+    kinds[rule == HOLD] = 1
+    kinds[np.isin(rule, (STEP, CUT))] = 0
+    return kinds
 
 
 def truth_curve(src, opts, curves, seg=None):
@@ -209,8 +212,7 @@ def truth_curve(src, opts, curves, seg=None):
     seg = seg if seg is not None else classify(src, opts.replace_shaped)
     if n == 1:
         return Truth(curves.Curve(f, q, "slerp"), seg)
-    kinds = np.array([_kind_of_segment(r, l, opts.interpolation) for r, l in zip(seg.rule, seg.linear)],
-                     np.uint8)
+    kinds = _segment_kinds(seg.rule, seg.linear, opts.interpolation)
     nan = np.full((n, 3), np.nan)
     vl, vr = nan.copy(), nan.copy()
     rule = seg.rule

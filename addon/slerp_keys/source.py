@@ -108,9 +108,11 @@ class Source:
 
 def values_at(channels, frames, sample):
     """(K, C) channel values at the rotation's key frames: a channel's own key
-    value where it has a key there, Blender's evaluation elsewhere."""
-    values = sample(frames) if len(frames) else np.zeros((0, len(channels)))
-    values = np.array(values, dtype=float)
+    value where it has a key there, Blender's evaluation elsewhere (only the
+    frames where some channel has no key are evaluated: none when every
+    channel is keyed on every frame, as motion capture is)."""
+    values = np.zeros((len(frames), len(channels)))
+    own = np.zeros((len(frames), len(channels)), bool)
     for c, ch in enumerate(channels):
         if ch is None or not len(ch):
             continue
@@ -118,6 +120,11 @@ def values_at(channels, frames, sample):
         at = member_sorted(frames, kf)
         if np.any(at):
             values[at, c] = ch.keys["co"][np.searchsorted(kf, frames[at]), 1]
+            own[at, c] = True
+    missing = ~np.all(own, axis=1)
+    if np.any(missing):
+        played = np.array(sample(frames[missing]), dtype=float)
+        values[missing] = np.where(own[missing], values[missing], played)
     return values
 
 
