@@ -49,7 +49,7 @@ class OptionProperties:
     tolerance: FloatProperty(
         name="Tolerance", description="Largest angle Adaptive keys may deviate from the curve, degrees",
         default=_DEFAULTS.tolerance, min=1e-4, soft_max=5.0, precision=3)
-    tolerance_mode: _enum("tolerance_mode", "Tolerance", options.TOLERANCE_MODES,
+    tolerance_mode: _enum("tolerance_mode", "Tolerance Mode", options.TOLERANCE_MODES,
                           "What Adaptive's tolerance bounds: each rotation's angle, or how far bones move")
     distance: FloatProperty(
         name="Distance", description="Largest distance points around each bone may move (parents' errors "
