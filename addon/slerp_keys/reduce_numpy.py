@@ -158,6 +158,22 @@ def _verify_and_split(p, c, spacing):
     return c, worst
 
 
+def _check_finite(name, a):
+    """ValueError naming the first non-finite element of a (as the native validate_finite)."""
+    bad = np.flatnonzero(~np.isfinite(a.ravel()))
+    if bad.size:
+        raise ValueError(f"{name}[{bad[0]}] is {_fmt(a.ravel()[bad[0]])}: times must be finite")
+
+
+def _check_increasing(name, x):
+    """ValueError naming the first element of x not after the one before it."""
+    bad = np.flatnonzero(~(np.diff(x) > 0))
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise ValueError(f"{name} must be strictly increasing: {name}[{k}] = {_fmt(x[k])} is not after "
+                         f"{name}[{k - 1}] = {_fmt(x[k - 1])}")
+
+
 def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, order, spacing):
     """The native module's checks, with its words."""
     if kind not in _KINDS:
@@ -185,14 +201,8 @@ def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, o
     if not (math.isfinite(spacing) and spacing > 0):
         raise ValueError(f"spacing must be a positive number of frames, got {_fmt(spacing)}")
     for name, a in (("frames", F), *zip(("values", "slopes_left", "slopes_right"), arrays)):
-        bad = np.flatnonzero(~np.isfinite(a.ravel()))
-        if bad.size:
-            raise ValueError(f"{name}[{bad[0]}] is {_fmt(a.ravel()[bad[0]])}: times must be finite")
-    bad = np.flatnonzero(~(np.diff(F) > 0))
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise ValueError(f"frames must be strictly increasing: frames[{k}] = {_fmt(F[k])} is not after "
-                         f"frames[{k - 1}] = {_fmt(F[k - 1])}")
+        _check_finite(name, a)
+    _check_increasing("frames", F)
     gaps = np.diff(F)
     big = np.flatnonzero(~(np.ceil(gaps / spacing) <= MAX_SAMPLES_PER_GAP))
     if big.size:
@@ -277,14 +287,8 @@ def fit_keys(frames, values, samples, sample_quats, sample_values, forced, toler
     if Y.shape != (len(X), width):
         raise ValueError(f"sample_values must have shape ({len(X)}, {width}), got {Y.shape}")
     for name, a in (("samples", X), ("sample_quats", Q), ("sample_values", Y)):
-        bad = np.flatnonzero(~np.isfinite(a.ravel()))
-        if bad.size:
-            raise ValueError(f"{name}[{bad[0]}] is {_fmt(a.ravel()[bad[0]])}: times must be finite")
-    bad = np.flatnonzero(~(np.diff(X) > 0))
-    if bad.size:
-        s = int(bad[0]) + 1
-        raise ValueError(f"samples must be strictly increasing: samples[{s}] = {_fmt(X[s])} is not after "
-                         f"samples[{s - 1}] = {_fmt(X[s - 1])}")
+        _check_finite(name, a)
+    _check_increasing("samples", X)
     first = np.searchsorted(X, F)
     missing = np.flatnonzero((first >= len(X)) | (X[np.minimum(first, len(X) - 1)] != F))
     if missing.size:
