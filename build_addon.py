@@ -418,6 +418,18 @@ def write_zip(pkg, path):
     return path
 
 
+def zip_differs_from_stage(path, pkg):
+    """The entries (slerp_keys/...) in which the zip at path and the staged
+    package pkg differ, missing on either side or not byte for byte equal:
+    empty when the zip is what write_zip made of that stage."""
+    staged = {f"slerp_keys/{f.relative_to(pkg)}": f for f in pkg.rglob("*")
+              if f.is_file() and "__pycache__" not in f.parts}
+    with zipfile.ZipFile(path) as zf:
+        names = {n for n in zf.namelist() if not n.endswith("/")}
+        return sorted(names ^ set(staged)) + sorted(n for n in names & set(staged)
+                                                    if zf.read(n) != staged[n].read_bytes())
+
+
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--blender", metavar="PATH",

@@ -11,7 +11,6 @@ import pathlib
 import shutil
 import subprocess
 import sys
-import zipfile
 
 import pytest
 
@@ -92,12 +91,7 @@ def zip_of_the_stage():
     if not path.is_file():
         pytest.fail(f"{path} is missing: run build_addon.py first (scripts/test.sh does)")
     pkg = addon_dir() / "slerp_keys"
-    staged = {f"slerp_keys/{f.relative_to(pkg)}": f for f in pkg.rglob("*")
-              if f.is_file() and "__pycache__" not in f.parts}
-    with zipfile.ZipFile(path) as zf:
-        names = {n for n in zf.namelist() if not n.endswith("/")}
-        differ = sorted(names ^ set(staged)) + sorted(n for n in names & set(staged)
-                                                      if zf.read(n) != staged[n].read_bytes())
+    differ = build_addon.zip_differs_from_stage(path, pkg)
     if differ:
         pytest.fail(f"{path} is not the build staged in {pkg} (they differ in {', '.join(differ[:4])}): "
                     "build both with one build_addon.py run")
