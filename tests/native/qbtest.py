@@ -1,10 +1,34 @@
 """Helpers of the quatbezier tests: angles that speak in degrees and frames,
 random keys. (Not in conftest.py: several test folders have one, and
 `from conftest import` would find whichever was imported first.)"""
+import os
+import pathlib
+import sys
+
 import numpy as np
 import pytest
 
 import reference
+
+
+def quatbezier_from_env():
+    """Puts $QUATBEZIER_PATH first on sys.path and imports quatbezier from
+    it: (module, None), or (None, why not)."""
+    where = os.environ.get("QUATBEZIER_PATH")
+    if not where:
+        return None, ("QUATBEZIER_PATH is not set: point it at the folder holding the built quatbezier module "
+                      "(the CMake build folder, build/; scripts/test.sh sets it)")
+    where = pathlib.Path(where).resolve()
+    if str(where) not in sys.path:
+        sys.path.insert(0, str(where))
+    try:
+        import quatbezier
+    except ImportError as e:
+        return None, f"QUATBEZIER_PATH={where}: quatbezier does not import ({e}): build it first"
+    found = pathlib.Path(quatbezier.__file__).resolve()
+    if found.parent != where:
+        return None, f"quatbezier was imported from {found}, not from $QUATBEZIER_PATH ({where})"
+    return quatbezier, None
 
 
 def rotation_angle(a, b):
