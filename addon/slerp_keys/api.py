@@ -21,7 +21,7 @@ import bpy
 import numpy as np
 
 from . import distance as dist, native, options as opts_mod, plan as planner, rotations as rot, write
-from .gather import QUATERNION_TWIN, Gatherer, targets_from_context, unique_targets
+from .gather import QUATERNION_TWIN, Gatherer, sampler, targets_from_context, unique_targets
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -354,11 +354,7 @@ def _channel_values(owner, base, prop, static, frames):
     """(T, C) what the curves of base+prop play at frames now (the static values without a curve)."""
     path = base + prop
     fcs = {fc.array_index: fc for fc in _curves_of(owner) if fc.data_path == path}
-    out = np.empty((len(frames), len(static)))
-    for i, v in enumerate(static):
-        fc = fcs.get(i)
-        out[:, i] = [fc.evaluate(f) for f in frames] if fc is not None else v
-    return out
+    return sampler([fcs.get(i) for i in range(len(static))], static)(frames)
 
 
 def _measure_distances(run):

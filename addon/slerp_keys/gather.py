@@ -275,7 +275,7 @@ class Gatherer:
             job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
                              target.rna.name if target.is_bone else "Object Transforms")
             job.settings = [_settings(fc) for fc in job.fcurves]
-        sample = _sampler(curves, static)
+        sample = sampler(curves, static)
         locks = _locks(target.rna, job.kind) if not job.prop.startswith("delta_") else ()
         period = self._period(job, channels)
         job.source = Source(job.kind, job.order, names, static, channels, sample, period=period, locks=locks)
@@ -392,7 +392,7 @@ def _settings(fc):
             "auto_smoothing": fc.auto_smoothing}
 
 
-def _sampler(curves, static):
+def sampler(curves, static):
     """Blender's evaluation of each channel at any frames (N, C)."""
     def sample(frames):
         frames = np.asarray(frames, dtype=float)
