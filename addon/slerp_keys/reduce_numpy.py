@@ -241,17 +241,15 @@ def fewest_keys(curve, frames, values, slopes_left, slopes_right, forced, tolera
 
 # --- fewest keys with fitted handles: quatbezier.fit_keys --------------------------------
 
-def _fit_segment(F, V, X, Q, Y, first, i, j, big, order, limit):
-    """As the native Fit::check: the least-squares slopes of segment (i, j)
-    (a = h * leaving slope at i, b = h * arriving slope at j, per channel)
-    and the largest chord over the samples strictly between, returning early
-    (above limit) as the native loop does not: the same verdict."""
-    h = F[j] - F[i]
+def _fit_slopes(F, V, X, Y, first, i, j):
+    """As the native Fit::slopes: the least-squares slopes of segment (i, j)
+    (a = h * leaving slope at i, b = h * arriving slope at j, per channel),
+    and the segment's channel values at the samples strictly between."""
     s0, s1 = first[i] + 1, first[j]
     a = b = V[j] - V[i]                              # no sample inside: the straight line
     if s1 <= s0:
-        return 0.0, a.copy(), b.copy()
-    u = (X[s0:s1] - F[i]) / h
+        return a.copy(), b.copy(), np.zeros((0, V.shape[1]))
+    u = (X[s0:s1] - F[i]) / (F[j] - F[i])
     u2, u3 = u * u, u * u * u
     A, B, D, E = 2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2
     bb, be, ee = B @ B, B @ E, E @ E
@@ -261,11 +259,128 @@ def _fit_segment(F, V, X, Q, Y, first, i, j, big, order, limit):
         rb, re = B @ r, E @ r
         a, b = (ee * rb - be * re) / det, (bb * re - be * rb) / det
     y = A[:, None] * V[i] + B[:, None] * a + D[:, None] * V[j] + E[:, None] * b
+    return np.array(a, float), np.array(b, float), y
+
+
+def _worst(errors):
+    worst = float(np.max(errors)) if len(errors) else 0.0
+    return worst if math.isfinite(worst) else math.inf
+
+
+def _fit_segment(F, V, X, Q, Y, first, i, j, big, order):
+    """As the native Fit<RotationMetric>::check: the fitted slopes and the
+    largest chord over the samples strictly between (the native loop stops
+    at the first above its limit: the same verdict)."""
+    a, b, y = _fit_slopes(F, V, X, Y, first, i, j)
+    if not len(y):
+        return 0.0, a, b
+    s0, s1 = first[i] + 1, first[j]
     q = rot.to_quats(big, order, y)
     q = np.where(np.einsum("ij,ij->i", q, Q[s0:s1])[:, None] < 0, -q, q)
-    chord = np.linalg.norm(q - Q[s0:s1], axis=1)
-    worst = float(np.max(chord)) if len(chord) else 0.0
-    return (worst if math.isfinite(worst) else math.inf), np.array(a, float), np.array(b, float)
+    return _worst(np.linalg.norm(q - Q[s0:s1], axis=1)), a, b
+
+
+def _fit_vector_segment(F, V, X, Y, first, i, j):
+    """As the native Fit<VectorMetric>::check: Euclidean distances."""
+    a, b, y = _fit_slopes(F, V, X, Y, first, i, j)
+    return (_worst(np.linalg.norm(y - Y[first[i] + 1:first[j]], axis=1)) if len(y) else 0.0), a, b
+
+
+def _reach(passes, i, hi_key, guess):
+    """As the native Fit::reach: the farthest end in (i, hi_key] that passes,
+    from a guess; doubled, then bisected (one gap always passes)."""
+    lo, hi = i + 1, hi_key + 1
+    probe = min(max(guess, lo), hi_key)
+    while probe > lo:
+        if passes(i, probe):
+            lo = probe
+            if probe == hi_key:
+                break
+            probe = min(i + 2 * (probe - i), hi_key)
+        else:
+            hi = probe
+            break
+    while hi <= hi_key and hi - lo > 1:
+        mid = lo + (hi - lo) // 2
+        if passes(i, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _greedy(passes, lo_key, hi_key):
+    """As the native Fit::stretch: the kept ends after lo_key."""
+    kept, i, step = [], lo_key, 2
+    while i < hi_key:
+        lo = _reach(passes, i, hi_key, i + max(step, 2))
+        kept.append(lo)
+        step, i = lo - i, lo
+    return kept
+
+
+def _shortest(passes, lo_key, hi_key, preferred):
+    """As the native Fit::shortest: the fewest keys, then the most on
+    preferred candidates; the greedy walk if a chosen segment fails."""
+    n, none = hi_key - lo_key + 1, (math.inf, math.inf)
+    cost, prev = [(0, 0)] + [none] * (n - 1), [0] * n
+    guess = lo_key + 1
+    for i in range(lo_key, hi_key):
+        r = _reach(passes, i, hi_key, max(guess, i + 2))
+        guess = r + 1
+        keys, off = cost[i - lo_key]
+        for j in range(i + 1, r + 1):
+            c = (keys + 1, off + (0 if preferred[j] else 1))
+            if c < cost[j - lo_key]:
+                cost[j - lo_key], prev[j - lo_key] = c, i
+    path, j = [], hi_key
+    while j != lo_key:
+        path.append(j)
+        j = prev[j - lo_key]
+    path.reverse()
+    if any(b > a + 1 and not passes(a, b) for a, b in zip([lo_key] + path[:-1], path)):
+        return _greedy(passes, lo_key, hi_key)
+    return path
+
+
+def _fitted(segment, F, forced, width, walk):
+    """Runs `walk(lo_key, hi_key)` over each stretch between forced keys and
+    fits the kept segments (segment(i, j) -> (error, a, b)): as the native
+    by_stretches and Fit::keep. Returns (kept, SL, SR, largest error)."""
+    m = len(F)
+    SL, SR = np.zeros((m, width)), np.zeros((m, width))
+    ends = [0] + [k for k in range(1, m - 1) if forced[k]] + ([m - 1] if m > 1 else [])
+    kept, worst = [0], 0.0
+    for lo_key, hi_key in zip(ends[:-1], ends[1:]):
+        i = lo_key
+        for j in walk(lo_key, hi_key):
+            err, a, b = segment(i, j)
+            h = F[j] - F[i]
+            SR[i], SL[j] = a / h, b / h
+            worst = max(worst, err)
+            kept.append(j)
+            i = j
+    if m > 1:
+        SL[0], SR[m - 1] = SR[0], SL[m - 1]
+    return np.array(kept, dtype=np.int64), SL, SR, worst
+
+
+def _sample_index(F, X):
+    """first[k]: where candidate k's frame is among the samples (ValueError if not)."""
+    first = np.searchsorted(X, F)
+    missing = np.flatnonzero((first >= len(X)) | (X[np.minimum(first, len(X) - 1)] != F))
+    if missing.size:
+        k = int(missing[0])
+        raise ValueError(f"frames[{k}] = {_fmt(F[k])} is not one of the samples: the samples must hold every "
+                         "candidate frame")
+    return first
+
+
+def _samples(samples):
+    X = np.asarray(samples, dtype=float)
+    if X.ndim != 1:
+        raise ValueError(f"samples must have shape (M,), got {X.shape}")
+    return X
 
 
 def fit_keys(frames, values, samples, sample_quats, sample_values, forced, tolerance, kind="quaternion",
@@ -276,10 +391,8 @@ def fit_keys(frames, values, samples, sample_quats, sample_values, forced, toler
     F, (V, _, _), forced = _check(frames, values, values, values, forced, tolerance, kind, order, 1.0)
     big = _KINDS[kind]
     order = order if big == "EULER" else None
-    m, width = len(F), rot.channels(big)
-    X = np.asarray(samples, dtype=float)
-    if X.ndim != 1:
-        raise ValueError(f"samples must have shape (M,), got {X.shape}")
+    width = rot.channels(big)
+    X = _samples(samples)
     Q = np.asarray(sample_quats, dtype=float)
     Y = np.asarray(sample_values, dtype=float)
     if Q.shape != (len(X), 4):
@@ -289,48 +402,55 @@ def fit_keys(frames, values, samples, sample_quats, sample_values, forced, toler
     for name, a in (("samples", X), ("sample_quats", Q), ("sample_values", Y)):
         _check_finite(name, a)
     _check_increasing("samples", X)
-    first = np.searchsorted(X, F)
-    missing = np.flatnonzero((first >= len(X)) | (X[np.minimum(first, len(X) - 1)] != F))
-    if missing.size:
-        k = int(missing[0])
-        raise ValueError(f"frames[{k}] = {_fmt(F[k])} is not one of the samples: the samples must hold every "
-                         "candidate frame")
+    first = _sample_index(F, X)
     limit = 2.0 if tolerance >= 2 * math.pi else 2.0 * math.sin(0.25 * tolerance)
-    SL, SR = np.zeros((m, width)), np.zeros((m, width))
-    ends = [0] + [k for k in range(1, m - 1) if forced[k]] + ([m - 1] if m > 1 else [])
-    kept, worst = [0], 0.0
+
+    def segment(i, j):
+        return _fit_segment(F, V, X, Q, Y, first, i, j, big, order)
 
     def passes(i, j):
-        return _fit_segment(F, V, X, Q, Y, first, i, j, big, order, limit)[0] <= limit
+        return segment(i, j)[0] <= limit
 
-    for lo_key, hi_key in zip(ends[:-1], ends[1:]):
-        i, reach = lo_key, 2
-        while i < hi_key:
-            lo, hi = i + 1, hi_key + 1
-            probe = min(i + max(reach, 2), hi_key)
-            while probe > lo:
-                if passes(i, probe):
-                    lo = probe
-                    if probe == hi_key:
-                        break
-                    probe = min(i + 2 * (probe - i), hi_key)
-                else:
-                    hi = probe
-                    break
-            while hi <= hi_key and hi - lo > 1:
-                mid = lo + (hi - lo) // 2
-                if passes(i, mid):
-                    lo = mid
-                else:
-                    hi = mid
-            chord, a, b = _fit_segment(F, V, X, Q, Y, first, i, lo, big, order, math.inf)
-            h = F[lo] - F[i]
-            SR[i], SL[lo] = a / h, b / h
-            kept.append(lo)
-            worst = max(worst, chord)
-            reach = lo - i
-            i = lo
-    if m > 1:
-        SL[0], SR[m - 1] = SR[0], SL[m - 1]
-    angle = 4.0 * math.atan2(worst, math.sqrt(max(0.0, 4.0 - worst * worst)))
-    return np.array(kept, dtype=np.int64), SL, SR, angle
+    kept, SL, SR, worst = _fitted(segment, F, forced, width, lambda lo, hi: _greedy(passes, lo, hi))
+    return kept, SL, SR, 4.0 * math.atan2(worst, math.sqrt(max(0.0, 4.0 - worst * worst)))
+
+
+def fit_vector_keys(frames, values, samples, sample_values, forced, preferred, tolerance):
+    """As quatbezier.fit_vector_keys: (kept (K,), slopes_left (M, C),
+    slopes_right (M, C), largest distance in the channels' units)."""
+    F = np.asarray(frames, dtype=float)
+    if F.ndim != 1:
+        raise ValueError(f"frames must have shape (M,), got {F.shape}")
+    X = _samples(samples)
+    m = len(F)
+    V = np.asarray(values, dtype=float)
+    if V.ndim != 2 or V.shape[0] != m or not 1 <= V.shape[1] <= 4:
+        raise ValueError(f"values must have shape ({m}, C) with 1 to 4 channels, got {V.shape}")
+    width = V.shape[1]
+    Y = np.asarray(sample_values, dtype=float)
+    if Y.shape != (len(X), width):
+        raise ValueError(f"sample_values must have shape ({len(X)}, {width}), got {Y.shape}")
+    flags = []
+    for name, a in (("forced", forced), ("preferred", preferred)):
+        a = np.asarray(a, dtype=bool)
+        if a.shape != (m,):
+            raise ValueError(f"{name} must be a ({m},) array of booleans")
+        flags.append(a)
+    forced, preferred = flags
+    if m == 0:
+        raise ValueError("no candidate keys: frames is empty")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a positive distance, got {_fmt(tolerance)}")
+    for name, a in (("frames", F), ("values", V), ("samples", X), ("sample_values", Y)):
+        _check_finite(name, a)
+    _check_increasing("frames", F)
+    _check_increasing("samples", X)
+    first = _sample_index(F, X)
+
+    def segment(i, j):
+        return _fit_vector_segment(F, V, X, Y, first, i, j)
+
+    def passes(i, j):
+        return segment(i, j)[0] <= tolerance
+
+    return _fitted(segment, F, forced, width, lambda lo, hi: _shortest(passes, lo, hi, preferred))

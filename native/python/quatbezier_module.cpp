@@ -120,12 +120,49 @@ py::tuple value_and_velocity_curve(const qb::Curve& c, const py::object& times_o
     return py::make_tuple(quats, omega);
 }
 
+using Flags = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+
+/// A (M,) array of numbers, or InputError naming it.
+Array vector_of(const py::object& obj, const char* name) {
+    Array a = to_array(obj, name);
+    if (a.ndim() != 1) throw qb::InputError(std::string(name) + " must have shape (M,), got " + shape_text(a));
+    return a;
+}
+
+/// A (count, cols) array of numbers, or InputError naming it.
+Array rows_of(const py::object& obj, const char* name, py::ssize_t count, py::ssize_t cols) {
+    Array a = to_array(obj, name);
+    if (a.ndim() != 2 || a.shape(0) != count || a.shape(1) != cols) {
+        throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(count) + ", " +
+                             std::to_string(cols) + "), got " + shape_text(a));
+    }
+    return a;
+}
+
+/// A (m,) array of booleans, or InputError naming it.
+Flags flags_of(const py::object& obj, const char* name, py::ssize_t m) {
+    const Flags a = Flags::ensure(obj);
+    if (!a || a.ndim() != 1 || a.shape(0) != m) {
+        throw qb::InputError(std::string(name) + " must be a (" + std::to_string(m) + ",) array of booleans");
+    }
+    return a;
+}
+
+/// (kept (K,) int64, slopes_left (M, C), slopes_right (M, C), largest error).
+py::tuple fitted_tuple(const qb::FittedReduction& r, py::ssize_t m, py::ssize_t width) {
+    py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
+    std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
+    Array left(std::vector<py::ssize_t>{m, width}), right(std::vector<py::ssize_t>{m, width});
+    std::copy(r.slopes_left.begin(), r.slopes_left.end(), left.mutable_data());
+    std::copy(r.slopes_right.begin(), r.slopes_right.end(), right.mutable_data());
+    return py::make_tuple(kept, left, right, r.max_error);
+}
+
 py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
                       const py::object& left_obj, const py::object& right_obj, const py::object& forced_obj,
                       double tolerance, const std::string& kind, const std::string& order, double spacing) {
     const qb::ChannelLayout layout = qb::parse_layout(kind, order);
-    const Array frames = to_array(frames_obj, "frames");
-    if (frames.ndim() != 1) throw qb::InputError("frames must have shape (M,), got " + shape_text(frames));
+    const Array frames = vector_of(frames_obj, "frames");
     const auto m = static_cast<py::ssize_t>(frames.shape(0));
     const auto width = static_cast<py::ssize_t>(layout.channels());
     auto rows = [&](const py::object& obj, const char* name) {
@@ -139,11 +176,7 @@ py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py
     };
     const Array values = rows(values_obj, "values"), left = rows(left_obj, "slopes_left"),
                 right = rows(right_obj, "slopes_right");
-    using Flags = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
-    const Flags forced = Flags::ensure(forced_obj);
-    if (!forced || forced.ndim() != 1 || forced.shape(0) != m) {
-        throw qb::InputError("forced must be a (" + std::to_string(m) + ",) array of booleans");
-    }
+    const Flags forced = flags_of(forced_obj, "forced", m);
     qb::Reduction r;
     {
         py::gil_scoped_release nogil;
@@ -160,41 +193,41 @@ py::tuple fit_keys(const py::object& frames_obj, const py::object& values_obj, c
                    double tolerance, const std::string& kind, const std::string& order) {
     const qb::ChannelLayout layout = qb::parse_layout(kind, order);
     const auto width = static_cast<py::ssize_t>(layout.channels());
-    const Array frames = to_array(frames_obj, "frames"), samples = to_array(samples_obj, "samples");
-    for (const auto* a : {&frames, &samples}) {
-        if (a->ndim() != 1) {
-            throw qb::InputError(std::string(a == &frames ? "frames" : "samples") + " must have shape (M,), got " +
-                                 shape_text(*a));
-        }
-    }
+    const Array frames = vector_of(frames_obj, "frames"), samples = vector_of(samples_obj, "samples");
     const auto m = static_cast<py::ssize_t>(frames.shape(0)), n = static_cast<py::ssize_t>(samples.shape(0));
-    auto rows = [&](const py::object& obj, const char* name, py::ssize_t count, py::ssize_t cols) {
-        Array a = to_array(obj, name);
-        if (a.ndim() != 2 || a.shape(0) != count || a.shape(1) != cols) {
-            throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(count) + ", " +
-                                 std::to_string(cols) + "), got " + shape_text(a));
-        }
-        return a;
-    };
-    const Array values = rows(values_obj, "values", m, width), quats = rows(quats_obj, "sample_quats", n, 4),
-                sample_values = rows(sample_values_obj, "sample_values", n, width);
-    using Flags = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
-    const Flags forced = Flags::ensure(forced_obj);
-    if (!forced || forced.ndim() != 1 || forced.shape(0) != m) {
-        throw qb::InputError("forced must be a (" + std::to_string(m) + ",) array of booleans");
-    }
+    const Array values = rows_of(values_obj, "values", m, width), quats = rows_of(quats_obj, "sample_quats", n, 4),
+                sample_values = rows_of(sample_values_obj, "sample_values", n, width);
+    const Flags forced = flags_of(forced_obj, "forced", m);
     qb::FittedReduction r;
     {
         py::gil_scoped_release nogil;
         r = qb::fit_keys(layout, frames.data(), values.data(), static_cast<std::size_t>(m), samples.data(),
                          quats.data(), sample_values.data(), static_cast<std::size_t>(n), forced.data(), tolerance);
     }
-    py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
-    std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
-    Array left(std::vector<py::ssize_t>{m, width}), right(std::vector<py::ssize_t>{m, width});
-    std::copy(r.slopes_left.begin(), r.slopes_left.end(), left.mutable_data());
-    std::copy(r.slopes_right.begin(), r.slopes_right.end(), right.mutable_data());
-    return py::make_tuple(kept, left, right, r.max_error);
+    return fitted_tuple(r, m, width);
+}
+
+py::tuple fit_vector_keys(const py::object& frames_obj, const py::object& values_obj, const py::object& samples_obj,
+                          const py::object& sample_values_obj, const py::object& forced_obj,
+                          const py::object& preferred_obj, double tolerance) {
+    const Array frames = vector_of(frames_obj, "frames"), samples = vector_of(samples_obj, "samples");
+    const auto m = static_cast<py::ssize_t>(frames.shape(0)), n = static_cast<py::ssize_t>(samples.shape(0));
+    const Array values = to_array(values_obj, "values");
+    if (values.ndim() != 2 || values.shape(0) != m || values.shape(1) < 1 || values.shape(1) > 4) {
+        throw qb::InputError("values must have shape (" + std::to_string(m) + ", C) with 1 to 4 channels, got " +
+                             shape_text(values));
+    }
+    const auto width = static_cast<py::ssize_t>(values.shape(1));
+    const Array sample_values = rows_of(sample_values_obj, "sample_values", n, width);
+    const Flags forced = flags_of(forced_obj, "forced", m), preferred = flags_of(preferred_obj, "preferred", m);
+    qb::FittedReduction r;
+    {
+        py::gil_scoped_release nogil;
+        r = qb::fit_vector_keys(static_cast<std::size_t>(width), frames.data(), values.data(),
+                                static_cast<std::size_t>(m), samples.data(), sample_values.data(),
+                                static_cast<std::size_t>(n), forced.data(), preferred.data(), tolerance);
+    }
+    return fitted_tuple(r, m, width);
 }
 
 const char* const kSegmentNames[] = {"constant", "slerp", "bezier", "squad"};
@@ -440,6 +473,14 @@ PYBIND11_MODULE(quatbezier, m) {
           "candidates' channels and branch. Returns (kept (K,) int64, slopes_left (M, C), "
           "slopes_right (M, C) -- per frame, fitted at the kept keys, 0 elsewhere -- largest error in "
           "radians).");
+
+    m.def("fit_vector_keys", &fit_vector_keys, py::arg("frames"), py::arg("values"), py::arg("samples"),
+          py::arg("sample_values"), py::arg("forced"), py::arg("preferred"), py::arg("tolerance"),
+          "Location reduction (docs/MATH.md \"Location in the same pass\"): as fit_keys for C plain "
+          "channels (values (M, C), sample_values (N, C), a location's x, y, z), the error being the "
+          "Euclidean distance to the samples in the channels' units (tolerance too). The fewest keys, "
+          "and of those the most on `preferred` candidates (M,) bools. Returns (kept (K,) int64, "
+          "slopes_left (M, C), slopes_right (M, C), largest distance).");
 
     m.def(
         "slerp",

@@ -157,17 +157,37 @@ struct Problem {
 // y(u) = A(u) v_i + B(u) a + D(u) v_j + E(u) b, u = (x - f_i) / h, with the
 // Hermite basis A, B, D, E and a = h s_i (leaving slope), b = h s_j (arriving).
 // a, b minimise the squared channel residuals over the samples in between:
-// the 2x2 normal equations, solved per channel.
-struct Fit {
+// the 2x2 normal equations, solved per channel. Metric says how far a row of
+// channel values is from the truth at a sample: a chord between rotations
+// (RotationMetric) or a Euclidean distance (VectorMetric, locations).
+struct RotationMetric {
     const ChannelLayout& layout;
+    const double* q;  // the truth, unit quaternions (w, x, y, z) per sample
+    double operator()(const double* row, std::size_t s) const {
+        return chord(channels_to_quat(layout, row), load_wxyz<double>(&q[4 * s]));
+    }
+};
+
+struct VectorMetric {
+    std::size_t c;
+    const double* y;  // the truth, c channel values per sample
+    double operator()(const double* row, std::size_t s) const {
+        double d = 0;
+        for (std::size_t k = 0; k < c; ++k) d += (row[k] - y[s * c + k]) * (row[k] - y[s * c + k]);
+        return std::sqrt(d);
+    }
+};
+
+template <class Metric>
+struct Fit {
     std::size_t c;
     const double *f, *v;             // candidates
-    const double *x, *q, *y;         // samples, their truth (quaternions, channel values)
+    const double *x, *y;             // samples and their channel values
     std::vector<std::size_t> first;  // first[k]: index in x of candidate k
+    Metric metric;
 
-    // Fits segment (i, j) into a[c], b[c]; the largest chord over the samples
-    // strictly between (returning early, > limit, at the first above limit).
-    double check(std::size_t i, std::size_t j, double limit, double* a, double* b) const {
+    // The least-squares slopes of segment (i, j) into a[c], b[c] (no sample inside: the straight line).
+    void slopes(std::size_t i, std::size_t j, double* a, double* b) const {
         const double x0 = f[i], h = f[j] - f[i];
         const std::size_t s0 = first[i] + 1, s1 = first[j];
         double bb = 0, be = 0, ee = 0;
@@ -177,10 +197,7 @@ struct Fit {
             bb += B * B, be += B * E, ee += E * E;
         }
         const double det = bb * ee - be * be;
-        for (std::size_t k = 0; k < c; ++k) {
-            const double chord_slope = v[j * c + k] - v[i * c + k];   // no sample inside: the straight line
-            a[k] = b[k] = chord_slope;
-        }
+        for (std::size_t k = 0; k < c; ++k) a[k] = b[k] = v[j * c + k] - v[i * c + k];
         if (s1 > s0 && det > 1e-12 * (bb * ee + 1e-300)) {
             double rb[4] = {0, 0, 0, 0}, re[4] = {0, 0, 0, 0};
             for (std::size_t s = s0; s < s1; ++s) {
@@ -196,60 +213,175 @@ struct Fit {
                 b[k] = (bb * re[k] - be * rb[k]) / det;
             }
         }
+    }
+
+    // Fits segment (i, j) into a[c], b[c]; the largest metric over the samples
+    // strictly between (returning early, > limit, at the first above limit).
+    double check(std::size_t i, std::size_t j, double limit, double* a, double* b) const {
+        slopes(i, j, a, b);
+        const double x0 = f[i], h = f[j] - f[i];
         double worst = 0, row[4];
-        for (std::size_t s = s0; s < s1; ++s) {
+        for (std::size_t s = first[i] + 1; s < first[j]; ++s) {
             const double u = (x[s] - x0) / h, u2 = u * u, u3 = u2 * u;
             const double A = 2 * u3 - 3 * u2 + 1, B = u3 - 2 * u2 + u, D = -2 * u3 + 3 * u2, E = u3 - u2;
             for (std::size_t k = 0; k < c; ++k) row[k] = A * v[i * c + k] + B * a[k] + D * v[j * c + k] + E * b[k];
-            const double ch = chord(channels_to_quat(layout, row), load_wxyz<double>(&q[4 * s]));
-            if (!(ch <= limit)) return std::isnan(ch) ? std::numeric_limits<double>::infinity() : ch;
-            worst = std::max(worst, ch);
+            const double e = metric(row, s);
+            if (!(e <= limit)) return std::isnan(e) ? std::numeric_limits<double>::infinity() : e;
+            worst = std::max(worst, e);
         }
         return worst;
     }
 
+    // The kept segment (i, j): its slopes into rows i (leaving) and j (arriving); its largest metric.
+    double keep(std::size_t i, std::size_t j, double* sl, double* sr) const {
+        double a[4], b[4];
+        const double e = check(i, j, std::numeric_limits<double>::infinity(), a, b);
+        const double h = f[j] - f[i];
+        for (std::size_t k = 0; k < c; ++k) {
+            sr[i * c + k] = a[k] / h;
+            sl[j * c + k] = b[k] / h;
+        }
+        return e;
+    }
+
+    // The farthest end in (i, hi_key] that passes, from a guess (the previous
+    // key's reach): one gap always passes; widened by doubling, then bisected.
+    std::size_t reach(std::size_t i, std::size_t hi_key, std::size_t guess, double limit) const {
+        double a[4], b[4];
+        std::size_t lo = i + 1;       // a single gap is always accepted
+        std::size_t hi = hi_key + 1;  // first end known to fail (none yet)
+        std::size_t probe = std::min(std::max(guess, lo), hi_key);
+        while (probe > lo) {
+            if (check(i, probe, limit, a, b) <= limit) {
+                lo = probe;
+                if (probe == hi_key) break;
+                probe = std::min(i + 2 * (probe - i), hi_key);
+            } else {
+                hi = probe;
+                break;
+            }
+        }
+        while (hi <= hi_key && hi - lo > 1) {
+            const std::size_t mid = lo + (hi - lo) / 2;
+            if (check(i, mid, limit, a, b) <= limit) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        return lo;
+    }
+
     // Greedy over the stretch [lo_key, hi_key]: kept indices after lo_key, the fitted
-    // slopes of each kept segment, and the largest chord.
+    // slopes of each kept segment, and the largest metric.
     double stretch(std::size_t lo_key, std::size_t hi_key, double limit, std::vector<std::size_t>& kept,
                    double* sl, double* sr) const {
-        double worst_kept = 0, a[4], b[4];
-        std::size_t i = lo_key, reach = 2;
+        double worst_kept = 0;
+        std::size_t i = lo_key, step = 2;
         while (i < hi_key) {
-            std::size_t lo = i + 1;       // a single gap is always accepted
-            std::size_t hi = hi_key + 1;  // first end known to fail (none yet)
-            std::size_t probe = std::min(i + std::max<std::size_t>(reach, 2), hi_key);
-            while (probe > lo) {
-                if (check(i, probe, limit, a, b) <= limit) {
-                    lo = probe;
-                    if (probe == hi_key) break;
-                    probe = std::min(i + 2 * (probe - i), hi_key);
-                } else {
-                    hi = probe;
-                    break;
-                }
-            }
-            while (hi <= hi_key && hi - lo > 1) {
-                const std::size_t mid = lo + (hi - lo) / 2;
-                if (check(i, mid, limit, a, b) <= limit) {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            const double ch = check(i, lo, std::numeric_limits<double>::infinity(), a, b);   // the one kept
-            const double h = f[lo] - f[i];
-            for (std::size_t k = 0; k < c; ++k) {
-                sr[i * c + k] = a[k] / h;
-                sl[lo * c + k] = b[k] / h;
-            }
+            const std::size_t lo = reach(i, hi_key, i + std::max<std::size_t>(step, 2), limit);
+            worst_kept = std::max(worst_kept, keep(i, lo, sl, sr));
             kept.push_back(lo);
-            worst_kept = std::max(worst_kept, ch);
-            reach = lo - i;
+            step = lo - i;
             i = lo;
         }
         return worst_kept;
     }
+
+    // Shortest path over the stretch [lo_key, hi_key] (docs/MATH.md "Location
+    // in the same pass"): the fewest keys, and of those the path with the most
+    // keys on `preferred` candidates. From each candidate every end up to its
+    // reach is taken to pass (as the greedy walk takes it); the chosen
+    // segments are checked again, and if one fails the greedy walk decides.
+    double shortest(std::size_t lo_key, std::size_t hi_key, double limit, const std::uint8_t* preferred,
+                    std::vector<std::size_t>& kept, double* sl, double* sr) const {
+        const std::size_t n = hi_key - lo_key + 1, none = std::numeric_limits<std::size_t>::max();
+        std::vector<std::size_t> keys(n, none), off(n, none), prev(n, 0);
+        keys[0] = off[0] = 0;
+        std::size_t guess = lo_key + 1;
+        for (std::size_t i = lo_key; i < hi_key; ++i) {
+            const std::size_t r = reach(i, hi_key, std::max(guess, i + 2), limit);
+            guess = r + 1;
+            const std::size_t ki = keys[i - lo_key] + 1, oi = off[i - lo_key];
+            for (std::size_t j = i + 1; j <= r; ++j) {
+                const std::size_t oj = oi + (preferred[j] ? 0 : 1);
+                if (ki < keys[j - lo_key] || (ki == keys[j - lo_key] && oj < off[j - lo_key])) {
+                    keys[j - lo_key] = ki, off[j - lo_key] = oj, prev[j - lo_key] = i;
+                }
+            }
+        }
+        std::vector<std::size_t> path;
+        for (std::size_t j = hi_key; j != lo_key; j = prev[j - lo_key]) path.push_back(j);
+        std::reverse(path.begin(), path.end());
+        double a[4], b[4];
+        for (std::size_t k = 0, i = lo_key; k < path.size(); i = path[k++]) {
+            if (path[k] > i + 1 && !(check(i, path[k], limit, a, b) <= limit)) {
+                return stretch(lo_key, hi_key, limit, kept, sl, sr);
+            }
+        }
+        double worst = 0;
+        for (std::size_t k = 0, i = lo_key; k < path.size(); i = path[k++]) worst = std::max(worst, keep(i, path[k], sl, sr));
+        kept.insert(kept.end(), path.begin(), path.end());
+        return worst;
+    }
 };
+
+void check_increasing(const double* x, std::size_t n, const char* name) {
+    for (std::size_t k = 1; k < n; ++k) {
+        if (!(x[k] > x[k - 1])) {
+            throw InputError(std::string(name) + " must be strictly increasing: " + name + "[" + std::to_string(k) +
+                             "] = " + format_number(x[k]) + " is not after " + name + "[" + std::to_string(k - 1) +
+                             "] = " + format_number(x[k - 1]));
+        }
+    }
+}
+
+// first[k]: the index of candidate k's frame among the samples (all must be there).
+std::vector<std::size_t> sample_index(const double* frames, std::size_t m, const double* samples, std::size_t n) {
+    std::vector<std::size_t> first(m);
+    for (std::size_t k = 0, s = 0; k < m; ++k) {
+        while (s < n && samples[s] < frames[k]) ++s;
+        if (s == n || samples[s] != frames[k]) {
+            throw InputError("frames[" + std::to_string(k) + "] = " + format_number(frames[k]) +
+                             " is not one of the samples: the samples must hold every candidate frame");
+        }
+        first[k] = s;
+    }
+    return first;
+}
+
+// Stretches between consecutive forced candidates (and the ends) are independent:
+// run(lo, hi, kept) walks one; the kept indices in order, and the largest metric.
+template <class Walk>
+std::pair<std::vector<std::size_t>, double> by_stretches(const std::uint8_t* forced, std::size_t m, unsigned threads,
+                                                         Walk walk) {
+    std::vector<std::size_t> ends{0};
+    for (std::size_t k = 1; k + 1 < m; ++k) {
+        if (forced[k]) ends.push_back(k);
+    }
+    if (m > 1) ends.push_back(m - 1);
+    const std::size_t stretches = ends.size() - 1;
+    std::vector<std::vector<std::size_t>> kept(stretches);
+    std::vector<double> worst(stretches, 0.0);
+    parallel_for(stretches, 1, threads, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t s = lo; s < hi; ++s) worst[s] = walk(ends[s], ends[s + 1], kept[s]);
+    });
+    std::vector<std::size_t> out{0};
+    double w = 0;
+    for (std::size_t s = 0; s < stretches; ++s) {
+        out.insert(out.end(), kept[s].begin(), kept[s].end());
+        w = std::max(w, worst[s]);
+    }
+    return {out, w};
+}
+
+// The ends: no segment beyond them, so one slope on both sides.
+void mirror_end_slopes(FittedReduction& out, std::size_t m, std::size_t c) {
+    for (std::size_t k = 0; k < c && m > 1; ++k) {
+        out.slopes_left[k] = out.slopes_right[k];
+        out.slopes_right[(m - 1) * c + k] = out.slopes_left[(m - 1) * c + k];
+    }
+}
 
 }  // namespace
 
@@ -266,60 +398,51 @@ FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, cons
     validate_finite(samples, n, "samples");
     validate_finite(sample_quats, 4 * n, "sample_quats");
     validate_finite(sample_values, n * c, "sample_values");
-    for (std::size_t k = 1; k < m; ++k) {
-        if (!(frames[k] > frames[k - 1])) {
-            throw InputError("frames must be strictly increasing: frames[" + std::to_string(k) + "] = " +
-                             format_number(frames[k]) + " is not after frames[" + std::to_string(k - 1) +
-                             "] = " + format_number(frames[k - 1]));
-        }
-    }
-    for (std::size_t s = 1; s < n; ++s) {
-        if (!(samples[s] > samples[s - 1])) {
-            throw InputError("samples must be strictly increasing: samples[" + std::to_string(s) + "] = " +
-                             format_number(samples[s]) + " is not after samples[" + std::to_string(s - 1) +
-                             "] = " + format_number(samples[s - 1]));
-        }
-    }
-    Fit fit{layout, c, frames, values, samples, sample_quats, sample_values, std::vector<std::size_t>(m)};
-    for (std::size_t k = 0, s = 0; k < m; ++k) {   // every candidate frame is a sample
-        while (s < n && samples[s] < frames[k]) ++s;
-        if (s == n || samples[s] != frames[k]) {
-            throw InputError("frames[" + std::to_string(k) + "] = " + format_number(frames[k]) +
-                             " is not one of the samples: the samples must hold every candidate frame");
-        }
-        fit.first[k] = s;
-    }
-
+    check_increasing(frames, m, "frames");
+    check_increasing(samples, n, "samples");
+    const Fit<RotationMetric> fit{c, frames, values, samples, sample_values, sample_index(frames, m, samples, n),
+                                  RotationMetric{layout, sample_quats}};
     FittedReduction out;
     out.slopes_left.assign(m * c, 0.0);
     out.slopes_right.assign(m * c, 0.0);
-    std::vector<std::size_t> ends{0};
-    for (std::size_t k = 1; k + 1 < m; ++k) {
-        if (forced[k]) ends.push_back(k);
-    }
-    if (m > 1) ends.push_back(m - 1);
-    const std::size_t stretches = ends.size() - 1;
-    std::vector<std::vector<std::size_t>> kept(stretches);
-    std::vector<double> worst(stretches, 0.0);
     const double limit = angle_to_chord(tolerance);
     // stretches write disjoint rows of the slopes (a shared forced key: its
     // arriving slope from one stretch, its leaving slope from the next)
-    parallel_for(stretches, 1, threads, [&](std::size_t lo, std::size_t hi) {
-        for (std::size_t s = lo; s < hi; ++s) {
-            worst[s] = fit.stretch(ends[s], ends[s + 1], limit, kept[s], out.slopes_left.data(),
-                                   out.slopes_right.data());
-        }
+    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
+        return fit.stretch(lo, hi, limit, k, out.slopes_left.data(), out.slopes_right.data());
     });
-    out.kept.push_back(0);
-    for (std::size_t s = 0; s < stretches; ++s) {
-        out.kept.insert(out.kept.end(), kept[s].begin(), kept[s].end());
-        out.max_error = std::max(out.max_error, chord_to_angle(worst[s]));
+    out.kept = std::move(kept);
+    out.max_error = chord_to_angle(worst);
+    mirror_end_slopes(out, m, c);
+    return out;
+}
+
+FittedReduction fit_vector_keys(std::size_t c, const double* frames, const double* values, std::size_t m,
+                                const double* samples, const double* sample_values, std::size_t n,
+                                const std::uint8_t* forced, const std::uint8_t* preferred, double tolerance,
+                                unsigned threads) {
+    if (m == 0) throw InputError("no candidate keys: frames is empty");
+    if (c == 0 || c > 4) throw InputError("values must have 1 to 4 channels, got " + std::to_string(c));
+    if (!(std::isfinite(tolerance) && tolerance > 0)) {
+        throw InputError("tolerance must be a positive distance, got " + format_number(tolerance));
     }
-    // the ends: no segment beyond them, so one slope on both sides
-    for (std::size_t k = 0; k < c && m > 1; ++k) {
-        out.slopes_left[k] = out.slopes_right[k];
-        out.slopes_right[(m - 1) * c + k] = out.slopes_left[(m - 1) * c + k];
-    }
+    validate_finite(frames, m, "frames");
+    validate_finite(values, m * c, "values");
+    validate_finite(samples, n, "samples");
+    validate_finite(sample_values, n * c, "sample_values");
+    check_increasing(frames, m, "frames");
+    check_increasing(samples, n, "samples");
+    const Fit<VectorMetric> fit{c, frames, values, samples, sample_values, sample_index(frames, m, samples, n),
+                                VectorMetric{c, sample_values}};
+    FittedReduction out;
+    out.slopes_left.assign(m * c, 0.0);
+    out.slopes_right.assign(m * c, 0.0);
+    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
+        return fit.shortest(lo, hi, tolerance, preferred, k, out.slopes_left.data(), out.slopes_right.data());
+    });
+    out.kept = std::move(kept);
+    out.max_error = worst;
+    mirror_end_slopes(out, m, c);
     return out;
 }
 
@@ -339,13 +462,7 @@ Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const dou
     validate_finite(values, m * c, "values");
     validate_finite(slopes_left, m * c, "slopes_left");
     validate_finite(slopes_right, m * c, "slopes_right");
-    for (std::size_t k = 1; k < m; ++k) {
-        if (!(frames[k] > frames[k - 1])) {
-            throw InputError("frames must be strictly increasing: frames[" + std::to_string(k) + "] = " +
-                             format_number(frames[k]) + " is not after frames[" + std::to_string(k - 1) +
-                             "] = " + format_number(frames[k - 1]));
-        }
-    }
+    check_increasing(frames, m, "frames");
 
     Problem p{layout, c, frames, values, slopes_left, slopes_right, {}, {}, {}};
     p.first.resize(m);
@@ -373,26 +490,13 @@ Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const dou
         for (std::size_t s = 0; s < p.x.size(); ++s) p.truth[s] = load_wxyz<double>(&q[4 * s]);
     }
 
-    // Stretches between consecutive forced candidates are independent.
-    std::vector<std::size_t> ends{0};
-    for (std::size_t k = 1; k + 1 < m; ++k) {
-        if (forced[k]) ends.push_back(k);
-    }
-    if (m > 1) ends.push_back(m - 1);
-    const std::size_t n = ends.size() - 1;
-    std::vector<std::vector<std::size_t>> kept(n);
-    std::vector<double> worst(n, 0.0);
     const double limit = angle_to_chord(tolerance);
-    parallel_for(n, 1, threads, [&](std::size_t lo, std::size_t hi) {
-        for (std::size_t s = lo; s < hi; ++s) worst[s] = p.stretch(ends[s], ends[s + 1], limit, kept[s]);
+    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
+        return p.stretch(lo, hi, limit, k);
     });
-
     Reduction out;
-    out.kept.push_back(0);
-    for (std::size_t s = 0; s < n; ++s) {
-        out.kept.insert(out.kept.end(), kept[s].begin(), kept[s].end());
-        out.max_error = std::max(out.max_error, chord_to_angle(worst[s]));
-    }
+    out.kept = std::move(kept);
+    out.max_error = chord_to_angle(worst);
     return out;
 }
 

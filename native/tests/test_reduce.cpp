@@ -105,3 +105,44 @@ TEST(Reduce, KeepsEndsAndForcedKeysAndHoldsTheToleranceOnEverySample) {
         ASSERT_LE(seen, tol * (1 + 1e-9)) << "trial " << trial;
     }
 }
+
+// fit_vector_keys (location reduction): a straight, evenly timed path needs
+// only its two ends; a bend in it needs a key near the bend, and of the keys
+// that serve equally, a preferred one is taken.
+TEST(FitVectorKeys, FewestKeysAndPreferredFrames) {
+    std::vector<double> f, v, x, y;
+    for (int k = 0; k <= 20; ++k) {
+        f.push_back(k);
+        const double t = k;
+        v.insert(v.end(), {t, t < 10 ? 0.0 : t - 10, 1.0});
+    }
+    for (int s = 0; s <= 400; ++s) {
+        const double t = 0.05 * s;
+        x.push_back(t);
+        y.insert(y.end(), {t, t < 10 ? 0.0 : t - 10, 1.0});   // linear between the keys
+    }
+    std::vector<std::uint8_t> forced(f.size(), 0), preferred(f.size(), 0);
+    const FittedReduction straight = fit_vector_keys(3, f.data(), v.data(), 11, x.data(), y.data(), 201,
+                                                     forced.data(), preferred.data(), 1e-9, 1);
+    ASSERT_EQ(straight.kept, (std::vector<std::size_t>{0, 10}));
+    EXPECT_LE(straight.max_error, 1e-9);
+    EXPECT_NEAR(straight.slopes_right[0], 1.0, 1e-9);
+    // the bend at frame 10 takes a key there: exactly three keys
+    const FittedReduction bent = fit_vector_keys(3, f.data(), v.data(), f.size(), x.data(), y.data(), x.size(),
+                                                 forced.data(), preferred.data(), 1e-6, 1);
+    ASSERT_EQ(bent.kept, (std::vector<std::size_t>{0, 10, 20}));
+    // a loose tolerance lets several frames serve: the preferred one is taken, no key more
+    const double loose = 0.6;
+    const FittedReduction plain = fit_vector_keys(3, f.data(), v.data(), f.size(), x.data(), y.data(), x.size(),
+                                                  forced.data(), preferred.data(), loose, 1);
+    ASSERT_EQ(plain.kept.size(), 3u);
+    const std::size_t other = plain.kept[1] == 9 ? 11 : 9;
+    preferred[other] = 1;
+    const FittedReduction pref = fit_vector_keys(3, f.data(), v.data(), f.size(), x.data(), y.data(), x.size(),
+                                                 forced.data(), preferred.data(), loose, 1);
+    ASSERT_EQ(pref.kept, (std::vector<std::size_t>{0, other, 20}));
+    EXPECT_LE(pref.max_error, loose);
+    EXPECT_THROW(fit_vector_keys(3, f.data(), v.data(), f.size(), x.data(), y.data(), x.size(), forced.data(),
+                                 preferred.data(), 0.0, 1),
+                 InputError);
+}

@@ -83,4 +83,17 @@ FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, cons
                          const double* samples, const double* sample_quats, const double* sample_values,
                          std::size_t n, const std::uint8_t* forced, double tolerance, unsigned threads = 0);
 
+/// Location reduction (docs/MATH.md "Location in the same pass"): as
+/// fit_keys, for c plain channels (a location's x, y, z) whose error is the
+/// Euclidean distance between the cubic's channel values and the samples'
+/// (sample_values: n rows of c), in the channels' own units; tolerance and
+/// max_error are in those units. The search is a shortest path: the fewest
+/// keys, and among the ways to keep that many, the one with the most keys on
+/// `preferred` candidates (the frames its rotation keeps: channels in sync
+/// where that costs no key).
+FittedReduction fit_vector_keys(std::size_t c, const double* frames, const double* values, std::size_t m,
+                                const double* samples, const double* sample_values, std::size_t n,
+                                const std::uint8_t* forced, const std::uint8_t* preferred, double tolerance,
+                                unsigned threads = 0);
+
 }  // namespace quatbezier
