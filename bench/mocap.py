@@ -10,8 +10,11 @@ Both shared BVH files (data/mocap/mocapbank.bvh, freebvh.bvh) are imported
 with Blender's own importer, rotate_mode='QUATERNION' (quaternion pose bones,
 keys LINEAR at every sample frame). Then, each time on a fresh import:
 
-* ours: api.convert(bones, options.REDUCE_MOCAP, tolerance=T) (BEZIER,
-  ADAPTIVE, source keys free), T swept around 0.5 and 1 deg;
+* ours: api.convert(bones, options.REDUCE_MOCAP, tolerance=T,
+  location="KEEP") (BEZIER, ADAPTIVE, source keys free, rotations only as
+  the Graph Editor operators get them), T swept around 0.5 and 1 deg;
+* ours under DISTANCE: the same with tolerance_mode="DISTANCE", distance=D
+  scene units (the captures are in centimetres), D swept on a log scale;
 * graph.decimate(mode='ERROR', remove_error_margin=M), M swept on a log scale;
 * graph.decimate(mode='RATIO', factor=F), the kept share 1 - F on a log scale;
 * graph.clean(threshold=C, channels=False), C on a log scale.
@@ -86,6 +89,7 @@ def logspace(a, b, n):
 # parameter sweeps, each ordered from the least to the most reduction
 SWEEPS = {
     "ours": [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.4],
+    "ours_distance": logspace(0.1, 4.0, 9),
     "decimate_error": logspace(1e-4, 2e-2, 15),
     "decimate_ratio": logspace(0.8, 0.1, 14),      # the share KEPT; the operator's factor removes 1 - it
     "clean": logspace(2e-4, 2e-2, 14),
@@ -93,9 +97,10 @@ SWEEPS = {
 if QUICK:
     SWEEPS = {k: v[::2] + ([v[-1]] if len(v) % 2 == 0 else []) for k, v in SWEEPS.items()}
     SWEEPS["ours"] = [0.5, 1.0, 1.2]
-PARAM = {"ours": "tolerance_deg", "decimate_error": "remove_error_margin", "decimate_ratio": "kept_share",
+PARAM = {"ours": "tolerance_deg", "ours_distance": "distance_units", "decimate_error": "remove_error_margin", "decimate_ratio": "kept_share",
          "clean": "threshold"}
-LABEL = {"ours": "Slerp Keys (REDUCE_MOCAP)", "decimate_error": "Decimate (Error)",
+LABEL = {"ours": "Slerp Keys (REDUCE_MOCAP)", "ours_distance": "Slerp Keys (REDUCE_MOCAP, DISTANCE)",
+         "decimate_error": "Decimate (Error)",
          "decimate_ratio": "Decimate (Ratio)", "clean": "Clean"}
 
 
@@ -241,11 +246,12 @@ def run_graph_op(op, **kwargs):
 
 def apply(method, arm, p):
     """Runs one method with parameter p on the armature; returns (seconds, extra record)."""
-    if method == "ours":
+    if method in ("ours", "ours_distance"):
         bones = list(arm.pose.bones)
+        given = {"tolerance": p} if method == "ours" else {"tolerance_mode": "DISTANCE", "distance": p}
         with bpy.context.temp_override(window=window()):
             t0 = time.perf_counter()
-            s = api.convert(bones, options.REDUCE_MOCAP, tolerance=p)
+            s = api.convert(bones, options.REDUCE_MOCAP, location="KEEP", **given)
             dt = time.perf_counter() - t0
         assert s["status"] == "FINISHED", s["message"]
         return dt, {"reported_max_deviation_deg": s["max_deviation_deg"], "backend": s.get("backend"),
@@ -269,7 +275,7 @@ def point(name, method, p, cap, fine):
         dt, extra = apply(method, arm, p)
         times.append(dt)
     assert other_keys(arm) == before, f"{method} changed curves that are not rotations"
-    row = {"param": p, **measure(arm, cap, fine if method == "ours" else None), **extra,
+    row = {"param": p, **measure(arm, cap, fine if method.startswith("ours") else None), **extra,
            "seconds": statistics.median(times), "all_seconds": times}
     print(f"  {method:15s} {PARAM[method]}={p:<10.4g} keys {row['channel_keys_pct']:6.2f}%  "
           f"frames {row['frames_keyed_pct']:6.2f}%  max {row['max_err_deg']:.3f} deg  "
@@ -324,7 +330,7 @@ def run():
                "where": "window (Xvfb)" if WINDOW else "headless", "rotate_mode": "QUATERNION",
                "repeat": REPEAT, "quick": QUICK, "preset": options.REDUCE_MOCAP.as_dict(), "sweeps": SWEEPS,
                "files": {}}
-    methods = ["ours"] if OURS_ONLY else list(SWEEPS)
+    methods = ["ours", "ours_distance"] if OURS_ONLY else list(SWEEPS)
     for name in FILES:
         arm = fresh(name)
         cap = capture(arm)
@@ -361,10 +367,10 @@ def table(results):
     bl = results["blender"]
     lines = [f"Blender {bl}, {results['where']}, {results['backend']}, rotate_mode QUATERNION, median of "
              f"{results['repeat']}", "",
-             "| file | max error | ours: at T (err at samples / every 0.05) | ours matched | Decimate Error | "
-             "Ratio | Clean | ours / Decimate Error (goal ≤ 0.75) | frames keyed ours / Decimate | "
+             "| file | max error | ours: at T (err at samples / every 0.05) | ours matched | ours DISTANCE matched "
+             "| Decimate Error | Ratio | Clean | ours / Decimate Error (goal ≤ 0.75) | frames keyed ours / Decimate | "
              "bones in sync ours / Decimate | time ours / Decimate Error | Decimate / ours (goal ≥ 10×) |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for name, rec in results["files"].items():
         for t in TARGETS:
             d = rec["ours_direct"][str(t)]
@@ -373,17 +379,21 @@ def table(results):
             de = m.get("decimate_error", {}).get(str(t)) or {}
             ra = m.get("decimate_ratio", {}).get(str(t)) or {}
             cl = m.get("clean", {}).get(str(t)) or {}
+            od = m.get("ours_distance", {}).get(str(t)) or {}
+            od_text = (f"{od['channel_keys_pct']:.2f}% (D {od['param']:.3g}, {ms(od['seconds'])})" if od else "–")
             ours_keys = om.get("channel_keys_pct", d["channel_keys_pct"])
             ratio = f"{ours_keys / de['channel_keys_pct']:.2f}" if de else "–"
             speed = f"{de['seconds'] / d['seconds']:.1f}×" if de else "–"
             lines.append(
                 f"| {name} | {t:g}° | {d['channel_keys_pct']:.2f}% ({d['max_err_deg']:.3f}° / "
-                f"{d['max_err_fine_deg']:.3f}°) | {pct(om.get('channel_keys_pct'))} | "
+                f"{d['max_err_fine_deg']:.3f}°) | {pct(om.get('channel_keys_pct'))} | {od_text} | "
                 f"{pct(de.get('channel_keys_pct'))} | {pct(ra.get('channel_keys_pct'))} | "
                 f"{pct(cl.get('channel_keys_pct'))} | {ratio} | {d['frames_keyed_pct']:.2f}% / "
                 f"{pct(de.get('frames_keyed_pct'))} | {d['bones_in_sync']} / {de.get('bones_in_sync', '–')} "
                 f"of {rec['bones']} | {ms(d['seconds'])} / {ms(de.get('seconds'))} | {speed} |")
-    lines += ["", "ours at T: api.convert(bones, REDUCE_MOCAP, tolerance=T) measured directly; 'matched': each "
+    lines += ["", "ours at T: api.convert(bones, REDUCE_MOCAP, tolerance=T, location='KEEP') measured directly; "
+              "ours DISTANCE: tolerance_mode='DISTANCE', distance D scene units swept, matched to the same max "
+              "rotation error (D there, and its time); 'matched': each "
               "sweep interpolated (linear in log-parameter between the two neighbouring measured points) to a "
               "max error at the sample frames of exactly T; ours / Decimate uses ours matched. Time: ours "
               "at T; Decimate's interpolated at its matched setting."]

@@ -20,8 +20,9 @@ import time
 import bpy
 import numpy as np
 
-from . import distance as dist, native, options as opts_mod, plan as planner, rotations as rot, write
-from .gather import QUATERNION_TWIN, Gatherer, sampler, targets_from_context, unique_targets
+from . import distance as dist, location as loc_mod, native, options as opts_mod, plan as planner, rotations as rot, write
+from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, read_location, sampler, targets_from_context,
+                     unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -61,6 +62,8 @@ class _Run:
         self.clock = {"read": 0.0, "plan": 0.0, "write": 0.0}
         self.tolerances = {}              # id(job) -> radians: DISTANCE's budget per rotation
         self.distance = None              # DISTANCE: (scene units, where) the largest shell displacement
+        self.locations = {}               # id(job) -> LocationPlan: its target's location, reduced with it
+        self.located = set()              # location REDUCE: (owner name, base) of targets whose location is reduced
         wm = getattr(context, "window_manager", None) if progress else None
         self.wm = wm
         self.total = 1
@@ -118,12 +121,21 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
             jobs += found
         jobs = _one_job_per_curve_set(run, jobs)
         run.start_progress(2 * len(jobs))
+        if opts.reduces_location:
+            run.located = {(j.target.owner.name, j.target.base) for j in jobs if _has_location(run, j.target)}
+        elif opts.location == "REDUCE" and any(_has_location(run, j.target) for j in jobs):
+            run.gather.notes.append("location left as it is: location REDUCE reduces only under ADAPTIVE with the "
+                                    "source keys free (keep_source_keys off); every location key stays")
         if opts.density == "ADAPTIVE" and opts.tolerance_mode == "DISTANCE":
-            run.tolerances = _distance_budgets(jobs, opts.distance)
+            run.tolerances = _distance_budgets(jobs, opts.distance, run.located)
         for job in jobs:
             _plan_job(run, job)
+        if run.located:
+            _plan_locations(run)
         if run.tolerances:
             _tighten_distances(run)
+            if run.locations:
+                _resync_locations(run)
         _notes_after_planning(run)
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
@@ -332,22 +344,100 @@ def _object_radius(ob):
     return r
 
 
-def _distance_budgets(jobs, distance):
+def _distance_budgets(jobs, distance, located=()):
     """id(job) -> radians: each rotation's share of the distance
-    (distance.budget over its armature; an object's own, from its radius)."""
+    (distance.budget over its armature; an object's own, from its radius).
+    Where locations are reduced too (located: (owner name, base)), the
+    rotations share 1 - LOCATION_SHARE of it (docs/MATH.md "Location in the
+    same pass")."""
     out, rigs = {}, {}
+    rest = distance * (1 - loc_mod.LOCATION_SHARE)
+    with_location = {owner for owner, _ in located}
     for job in jobs:
         t = job.target
         if t.is_bone:
             if t.owner.name not in rigs:
                 rig, _ = _rig_of(t.owner)
-                rigs[t.owner.name] = (rig, dist.budget(rig, distance))
+                rigs[t.owner.name] = (rig, dist.budget(rig, rest if t.owner.name in with_location else distance))
             rig, theta = rigs[t.owner.name]
             out[id(job)] = float(theta[rig.names.index(t.rna.name)])
         else:
+            d = rest if (t.owner.name, t.base) in located else distance
             r = _object_radius(t.owner)
-            out[id(job)] = float(min(dist.MAX_ANGLE, distance / r)) if r > 0 else float(dist.MAX_ANGLE)
+            out[id(job)] = float(min(dist.MAX_ANGLE, d / r)) if r > 0 else float(dist.MAX_ANGLE)
     return out
+
+
+# --- location REDUCE: root motion in the same pass (location.py) -------------------------------
+
+def _has_location(run, target):
+    spot = run.gather.spot(target.owner)
+    return any(spot.find(target.base + "location", i) is not None for i in range(3))
+
+
+def _location_tolerance(run, job):
+    """Scene units: `distance` under ANGLE; under DISTANCE the locations'
+    share of it, split between the reduced locations on one chain."""
+    opts = run.options
+    if opts.tolerance_mode != "DISTANCE":
+        return opts.distance
+    share = opts.distance * loc_mod.LOCATION_SHARE
+    t = job.target
+    if not t.is_bone:
+        return share
+    most = 1
+    for pb in t.owner.pose.bones:          # the most reduced locations on one chain of this armature
+        n, b = 0, pb
+        while b is not None:
+            n += (t.owner.name, b.path_from_id() + ".") in run.located
+            b = b.parent
+        most = max(most, n)
+    return share / most
+
+
+def _plan_locations(run, preferred=None):
+    """Reads and plans the location of each planned rotation's target
+    (run.locations), once per target; a location whose keys mean more than
+    samples is left as it is, with a note."""
+    seen = set()
+    for job, p, _, _ in run.planned:
+        key = (job.target.owner.name, job.target.base)
+        if key not in run.located or key in seen:
+            continue
+        seen.add(key)
+        t0 = time.perf_counter()
+        try:
+            src = read_location(run.gather, job.target, *_action_range(run, job))
+        except LocationRefused as e:
+            run.gather.notes.append(f"location left as it is: {e}")
+            continue
+        finally:
+            run.clock["read"] += time.perf_counter() - t0
+        if src is None:
+            continue
+        t0 = time.perf_counter()
+        try:
+            run.locations[id(job)] = loc_mod.plan(src, _location_tolerance(run, job), p.frames, run.curves)
+        finally:
+            run.clock["plan"] += time.perf_counter() - t0
+
+
+def _resync_locations(run):
+    """After DISTANCE widened the rotations' tolerances their keys moved:
+    the locations are planned again on the new frames (the same number of
+    keys, more of them shared), kept where the measurement still holds."""
+    before = dict(run.locations)
+    for job, p, _, _ in run.planned:
+        lp = run.locations.get(id(job))
+        if lp is not None:
+            run.locations[id(job)] = loc_mod.plan(lp.source, lp.tolerance, p.frames, run.curves)
+    maxima = _measure_distances(run)
+    over = {a for a, m in maxima.items() if m > run.options.distance}
+    if over:
+        for job, *_ in run.planned:
+            if id(job) in before and job.target.owner.name in over:
+                run.locations[id(job)] = before[id(job)]
+        _measure_distances(run)
 
 
 def _channel_values(owner, base, prop, static, frames):
@@ -360,14 +450,17 @@ def _channel_values(owner, base, prop, static, frames):
 def _measure_distances(run):
     """The displacement of every bone's shell between the curve and what
     Blender will play, every SUBFRAME, through each armature's hierarchy
-    (bones not converted play what they play now); objects: their radius
-    turned by their largest deviation."""
+    (bones not converted play what they play now; reduced locations play
+    their plans); objects: their radius turned by their largest deviation,
+    plus their location's."""
     by_arm = {}
     for job, p, _, _ in run.planned:
         if job.target.is_bone:
             by_arm.setdefault(job.target.owner.name, (job.target.owner, {}))[1][job.target.rna.name] = (job, p)
         else:
-            p.max_distance = 2 * _object_radius(job.target.owner) * math.sin(0.5 * p.max_deviation)
+            lp = run.locations.get(id(job))
+            p.max_distance = 2 * _object_radius(job.target.owner) * math.sin(0.5 * p.max_deviation) + \
+                (lp.max_distance if lp is not None else 0.0)
             p.distance_frame = p.deviation_frame
     worst, maxima = (0.0, "", 0.0), {}
     for arm, converted in by_arm.values():
@@ -379,12 +472,15 @@ def _measure_distances(run):
         new = np.empty_like(old)
         loc = np.empty((len(t), len(bones), 3))
         scale = np.empty_like(loc)
+        located = []                      # (bone index, LocationPlan)
         for b, pb in enumerate(bones):
             base = pb.path_from_id() + "."
             loc[:, b] = _channel_values(arm, base, "location", list(pb.location), t)
             scale[:, b] = _channel_values(arm, base, "scale", list(pb.scale), t)
             if pb.name in converted:
                 job, p = converted[pb.name]
+                if id(job) in run.locations:
+                    located.append((b, run.locations[id(job)]))
                 inside = (t >= p.frames[0]) & (t <= p.frames[-1])
                 now = _played_now(arm, base, pb, t[~inside]) if not np.all(inside) else np.zeros((0, 4))
                 old[inside, b] = p.curve.evaluate(t[inside])
@@ -392,8 +488,14 @@ def _measure_distances(run):
                 old[~inside, b] = new[~inside, b] = now
             else:
                 old[:, b] = new[:, b] = _played_now(arm, base, pb, t)
+        loc_new = loc.copy() if located else loc
+        for b, lp in located:
+            inside = (t >= lp.frames[0]) & (t <= lp.frames[-1])
+            loc_new[inside, b] = lp.evaluate(t[inside])
+            if lp.source.record is not None:      # a re-run: the source is the record's, not the curves'
+                loc[inside, b] = _sampled(lp.source, t[inside])
         moved = np.concatenate([dist.displacement(rig, dist.basis(old[i:i + 2048], loc[i:i + 2048], scale[i:i + 2048]),
-                                                  dist.basis(new[i:i + 2048], loc[i:i + 2048], scale[i:i + 2048]))
+                                                  dist.basis(new[i:i + 2048], loc_new[i:i + 2048], scale[i:i + 2048]))
                                 for i in range(0, len(t), 2048)])
         for b, name in enumerate(rig.names):
             if name in converted:
@@ -408,6 +510,12 @@ def _measure_distances(run):
             worst = (p.max_distance, job.target.name, p.distance_frame)
     run.distance = worst
     return maxima
+
+
+def _sampled(src, x):
+    """(N, 3) what a LocationSource plays at frames x inside its samples:
+    linear between the samples (SUBFRAME apart), exact on them."""
+    return np.stack([np.interp(x, src.samples, src.sample_values[:, k]) for k in range(3)], 1)
 
 
 def _tighten_distances(run, rounds=3):
@@ -503,6 +611,11 @@ def _write_all(run):
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
                               run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx,
                               statics[id(job)], written[id(job)])
+        for job, *_ in run.planned:
+            lp = run.locations.get(id(job))
+            if lp is not None:
+                keys = write.write_location(job.target, job.spot, lp, tx)
+                write.save_location_record(job.target, job.spot, lp, keys, _location_summary(job, lp), tx)
     except Exception as e:
         tx.rollback()
         raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
@@ -520,7 +633,7 @@ def restore(targets=None, *, context=None):
     t0 = time.perf_counter()
     context = context or bpy.context
     run = _Run(ConvertOptions(), context.scene, native.Timed(native.curves()), context, False)
-    restored = []
+    restored, located_keys = [], 0
     try:
         found = []
         for target in unique_targets(_things(targets, context)):
@@ -544,6 +657,12 @@ def restore(targets=None, *, context=None):
         try:
             for job in restored:
                 write.restore_job(job, tx)
+                n = write.restore_location(job.target, job.spot, tx)
+                if n is None:
+                    run.gather.notes.append(f"{job.target.name}: its location was edited since it was reduced: "
+                                            "kept as it is (its record stays)")
+                elif n:
+                    located_keys += n
         except Exception as e:
             tx.rollback()
             raise ConvertError(f"Slerp Keys: restoring failed ({type(e).__name__}: {e}); "
@@ -558,7 +677,10 @@ def restore(targets=None, *, context=None):
     targets_n = len({(j.target.owner.name, j.target.base) for j in restored})
     message = (f"Slerp Keys: restored the source keys of {len(restored)} rotation{'s' if len(restored) != 1 else ''} "
                f"({targets_n} target{'s' if targets_n != 1 else ''}, {keys:,} keys)")
+    if located_keys:
+        message += f"; location: {located_keys:,} keys"
     summary = _summary("FINISHED", message, run, t0)
+    summary["location_keys_restored"] = located_keys
     summary["restored"] = [{"target": j.target.name, "data_path": j.target.base + j.prop,
                             "keys": len(j.source.frames), "rotation_mode": j.mode} for j in restored]
     return summary
@@ -585,6 +707,14 @@ def _rotation_summary(job, p, out_prop, options):
     }
 
 
+def _location_summary(job, lp):
+    """The per-rotation report of its target's location, reduced with it."""
+    return {"data_path": job.target.base + "location", "keys_read": lp.source.keys_read,
+            "keys_written": int(len(lp.frames) * int(np.sum(lp.write))), "frames_keyed": len(lp.frames),
+            "tolerance": lp.tolerance, "max_distance": lp.max_distance, "distance_frame": lp.distance_frame,
+            "synced": lp.synced, "inner_keys": max(0, len(lp.frames) - 2)}
+
+
 def _kept_text(kept):
     parts = [f"{kept[name]} {label if kept[name] == 1 else plural}" for name, label, plural in (
         ("steps", "step", "steps"), ("holds", "hold", "holds"), ("cuts", "cut", "cuts"),
@@ -600,6 +730,10 @@ def _summary(status, message, run, t0):
     seconds = time.perf_counter() - t0
     planned = run.planned
     rotations = [_rotation_summary(job, p, out_prop, run.options) for job, p, out_prop, _ in planned]
+    for r, (job, *_) in zip(rotations, planned):
+        if id(job) in run.locations:
+            r["location"] = _location_summary(job, run.locations[id(job)])
+    located = [r["location"] for r in rotations if "location" in r]
     written = sum(len(p.frames) for _, p, _, _ in planned)
     keys_read = sum(len(job.source.frames) for job, *_ in planned)
     targets = len({(job.target.owner.name, job.target.base) for job, *_ in planned})
@@ -610,6 +744,8 @@ def _summary(status, message, run, t0):
         message = (f"Slerp Keys ({run.options.interpolation.replace('_', ' ').title()}): {targets} "
                    f"target{'s' if targets != 1 else ''}, {len(planned)} rotation{'s' if len(planned) != 1 else ''}, "
                    f"{keys_read:,} keys read, {written:,} keys written in {seconds:.3f} s"
+                   + (f", location {sum(x['keys_read'] for x in located):,} keys to "
+                      f"{sum(x['keys_written'] for x in located):,}" if located else "")
                    + (f", {kept_text}" if kept_text else "")
                    + (f" (largest deviation {worst['max_deviation_deg']:.2g} deg, {worst['target']} at frame "
                       f"{worst['deviation_frame']:g})" if worst else "")
@@ -623,6 +759,8 @@ def _summary(status, message, run, t0):
     last_summary = {
         "status": status, "message": message, "targets": targets, "rotations": len(planned),
         "keys_read": int(keys_read), "keys_written": int(written), "kept": kept, "seconds": seconds,
+        "locations": len(located), "location_keys_read": sum(x["keys_read"] for x in located),
+        "location_keys_written": sum(x["keys_written"] for x in located),
         # where the time went: Blender -> arrays, planning (of it quatbezier), arrays -> Blender
         "timing": {"read": run.clock["read"], "native": run.curves.seconds,
                    "arrays": max(0.0, run.clock["plan"] - run.curves.seconds), "write": run.clock["write"]},

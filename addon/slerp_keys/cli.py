@@ -90,7 +90,7 @@ def _positive_int(text):
 OPTION_FLAGS = {"interpolation": "interpolation", "frame_step": "frame_step", "frame_range": "frame_range",
                 "frame_start": "frame_start", "frame_end": "frame_end", "rotation_output": "output",
                 "density": "density", "tolerance": "tolerance", "tolerance_mode": "tolerance_mode",
-                "distance": "distance", "keep_source_keys": "keep_source_keys",
+                "distance": "distance", "location": "location", "keep_source_keys": "keep_source_keys",
                 "shaped_segments": "shaped_segments", "ends": "ends", "max_keys": "max_keys"}
 
 
@@ -146,6 +146,9 @@ def parser():
                         f"(--distance: points around each bone, through the hierarchy); default {d.tolerance_mode}")
     p.add_argument("--distance", type=float, metavar="UNITS",
                    help=f"largest displacement under --tolerance-mode DISTANCE, scene units (default {d.distance:g})")
+    p.add_argument("--location", type=_upper(options.names(options.LOCATIONS)),
+                   help=f"KEEP location curves as they are (rotation only) or REDUCE them in the same pass, "
+                        f"within --distance (needs ADAPTIVE and --no-keep-source-keys); default {d.location}")
     p.add_argument("--no-keep-source-keys", dest="keep_source_keys", action="store_const", const=False,
                    help="let ADAPTIVE drop source key frames where the curve stays within tolerance")
     p.add_argument("--keep-source-keys", dest="keep_source_keys", action="store_const", const=True,
@@ -431,14 +434,24 @@ def report_table(summary, rows=None):
 
     def frame(value):
         return "-" if value is None else f"{value:g}"
-    body = [[r["target"], r["data_path"].rpartition(".")[2], f"{r['keys_read']:,}", f"{r['keys_written']:,}",
-             f"{r['max_deviation_deg']:.3g}", frame(r["deviation_frame"])] for r in shown]
+    body = []
+    for r in shown:
+        body.append([r["target"], r["data_path"].rpartition(".")[2], f"{r['keys_read']:,}", f"{r['keys_written']:,}",
+                     f"{r['max_deviation_deg']:.3g} deg", frame(r["deviation_frame"])])
+        loc = r.get("location")
+        if loc is not None:     # its location, reduced in the same pass
+            body.append(["", "location", f"{loc['keys_read']:,}", f"{loc['keys_written']:,}",
+                         f"{loc['max_distance']:.3g} units", frame(loc["distance_frame"])])
     worst = max(converted, key=lambda r: r["max_deviation_deg"])
     if len(shown) < len(converted):
         body.append([f"... {len(converted) - len(shown):,} more (all in --summary-json)", "", "", "", "", ""])
     body.append([f"all {len(converted):,} rotations", "", f"{summary['keys_read']:,}",
-                 f"{summary['keys_written']:,}", f"{worst['max_deviation_deg']:.3g}", frame(worst["deviation_frame"])])
-    return batch.table(body, ["target", "rotation", "keys before", "keys after", "largest error (deg)", "at frame"])
+                 f"{summary['keys_written']:,}", f"{worst['max_deviation_deg']:.3g} deg",
+                 frame(worst["deviation_frame"])])
+    if summary.get("locations"):
+        body.append([f"all {summary['locations']:,} locations", "", f"{summary['location_keys_read']:,}",
+                     f"{summary['location_keys_written']:,}", "", ""])
+    return batch.table(body, ["target", "rotation", "keys before", "keys after", "largest error", "at frame"])
 
 
 def _run(args):

@@ -14,7 +14,7 @@ import numpy as np
 
 from .quaternion import exp as _exp, log as _log, qconj, qmul  # noqa: F401
 from . import reduce_numpy
-from .reduce_numpy import fit_keys  # noqa: F401  (quatbezier.fit_keys' twin)
+from .reduce_numpy import fit_keys, fit_vector_keys  # noqa: F401  (quatbezier's twins)
 
 __version__ = "numpy-fallback"
 

@@ -13,7 +13,7 @@ from typing import Optional
 import bpy
 import numpy as np
 
-from . import animdata, record, rotations as rot
+from . import animdata, location as loc_mod, record, rotations as rot
 from .source import AUTOMATIC, IPO_BEZIER, Channel, Source, SourceError
 
 # rotation properties that drive a target, by its rotation mode
@@ -188,7 +188,7 @@ class Gatherer:
         orphans = []
         for name in entries.keys():
             entry = entries[name]
-            if not hasattr(entry, "get") or entry.get("slot") != slot:
+            if not hasattr(entry, "get") or entry.get("slot") != slot or entry.get("kind") == record.LOCATION:
                 continue
             try:
                 rec = record.decode(entry)
@@ -375,6 +375,108 @@ class Gatherer:
         if action is not None and getattr(action, "use_frame_range", False) and getattr(action, "use_cyclic", False):
             return float(action.frame_end - action.frame_start)
         return None
+
+
+class LocationRefused(Exception):
+    """A target's location is left as it is (the message says why)."""
+
+
+def read_location(gatherer, target, start, end):
+    """The LocationSource of a target's location curves between action
+    frames start and end (None: its own keys' span), or None when it has no
+    location keys to reduce; raises LocationRefused naming the channel (and
+    frame) when its keys mean more than samples. A location reduced before
+    (its record's keys still what was written) is read from its record, so
+    that a re-run reduces the source, not its own result."""
+    spot = gatherer.spot(target.owner)
+    path = target.base + "location"
+    fcs = [spot.find(path, i) for i in range(3)]
+    if not any(fc is not None for fc in fcs):
+        return None
+    name = target.name
+    for i, fc in enumerate(fcs):
+        if fc is None:
+            continue
+        what = f"{name} location[{i}] ({'xyz'[i]})"
+        if fc.lock or (fc.group is not None and fc.group.lock):
+            raise LocationRefused(f"{what}: the F-curve is locked")
+        if fc.mute or (fc.group is not None and fc.group.mute):
+            raise LocationRefused(f"{what}: the F-curve is muted")
+        if len(fc.modifiers):
+            raise LocationRefused(f"{what}: it has {fc.modifiers[0].type.title().replace('_', ' ')} modifiers, "
+                                  "which the keys alone do not play")
+        if spot.driver(path, i) is not None:
+            raise LocationRefused(f"{what}: it is driven by a driver")
+        if target.rna.lock_location[i]:
+            raise LocationRefused(f"{what}: lock_location[{i}] is set")
+    rec = _location_record(spot, target, fcs, gatherer.notes)
+    if rec is not None:
+        channels = rec["channels"]
+        curves = [gatherer.scratch.curve(k, s["extrapolation"], False, s["auto_smoothing"])
+                  if k is not None else None for k, s in zip(channels, rec["settings"])]
+        settings = rec["settings"]
+    else:
+        channels = [animdata.read_keys(fc) if fc is not None else None for fc in fcs]
+        curves, settings = fcs, [_settings(fc) for fc in fcs]
+    for i, k in enumerate(channels):
+        if k is not None and not np.all(np.isfinite(k["co"])):
+            r = int(np.argwhere(~np.isfinite(k["co"]))[0][0])
+            raise LocationRefused(f"{name} location[{i}] ({'xyz'[i]}): the key at row {r} is not finite")
+    reason = loc_mod.plain_refusal(name, channels)
+    if reason is not None:
+        raise LocationRefused(reason)
+    frames = np.unique(np.concatenate([k["co"][:, 0].astype(float) for k in channels if k is not None]))
+    inside = np.ones(len(frames), bool)
+    if start is not None:
+        inside &= frames >= start - 1e-3
+    if end is not None:
+        inside &= frames <= end + 1e-3
+    frames = frames[inside]
+    if len(frames) < 3:
+        return None
+    samples = loc_mod.samples_between(frames)
+    static = np.array(target.rna.location, dtype=float)
+    return loc_mod.LocationSource(name, channels, static, frames, samples, sampler(curves, static)(samples),
+                                  _location_scale(target), settings, start, end, rec)
+
+
+def _location_record(spot, target, fcs, notes):
+    """The decoded location record of this target whose written keys are
+    still in its curves (None: none, or the animator has edited the keys
+    since: then they are the source)."""
+    entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
+    if not entries or not hasattr(entries, "keys"):
+        return None
+    slot = spot.slot.identifier if spot.slot is not None else ""
+    entry = entries.get(record.location_key(slot, target.base))
+    if entry is None:
+        return None
+    try:
+        rec = record.decode_location(entry)
+    except (KeyError, ValueError, TypeError):
+        return None
+    current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
+    if record.location_matches(rec, current):
+        return rec
+    notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now are "
+                 "its source")
+    return None
+
+
+def _location_scale(target):
+    """Scene units per location unit: a bone's location is in its parent's
+    space (its ancestors' pose scales apply), an object's in its parent's."""
+    if target.is_bone:
+        scale, b = 1.0, target.rna.parent
+        while b is not None:
+            scale *= float(np.max(np.abs(np.array(b.scale))))
+            b = b.parent
+        return scale
+    parent = target.owner.parent
+    if parent is None:
+        return 1.0
+    m = np.array(parent.matrix_world)[:3, :3]
+    return float(np.max(np.linalg.norm(m, axis=0)))
 
 
 def _bone_gone(armature, base):

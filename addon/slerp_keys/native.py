@@ -104,9 +104,15 @@ class Timed:
         return _TimedCurve(curve, self)
 
     def fit_keys(self, *args, **kwargs):
+        return self._timed(self._module.fit_keys, args, kwargs)
+
+    def fit_vector_keys(self, *args, **kwargs):
+        return self._timed(self._module.fit_vector_keys, args, kwargs)
+
+    def _timed(self, fn, args, kwargs):
         t0 = time.perf_counter()
         try:
-            return self._module.fit_keys(*args, **kwargs)
+            return fn(*args, **kwargs)
         finally:
             self.seconds += time.perf_counter() - t0
 

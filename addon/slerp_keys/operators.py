@@ -55,6 +55,8 @@ class OptionProperties:
         name="Distance", description="Largest distance points around each bone may move (parents' errors "
                                      "included), scene units", default=_DEFAULTS.distance, min=1e-6, soft_max=1.0,
         precision=4, subtype='DISTANCE', unit='LENGTH')
+    location: _enum("location", "Location", options.LOCATIONS,
+                    "Rotation only, or the targets' location curves (root motion) reduced in the same pass")
     keep_source_keys: BoolProperty(
         name="Keep Source Keys", description="Every frame that had a rotation key keeps one",
         default=_DEFAULTS.keep_source_keys)
@@ -79,6 +81,10 @@ class OptionProperties:
             layout.prop(self, "tolerance_mode")
             layout.prop(self, "distance" if self.tolerance_mode == 'DISTANCE' else "tolerance")
         layout.prop(self, "keep_source_keys")
+        if self.density == 'ADAPTIVE':
+            layout.prop(self, "location")
+            if self.location == 'REDUCE' and self.tolerance_mode != 'DISTANCE':
+                layout.prop(self, "distance")
         layout.prop(self, "shaped_segments")
         layout.prop(self, "ends")
 
@@ -142,7 +148,7 @@ class ANIM_OT_slerp_keys_restore(bpy.types.Operator):
 # --- the presets of the redo panel ---------------------------------------------------
 
 PRESET_FIELDS = ("interpolation", "frame_step", "output", "density", "tolerance", "tolerance_mode", "distance",
-                  "keep_source_keys", "shaped_segments", "ends")
+                  "location", "keep_source_keys", "shaped_segments", "ends")
 
 
 PRESET_MARK = "# Slerp Keys' own preset: rewritten when the add-on's changes (save yours under another name)"

@@ -39,6 +39,12 @@ TOLERANCE_MODES = (
     ("DISTANCE", "Distance", "Distance is how far points around each bone (head, tail, one bone length around) "
                              "may move in the armature's space, parents' errors included, scene units"),
 )
+LOCATIONS = (
+    ("KEEP", "Rotation Only", "Location curves are left as they are"),
+    ("REDUCE", "Reduce Location Too", "The location curves of the converted targets (root motion) are reduced "
+                                      "in the same pass, within Distance, keyed on the rotation's frames where "
+                                      "that costs no extra key"),
+)
 SHAPED_SEGMENTS = (
     ("KEEP", "Keep", "Segments with easing or hand-set handles play as they did"),
     ("REPLACE", "Replace", "Segments with easing or hand-set handles get the chosen curve too"),
@@ -70,7 +76,13 @@ class ConvertOptions:
     ANGLE (`tolerance` bounds each rotation) or DISTANCE (`distance`, scene
     units, bounds how far points on a shell around each bone move through
     the armature's hierarchy: docs/MATH.md "Distance tolerance"; objects:
-    around their bounding box).
+    around their bounding box). location: KEEP (rotation only) or REDUCE:
+    the location curves of the converted targets are reduced in the same
+    pass within `distance` scene units (under DISTANCE, a quarter of it, the
+    rest left to the rotations), keys on the rotation's frames where that
+    costs no extra key; only under ADAPTIVE with the source keys free
+    (otherwise every location key stays, and the summary says so;
+    docs/MATH.md "Location in the same pass").
     shaped_segments: KEEP eased and hand-shaped segments as they play, or
     REPLACE them by the curve. ends: EASE (at rest at the first and last key
     where their handles are automatic) or NATURAL (moving). max_keys: the
@@ -88,6 +100,7 @@ class ConvertOptions:
     keep_source_keys: bool = True
     tolerance_mode: str = "ANGLE"
     distance: float = 0.01
+    location: str = "KEEP"
     shaped_segments: str = "KEEP"
     ends: str = "EASE"
     max_keys: int = 10_000_000
@@ -104,7 +117,7 @@ class ConvertOptions:
         """Self, or ValueError naming the first bad option."""
         for name, choices in (("interpolation", INTERPOLATIONS), ("frame_range", FRAME_RANGES),
                               ("output", OUTPUTS), ("density", DENSITIES), ("tolerance_mode", TOLERANCE_MODES),
-                              ("shaped_segments", SHAPED_SEGMENTS), ("ends", ENDS)):
+                              ("location", LOCATIONS), ("shaped_segments", SHAPED_SEGMENTS), ("ends", ENDS)):
             value = getattr(self, name)
             if value not in names(choices):
                 raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in names(choices))}, "
@@ -139,6 +152,8 @@ class ConvertOptions:
             text += f" {self.frame_step:g} frame"
         if not self.keep_source_keys:
             text += ", source keys free"
+        if self.location == "REDUCE" and self.reduces_location:
+            text += ", location reduced"
         if self.output == "QUATERNION":
             text += ", quaternion output"
         if self.shaped_segments == "REPLACE":
@@ -147,6 +162,11 @@ class ConvertOptions:
             text += ", natural ends"
         return text
 
+    @property
+    def reduces_location(self):
+        """location REDUCE acts only where the source keys are free to go."""
+        return self.location == "REDUCE" and self.density == "ADAPTIVE" and not self.keep_source_keys
+
     def as_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
@@ -154,8 +174,10 @@ class ConvertOptions:
 #: "Reduce Motion Capture": dense samples (a key on every frame) to the fewest
 #: keys within half a degree. The spherical Bezier fits dense samples with the
 #: fewest keys (it is C1, so it needs no key at every turn, docs/MATH.md); the
-#: capture's own key frames are free to go.
-REDUCE_MOCAP = ConvertOptions(interpolation="BEZIER", density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)
+#: capture's own key frames are free to go; root motion (location curves) is
+#: reduced in the same pass, within `distance`.
+REDUCE_MOCAP = ConvertOptions(interpolation="BEZIER", density="ADAPTIVE", tolerance=0.5, keep_source_keys=False,
+                              location="REDUCE")
 PRESETS = {"REDUCE_MOCAP": ("Reduce Motion Capture", REDUCE_MOCAP)}
 
 

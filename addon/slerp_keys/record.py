@@ -110,9 +110,7 @@ def encode(info, src, written):
         k = ch.keys
         settings = info["settings"][c] or {}
         out[f"ch{c}"] = {
-            "co": _f32(k["co"]).ravel(), "hl": _f32(k["handle_left"]).ravel(), "hr": _f32(k["handle_right"]).ravel(),
-            "ints": np.stack([np.asarray(k[n], np.int32) for n in _INTS], axis=1).ravel(),
-            "floats": np.stack([_f32(k[n]) for n in _FLOATS], axis=1).ravel(),
+            **_encode_keys(k),
             "moved": np.asarray(ch.moved if ch.moved is not None else np.zeros(len(ch), bool), np.int32),
             "extrapolation": settings.get("extrapolation", ch.extrapolation),
             "cyclic": int(ch.cyclic), "auto_smoothing": settings.get("auto_smoothing", "NONE"),
@@ -134,6 +132,83 @@ def _array(prop, dtype=float):
     return np.array(prop, dtype=dtype) if len(prop) else np.zeros(0, dtype)
 
 
+def _encode_keys(k):
+    """One channel's keys (as animdata.read_keys gives them) as ID-property arrays."""
+    return {"co": _f32(k["co"]).ravel(), "hl": _f32(k["handle_left"]).ravel(), "hr": _f32(k["handle_right"]).ravel(),
+            "ints": np.stack([np.asarray(k[n], np.int32) for n in _INTS], axis=1).ravel(),
+            "floats": np.stack([_f32(k[n]) for n in _FLOATS], axis=1).ravel()}
+
+
+def _decode_keys(ch):
+    co = _array(ch["co"], np.float32).reshape(-1, 2)
+    n = len(co)
+    ints = _array(ch["ints"], np.int32).reshape(n, len(_INTS))
+    floats = _array(ch["floats"], np.float32).reshape(n, len(_FLOATS))
+    keys = {"co": co, "handle_left": _array(ch["hl"], np.float32).reshape(n, 2),
+            "handle_right": _array(ch["hr"], np.float32).reshape(n, 2)}
+    keys.update({name: ints[:, i].copy() for i, name in enumerate(_INTS)})
+    keys.update({name: floats[:, i].copy() for i, name in enumerate(_FLOATS)})
+    return keys
+
+
+# --- a location reduced in the same pass (docs/MATH.md "Location in the same pass") ------------
+
+LOCATION = "location"
+
+
+def location_key(slot, base):
+    """The entry's name for one target's location in one slot."""
+    return "l%08x" % zlib.crc32(f"{slot}|{base}|location".encode())
+
+
+def encode_location(slot, base, src, written, summary):
+    """The ID-property dict of a reduced location: every source key of each
+    channel (src: a location.LocationSource), and the keys of each curve
+    after writing (written: per channel None or its co (n, 2)), which is how
+    a later run knows that the curves are still the reduction's."""
+    out = {"version": VERSION, "kind": LOCATION, "slot": slot, "base": base,
+           "summary": json.dumps(summary, default=str)}
+    for c, k in enumerate(src.channels):
+        if k is None:
+            continue
+        settings = src.settings[c] or {}
+        out[f"ch{c}"] = {**_encode_keys(k), "extrapolation": settings.get("extrapolation", "CONSTANT"),
+                         "auto_smoothing": settings.get("auto_smoothing", "NONE")}
+    for c, co in enumerate(written):
+        if co is not None:
+            out[f"w{c}"] = _f32(co).ravel()
+    return out
+
+
+def decode_location(entry):
+    """{"slot", "base", "channels" (per channel keys or None), "settings",
+    "written" (per channel co or None), "summary"} from a location entry;
+    ValueError for an entry this version cannot read."""
+    if not hasattr(entry, "get") or int(entry.get("version", 0)) != VERSION or entry.get("kind") != LOCATION:
+        raise ValueError("not a location record of this version")
+    channels, settings, written = [], [], []
+    for c in range(3):
+        ch = entry.get(f"ch{c}")
+        channels.append(_decode_keys(ch) if ch is not None else None)
+        settings.append({"extrapolation": str(ch["extrapolation"]), "auto_smoothing": str(ch["auto_smoothing"])}
+                        if ch is not None else None)
+        w = entry.get(f"w{c}")
+        written.append(_array(w, np.float32).reshape(-1, 2) if w is not None else None)
+    return {"slot": str(entry["slot"]), "base": str(entry["base"]), "channels": channels, "settings": settings,
+            "written": written, "summary": json.loads(entry["summary"])}
+
+
+def location_matches(rec, current):
+    """Whether the curves' keys (per channel co or None) are what the
+    reduction wrote: the same count and frames and values to float32."""
+    for w, cur in zip(rec["written"], current):
+        if (w is None) != (cur is None):
+            return False
+        if w is not None and (w.shape != cur.shape or not np.array_equal(_f32(w), _f32(cur))):
+            return False
+    return True
+
+
 def decode(entry):
     """A Record from an entry as Blender hands it back (mapping-like).
     Raises ValueError for an entry this version cannot read."""
@@ -149,15 +224,7 @@ def decode(entry):
             settings.append(None)
             moved.append(None)
             continue
-        co = _array(ch["co"], np.float32).reshape(-1, 2)
-        n = len(co)
-        ints = _array(ch["ints"], np.int32).reshape(n, len(_INTS))
-        floats = _array(ch["floats"], np.float32).reshape(n, len(_FLOATS))
-        keys = {"co": co, "handle_left": _array(ch["hl"], np.float32).reshape(n, 2),
-                "handle_right": _array(ch["hr"], np.float32).reshape(n, 2)}
-        keys.update({name: ints[:, i].copy() for i, name in enumerate(_INTS)})
-        keys.update({name: floats[:, i].copy() for i, name in enumerate(_FLOATS)})
-        channels.append(keys)
+        channels.append(_decode_keys(ch))
         settings.append({"extrapolation": str(ch["extrapolation"]), "cyclic": bool(ch["cyclic"]),
                          "auto_smoothing": str(ch["auto_smoothing"])})
         moved.append(_array(ch["moved"], np.int32).astype(bool))

@@ -404,6 +404,83 @@ def restore_job(job, tx):
     drop_record(job, tx)
 
 
+# --- a location reduced in the same pass (location.py) ------------------------------------
+
+def write_location(target, spot, lp, tx):
+    """Writes a LocationPlan into the target's location curves (keys outside
+    its range stay, and the segments reaching into it play as they did).
+    Returns per channel the co of every key the curve holds after (None
+    where nothing was written), for the record."""
+    src = lp.source
+    path = target.base + "location"
+    written = [None] * 3
+    for c, kept in enumerate(src.channels):
+        if kept is None:
+            continue
+        fc = spot.find(path, c)
+        tx.touch(spot, fc)
+        types = np.full(len(lp.frames), animdata.KEY_TYPE_ADDED, np.int32)
+        kf = f32(kept["co"][:, 0])
+        at = member_sorted(lp.frames, kf)
+        types[at] = kept["type"][np.searchsorted(kf, f32(lp.frames[at]))]
+        block = lp.block(c, types)
+        start, end = float(lp.frames[0]), float(lp.frames[-1])
+        around = _neighbours(kept, start, end)
+        frozen = _outer_handles(block, kept, around)
+        keys = merge(kept, block, start, end)
+        animdata.write_keys(fc, keys)
+        if len(fc.keyframe_points) != len(keys["co"]):
+            raise RuntimeError(f"{src.name} location[{c}] holds {len(fc.keyframe_points)} keys after writing "
+                               f"{len(keys['co'])}: Blender merged keys closer than 0.01 frame")
+        if frozen is not None:
+            animdata.set_handles(fc, np.ones(len(keys["co"]), bool), keys["handle_left"], keys["handle_right"])
+        written[c] = animdata.read_keys(fc, ("co",))["co"]
+    return written
+
+
+def save_location_record(target, spot, lp, written, summary, tx):
+    """The record of a reduced location's source, in the action (the
+    source of an earlier reduction stays the source)."""
+    action = spot.action
+    tx.save_record(action)
+    slot = spot.slot.identifier if spot.slot is not None else ""
+    if action.get(record.PROPERTY) is None:
+        action[record.PROPERTY] = {}
+    action[record.PROPERTY][record.location_key(slot, target.base)] = record.encode_location(
+        slot, target.base, lp.source, written, summary)
+
+
+def restore_location(target, spot, tx):
+    """Gives a reduced location its source keys back, if its curves still
+    hold what the reduction wrote. Returns the keys restored (0: nothing to
+    restore), or None when the animator has edited them since (they stay,
+    and so does the record)."""
+    action = spot.action
+    entries = action.get(record.PROPERTY) if action is not None else None
+    slot = spot.slot.identifier if spot.slot is not None else ""
+    key = record.location_key(slot, target.base)
+    if not entries or not hasattr(entries, "get") or entries.get(key) is None:
+        return 0
+    rec = record.decode_location(entries[key])
+    path = target.base + "location"
+    fcs = [spot.find(path, c) for c in range(3)]
+    current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
+    if not record.location_matches(rec, current):
+        return None
+    restored = 0
+    for fc, keys in zip(fcs, rec["channels"]):
+        if keys is None:
+            continue
+        tx.touch(spot, fc)
+        animdata.write_keys(fc, {name: keys[name] for name in animdata.ALL_ATTRS if name in keys})
+        restored += len(keys["co"])
+    tx.save_record(action)
+    del entries[key]
+    if not len(entries):
+        del action[record.PROPERTY]
+    return restored
+
+
 def rec_types(rec, c, ch):
     return np.asarray(ch.keys["type"], np.int32)
 

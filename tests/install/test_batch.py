@@ -95,6 +95,13 @@ def test_batch_of_mocap_files_with_a_broken_one(any_blender, tmp_path):
         for rot in summary["converted"]:
             assert rot["keys_written"] < rot["keys_read"], rot
             assert rot["max_deviation_deg"] <= 0.5 + 1e-9, rot
+        # the root's location in the same pass, within the distance, in the table under its rotation
+        assert summary["locations"] == 1 and summary["location_keys_written"] < summary["location_keys_read"]
+        root = next(r for r in summary["converted"] if "location" in r)
+        assert root["location"]["max_distance"] <= summary["settings"]["options"]["distance"] * (1 + 1e-6)
+        log = (out / f"{stem}.blend.log").read_text()
+        row = f"location {root['location']['keys_read']:,} {root['location']['keys_written']:,}"
+        assert row in " ".join(log.split()), log[-3000:]
         # the output loads, with the keys the summary says were written
         arm = loaded(kind, exe, out / f"{stem}.blend", tmp_path)["armatures"][stem]
         for rot in summary["converted"]:
@@ -215,7 +222,8 @@ def table_of(stdout):
 def test_preset_reaches_the_conversion_and_flags_override_it(blender, tmp_path):
     kind, exe, blend = blender
     res = cli(kind, exe, blend, ["--help"], tmp_path)
-    assert "reduce-mocap (Reduce Motion Capture: Bezier, adaptive 0.5 deg, source keys free)" in \
+    assert ("reduce-mocap (Reduce Motion Capture: Bezier, adaptive 0.5 deg, source keys free, location "
+            "reduced)") in \
         " ".join(res.stdout.split())
     res = cli(kind, exe, blend, ["--all", "--preset", "Reduce-Mocap", "--output", str(tmp_path / "p.blend"),
                                  "--summary-json", str(tmp_path / "p.json")], tmp_path)
@@ -245,7 +253,7 @@ def test_report_table(blender, tmp_path):
     summary = read(tmp_path / "s.json")
     table = table_of(res.stdout)
     assert table[0].split() == ["target", "rotation", "keys", "before", "keys", "after", "largest", "error",
-                                "(deg)", "at", "frame"]
+                                "at", "frame"]
     rows = table[1:-1]
     assert len(rows) == len(summary["converted"]) == 6
     assert len({len(line) for line in table}) == 1, "aligned: the last column is right-justified"
@@ -254,8 +262,8 @@ def test_report_table(blender, tmp_path):
         cells = line[len(rot["target"]):].split()
         assert cells[0] == rot["data_path"].rpartition(".")[2]
         assert cells[1:3] == [f"{rot['keys_read']:,}", f"{rot['keys_written']:,}"]
-        assert float(cells[3]) == pytest.approx(rot["max_deviation_deg"], rel=1e-2, abs=1e-12)
-        assert float(cells[4]) == pytest.approx(rot["deviation_frame"])
+        assert float(cells[3]) == pytest.approx(rot["max_deviation_deg"], rel=1e-2, abs=1e-12) and cells[4] == "deg"
+        assert float(cells[5]) == pytest.approx(rot["deviation_frame"])
     assert table[-1].split()[:3] == ["all", "6", "rotations"]
     assert table[-1].split()[3:5] == [f"{summary['keys_read']:,}", f"{summary['keys_written']:,}"]
     assert "Tumbler" in rows[0] or "Tumbler" in " ".join(rows)

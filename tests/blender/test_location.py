@@ -1,0 +1,227 @@
+"""Location in the same pass (location='REDUCE', the Reduce Motion Capture
+preset): a captured root's location curves are reduced with its rotation,
+within the distance at every 0.05 frame as Blender plays them, its x, y, z
+keyed together and on its rotation's frames where that costs no key;
+restore gives the capture back, a re-run reduces the capture again (not its
+own result), a failed run leaves it as it was, and keys that mean more than
+samples are left alone by name. The references: Blender's own evaluation of
+a copy of the source curves, and quatbezier.fit_vector_keys without a
+preferred frame (the fewest keys)."""
+import bpy
+import numpy as np
+import pytest
+
+from conftest import api, find, scenes
+from slerp_keys import animdata, native, options
+
+STEP = 0.05
+
+
+def location_curves(owner, base):
+    return [find(owner, base + "location", i) for i in range(3)]
+
+
+def keys_of(fc):
+    return animdata.read_keys(fc)
+
+
+def copy_of(owner):
+    """A copy of the owner playing a copy of its action (its original curves, to evaluate later)."""
+    twin = owner.copy()
+    twin.animation_data.action = owner.animation_data.action.copy()
+    bpy.context.scene.collection.objects.link(twin)
+    if animdata.SLOTTED:
+        twin.animation_data.action_slot = twin.animation_data.action.slots[0]
+    return twin
+
+
+def played(fcs, x):
+    return np.stack([[fc.evaluate(f) for f in x] for fc in fcs], 1)
+
+
+def mocap(name="mocapbank.bvh"):
+    arm = scenes.import_mocap(name, "ARMATURE", "QUATERNION")
+    root = arm.pose.bones[0]
+    return arm, root, root.path_from_id() + "."
+
+
+@pytest.mark.parametrize("name, distance", [("mocapbank.bvh", 0.5), ("freebvh.bvh", 0.2)])
+def test_the_root_plays_within_the_distance_at_every_0_05_frame_keyed_together(name, distance):
+    """The capture is in centimetres: 5 mm and 2 mm."""
+    arm, root, base = mocap(name)
+    twin = copy_of(arm)
+    before = location_curves(twin, base)
+    n_before = len(before[0].keyframe_points)
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=distance)
+    assert s["status"] == "FINISHED" and s["locations"] == 1
+    after = location_curves(arm, base)
+    frames = [tuple(k.co[0] for k in fc.keyframe_points) for fc in after]
+    assert frames[0] == frames[1] == frames[2], "x, y and z are keyed on different frames"
+    assert len(frames[0]) < 0.3 * n_before, f"{len(frames[0])} of {n_before} frames keyed"
+    x = np.arange(frames[0][0], frames[0][-1] + 1e-9, STEP)
+    err = np.linalg.norm(played(after, x) - played(before, x), axis=1)
+    assert err.max() <= distance * (1 + 1e-4), f"{err.max():.4g} at frame {x[np.argmax(err)]:g}"
+    report = next(r["location"] for r in s["converted"] if r["target"].endswith(root.name))
+    assert report["keys_read"] == 3 * n_before and report["keys_written"] == 3 * len(frames[0])
+    assert report["max_distance"] == pytest.approx(err.max(), rel=2e-3, abs=1e-6)
+    assert s["location_keys_written"] == report["keys_written"]
+    # every key is a Bezier key with free handles a third of its gaps long: Blender plays the fitted cubic
+    k = keys_of(after[0])
+    gaps = np.diff(k["co"][:, 0])
+    np.testing.assert_allclose(k["handle_right"][:-1, 0] - k["co"][:-1, 0], gaps / 3, rtol=1e-4)
+    np.testing.assert_allclose(k["co"][1:, 0] - k["handle_left"][1:, 0], gaps / 3, rtol=1e-4)
+
+
+def test_keys_go_on_the_rotations_frames_where_that_costs_no_key():
+    arm, root, base = mocap()
+    twin = copy_of(arm)
+    src = location_curves(twin, base)
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    loc = np.array([k.co[0] for k in location_curves(arm, base)[0].keyframe_points])
+    rot = {k.co[0] for i in range(4) for k in find(arm, base + "rotation_quaternion", i).keyframe_points}
+    shared = sum(f in rot for f in loc[1:-1])
+    report = next(r["location"] for r in s["converted"] if r["target"].endswith(root.name))
+    assert report["synced"] == shared and shared >= 0.5 * (len(loc) - 2), (shared, len(loc))
+    # no key more than the fewest: quatbezier's own search with no frame preferred, on the same samples
+    f = np.array([k.co[0] for k in src[0].keyframe_points], float)
+    x = np.unique(np.concatenate([f, np.concatenate([f[i] + (f[i + 1] - f[i]) * np.arange(1, 20) / 20
+                                                     for i in range(len(f) - 1)])]))
+    y = played(src, x)
+    none = np.zeros(len(f), bool)
+    fewest = native.curves().fit_vector_keys(f, y[np.searchsorted(x, f)], x, y, none, none, 0.5)[0]
+    assert len(loc) == len(fewest)
+    # and the preference is what moved them: without it, fewer are shared
+    assert sum(f[k] in rot for k in fewest[1:-1]) < shared
+
+
+def test_rotation_only_leaves_the_location_alone():
+    arm, root, base = mocap()
+    before = [keys_of(fc) for fc in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, location="KEEP")
+    assert s["locations"] == 0 and "location" not in s["converted"][0]
+    for b, fc in zip(before, location_curves(arm, base)):
+        a = keys_of(fc)
+        for name in ("co", "handle_left", "handle_right", "interpolation", "handle_left_type"):
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_restore_gives_the_capture_back_and_a_rerun_reduces_the_capture():
+    arm, root, base = mocap()
+    twin = copy_of(arm)
+    original = [keys_of(fc) for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    first = [keys_of(fc)["co"].copy() for fc in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    for a, fc in zip(first, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(fc)["co"], a)          # no drift: the capture was reduced again
+    assert s["converted"][0]["location"]["keys_read"] == sum(len(k["co"]) for k in original)
+    # a looser distance: fewer keys, from the capture
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=2.0)
+    assert len(location_curves(arm, base)[0].keyframe_points) < len(first[0])
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED" and r["location_keys_restored"] == sum(len(k["co"]) for k in original)
+    # the keys as they were (the importer leaves the handles of its LINEAR keys unset: Blender's update sets
+    # them, and they do not play); and what plays, every 0.05 frame
+    for b, fc, fc0 in zip(original, location_curves(arm, base), location_curves(twin, base)):
+        a = keys_of(fc)
+        for name in ("co", "interpolation", "type", "handle_left_type", "handle_right_type", "easing"):
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+        x = np.arange(b["co"][0, 0], b["co"][-1, 0], STEP)
+        np.testing.assert_array_equal(played([fc], x), played([fc0], x))
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_an_edited_reduction_is_the_animators():
+    """A key of the reduced location moved by hand: restore keeps it (and
+    says so); a re-run reduces the edited curves."""
+    arm, root, base = mocap()
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    fc = location_curves(arm, base)[2]
+    kp = fc.keyframe_points[3]
+    kp.co[1] += 5.0
+    kp.handle_left[1] += 5.0
+    kp.handle_right[1] += 5.0
+    fc.update()
+    edited = keys_of(fc)["co"].copy()
+    r = api.restore(list(arm.pose.bones))
+    assert any("location was edited" in w for w in r["warnings"])
+    np.testing.assert_array_equal(keys_of(fc)["co"], edited)
+
+
+def test_a_failed_run_leaves_the_location_as_it_was(monkeypatch):
+    arm, root, base = mocap()
+    twin = copy_of(arm)
+    before = [keys_of(fc) for fc in location_curves(arm, base)]
+    real = animdata.write_keys
+    calls = []
+
+    def failing(fcurve, keys):
+        if fcurve.data_path.endswith(".location") and not fcurve.id_data.name.startswith(".slerp_keys"):
+            calls.append(1)
+            if len(calls) == 2:
+                raise RuntimeError("injected")
+        real(fcurve, keys)
+
+    monkeypatch.setattr(animdata, "write_keys", failing)
+    with pytest.raises(api.ConvertError, match="injected"):
+        api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    monkeypatch.setattr(animdata, "write_keys", real)
+    for b, fc, fc0 in zip(before, location_curves(arm, base), location_curves(twin, base)):
+        a = keys_of(fc)
+        for name in ("co", "interpolation", "type", "handle_left_type", "handle_right_type"):
+            np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+        x = np.arange(b["co"][0, 0], b["co"][-1, 0], STEP)      # what plays (the importer's handles: see above)
+        np.testing.assert_array_equal(played([fc], x), played([fc0], x))
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+@pytest.mark.parametrize("spoil, words", [
+    (lambda fc, pb: setattr(fc.keyframe_points[40], "interpolation", "CONSTANT"), "is not Bezier or linear"),
+    (lambda fc, pb: fc.modifiers.new("NOISE"), "Noise modifiers"),
+    (lambda fc, pb: pb.lock_location.__setitem__(1, True), "lock_location[1] is set"),
+])
+def test_keys_that_mean_more_than_samples_are_left_alone_by_name(spoil, words):
+    arm, root, base = mocap()
+    fc = location_curves(arm, base)[1]
+    spoil(fc, root)
+    before = [keys_of(f)["co"].copy() for f in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    assert s["status"] == "FINISHED" and s["rotations"] == len(arm.pose.bones) and s["locations"] == 0
+    note = next(w for w in s["warnings"] if "location left as it is" in w)
+    assert words in note and f"{root.name} location[1] (y)" in note
+    for b, f in zip(before, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(f)["co"], b)
+
+
+def test_an_objects_location_is_reduced_with_its_rotation():
+    """An object keyed on every frame (a thrown prop): location and rotation together."""
+    ob = bpy.data.objects.new("Prop", None)
+    bpy.context.scene.collection.objects.link(ob)
+    ob.rotation_mode = "QUATERNION"
+    for f in range(1, 121):
+        t = f / 24
+        ob.location = (2.0 * t, 0.0, 1.0 + 4.0 * t - 4.9 * t * t)
+        ob.rotation_quaternion = (np.cos(1.5 * t), np.sin(1.5 * t), 0.0, 0.0)
+        ob.keyframe_insert("location", frame=f)
+        ob.keyframe_insert("rotation_quaternion", frame=f)
+    twin = copy_of(ob)
+    s = api.convert([ob], options.REDUCE_MOCAP, distance=0.001)
+    assert s["locations"] == 1
+    after, before = location_curves(ob, ""), location_curves(twin, "")
+    n = len(after[0].keyframe_points)
+    assert n < 20, f"{n} keys for a parabola"
+    x = np.arange(1.0, 120.0 + 1e-9, STEP)
+    assert np.linalg.norm(played(after, x) - played(before, x), axis=1).max() <= 0.001 * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("change", [{"keep_source_keys": True}, {"density": "EVERY_STEP"}])
+def test_location_is_reduced_only_where_the_source_keys_are_free(change):
+    arm, root, base = mocap()
+    before = [keys_of(fc)["co"].copy() for fc in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, **change)
+    assert s["status"] == "FINISHED" and s["locations"] == 0
+    assert any("location REDUCE reduces only under ADAPTIVE with the source keys free" in w for w in s["warnings"])
+    for b, fc in zip(before, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(fc)["co"], b)
+    with pytest.raises(ValueError, match="location must be one of 'KEEP', 'REDUCE', got 'ALL'"):
+        options.build(None, location="ALL")
