@@ -21,8 +21,8 @@ import bpy
 import numpy as np
 
 from . import distance as dist, location as loc_mod, native, options as opts_mod, plan as planner, rotations as rot, write
-from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, read_location, sampler, targets_from_context,
-                     unique_targets)
+from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, location_scale, parent_space_scale,
+                     read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -336,12 +336,13 @@ def _rig_of(arm):
 
 
 def _object_radius(ob):
-    """How far an object's shell reaches from its origin: half its bounding box's diagonal, scaled (an
-    empty: its display size)."""
+    """How far an object's shell reaches from its origin, scene units: half
+    its bounding box's diagonal, scaled (an empty: its display size), its
+    parent's scale too."""
     r = 0.5 * float(np.linalg.norm(np.array(ob.dimensions)))
     if r <= 0 and ob.type == "EMPTY":
         r = ob.empty_display_size * float(np.max(np.abs(np.array(ob.scale))))
-    return r
+    return r * parent_space_scale(ob)
 
 
 def _distance_budgets(jobs, distance, located=()):
@@ -358,7 +359,8 @@ def _distance_budgets(jobs, distance, located=()):
         if t.is_bone:
             if t.owner.name not in rigs:
                 rig, _ = _rig_of(t.owner)
-                rigs[t.owner.name] = (rig, dist.budget(rig, rest if t.owner.name in with_location else distance))
+                d = (rest if t.owner.name in with_location else distance) / axis_scale(t.owner.matrix_world)
+                rigs[t.owner.name] = (rig, dist.budget(rig, d))
             rig, theta = rigs[t.owner.name]
             out[id(job)] = float(theta[rig.names.index(t.rna.name)])
         else:
@@ -407,7 +409,9 @@ def _plan_locations(run, preferred=None):
         seen.add(key)
         t0 = time.perf_counter()
         try:
-            src = read_location(run.gather, job.target, *_action_range(run, job))
+            # targets sharing the action move by the same curves: the largest of their scales
+            scale = max(location_scale(t) for t in [job.target] + job.sharers)
+            src = read_location(run.gather, job.target, *_action_range(run, job), scale=scale)
         except LocationRefused as e:
             run.gather.notes.append(f"location left as it is: {e}")
             continue
@@ -417,9 +421,16 @@ def _plan_locations(run, preferred=None):
             continue
         t0 = time.perf_counter()
         try:
-            run.locations[id(job)] = loc_mod.plan(src, _location_tolerance(run, job), p.frames, run.curves)
+            lp = loc_mod.plan(src, _location_tolerance(run, job), p.frames, run.curves)
         finally:
             run.clock["plan"] += time.perf_counter() - t0
+        if lp.max_distance > lp.tolerance * (1 + 1e-9):
+            run.gather.notes.append(
+                f"location left as it is: {src.name} location would play {lp.max_distance:.3g} units off at frame "
+                f"{lp.distance_frame:g}, more than its {lp.tolerance:.3g}: between two of its keys it moves more "
+                "than a cubic through them can follow (a sharp handle or a jump)")
+            continue
+        run.locations[id(job)] = lp
 
 
 def _resync_locations(run):
@@ -501,6 +512,7 @@ def _measure_distances(run):
             if name in converted:
                 p = converted[name][1]
                 p.max_distance, p.distance_frame = float(moved[:, b].max()), float(t[np.argmax(moved[:, b])])
+        moved *= axis_scale(arm.matrix_world)          # armature space to scene units
         b, k = np.unravel_index(np.argmax(moved), moved.shape)
         maxima[arm.name] = float(moved[b, k])
         if moved[b, k] > worst[0]:

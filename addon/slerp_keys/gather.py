@@ -381,13 +381,14 @@ class LocationRefused(Exception):
     """A target's location is left as it is (the message says why)."""
 
 
-def read_location(gatherer, target, start, end):
+def read_location(gatherer, target, start, end, scale=None):
     """The LocationSource of a target's location curves between action
     frames start and end (None: its own keys' span), or None when it has no
     location keys to reduce; raises LocationRefused naming the channel (and
     frame) when its keys mean more than samples. A location reduced before
     (its record's keys still what was written) is read from its record, so
-    that a re-run reduces the source, not its own result."""
+    that a re-run reduces the source, not its own result. scale: scene
+    units per location unit (None: location_scale of the target)."""
     spot = gatherer.spot(target.owner)
     path = target.base + "location"
     fcs = [spot.find(path, i) for i in range(3)]
@@ -409,6 +410,9 @@ def read_location(gatherer, target, start, end):
             raise LocationRefused(f"{what}: it is driven by a driver")
         if target.rna.lock_location[i]:
             raise LocationRefused(f"{what}: lock_location[{i}] is set")
+        if fc.extrapolation != "CONSTANT":
+            raise LocationRefused(f"{what}: it extrapolates {fc.extrapolation} past its keys, and new end keys "
+                                  "would change its slope there")
     rec = _location_record(spot, target, fcs, gatherer.notes)
     if rec is not None:
         channels = rec["channels"]
@@ -436,8 +440,9 @@ def read_location(gatherer, target, start, end):
         return None
     samples = loc_mod.samples_between(frames)
     static = np.array(target.rna.location, dtype=float)
+    scale = location_scale(target) if scale is None else scale
     return loc_mod.LocationSource(name, channels, static, frames, samples, sampler(curves, static)(samples),
-                                  _location_scale(target), settings, start, end, rec)
+                                  scale, settings, start, end, rec)
 
 
 def _location_record(spot, target, fcs, notes):
@@ -463,20 +468,31 @@ def _location_record(spot, target, fcs, notes):
     return None
 
 
-def _location_scale(target):
-    """Scene units per location unit: a bone's location is in its parent's
-    space (its ancestors' pose scales apply), an object's in its parent's."""
-    if target.is_bone:
-        scale, b = 1.0, target.rna.parent
-        while b is not None:
-            scale *= float(np.max(np.abs(np.array(b.scale))))
-            b = b.parent
-        return scale
-    parent = target.owner.parent
-    if parent is None:
+def axis_scale(matrix):
+    """The largest axis scale of a 4x4 matrix's linear part: how far it
+    stretches a length at most (exact for uniform scale, a bound otherwise)."""
+    return float(np.max(np.linalg.norm(np.array(matrix)[:3, :3], axis=0)))
+
+
+def parent_space_scale(ob):
+    """Scene units per unit of the space an object's transform is in: its
+    parent's (with the parent inverse), or the world."""
+    if ob.parent is None:
         return 1.0
-    m = np.array(parent.matrix_world)[:3, :3]
-    return float(np.max(np.linalg.norm(m, axis=0)))
+    return axis_scale(ob.parent.matrix_world @ ob.matrix_parent_inverse)
+
+
+def location_scale(target):
+    """Scene units per location unit: a bone's location is in its parent's
+    space (its ancestors' pose scales and the armature object's world
+    matrix apply), an object's in its parent's (parent_space_scale)."""
+    if not target.is_bone:
+        return parent_space_scale(target.owner)
+    scale, b = axis_scale(target.owner.matrix_world), target.rna.parent
+    while b is not None:
+        scale *= float(np.max(np.abs(np.array(b.scale))))
+        b = b.parent
+    return scale
 
 
 def _bone_gone(armature, base):

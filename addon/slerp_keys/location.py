@@ -18,7 +18,6 @@ LOCATION_SHARE = 0.25
 SUBFRAME = 0.05
 #: Key interpolations a location may have to be reduced: BEZIER and LINEAR (DNA BEZT_IPO_*).
 PLAIN = {2: "BEZIER", 1: "LINEAR"}
-HANDLE_FREE = 0
 
 
 @dataclass
@@ -82,23 +81,17 @@ class LocationPlan:
         of each segment's keys and slopes, per channel)."""
         return hermite(self.frames, self.values, self.slopes_left, self.slopes_right, np.asarray(x, float))
 
-    def block(self, c, types):
-        """The keys of channel c as write_keys takes them: Bezier, FREE
-        handles a third of each gap along the fitted slopes (so that Blender
-        plays exactly the fitted cubic); types (K,) key types."""
+    def handles(self, c):
+        """(co, handle_left, handle_right) (K, 2) float32 of channel c: FREE
+        handles a third of each gap along the fitted slopes, so that
+        Blender's Bezier plays exactly the fitted cubic."""
         f, v = self.frames, self.values[:, c]
         gaps = np.diff(f)
         left_gap = np.concatenate([gaps[:1], gaps]) / 3 if len(f) > 1 else np.ones(1) / 3
         right_gap = np.concatenate([gaps, gaps[-1:]]) / 3 if len(f) > 1 else np.ones(1) / 3
-        n = len(f)
-        co = np.stack([f, v], 1).astype(np.float32)
-        return {
-            "co": co,
-            "handle_left": np.stack([f - left_gap, v - self.slopes_left[:, c] * left_gap], 1).astype(np.float32),
-            "handle_right": np.stack([f + right_gap, v + self.slopes_right[:, c] * right_gap], 1).astype(np.float32),
-            "interpolation": np.full(n, 2, np.int32), "handle_left_type": np.full(n, HANDLE_FREE, np.int32),
-            "handle_right_type": np.full(n, HANDLE_FREE, np.int32), "type": np.asarray(types, np.int32),
-        }
+        return (np.stack([f, v], 1).astype(np.float32),
+                np.stack([f - left_gap, v - self.slopes_left[:, c] * left_gap], 1).astype(np.float32),
+                np.stack([f + right_gap, v + self.slopes_right[:, c] * right_gap], 1).astype(np.float32))
 
 
 def hermite(frames, values, slopes_left, slopes_right, x):

@@ -37,7 +37,7 @@ DENSITIES = (
 TOLERANCE_MODES = (
     ("ANGLE", "Angle", "Tolerance is the largest rotation angle each rotation may stray, degrees"),
     ("DISTANCE", "Distance", "Distance is how far points around each bone (head, tail, one bone length around) "
-                             "may move in the armature's space, parents' errors included, scene units"),
+                             "may move, parents' errors included, scene units"),
 )
 LOCATIONS = (
     ("KEEP", "Rotation Only", "Location curves are left as they are"),

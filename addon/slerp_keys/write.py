@@ -423,7 +423,10 @@ def write_location(target, spot, lp, tx):
         kf = f32(kept["co"][:, 0])
         at = member_sorted(lp.frames, kf)
         types[at] = kept["type"][np.searchsorted(kf, f32(lp.frames[at]))]
-        block = lp.block(c, types)
+        co, left, right = lp.handles(c)
+        n = len(co)
+        block = _block(co, left, right, np.full(n, animdata.IPO_BEZIER, np.int32),
+                       np.full(n, HANDLE_FREE, np.int32), types)
         start, end = float(lp.frames[0]), float(lp.frames[-1])
         around = _neighbours(kept, start, end)
         frozen = _outer_handles(block, kept, around)

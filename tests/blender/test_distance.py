@@ -118,3 +118,19 @@ def test_bad_distance_is_refused_by_name():
         options.build(None, tolerance_mode="DISTANCE", distance=-1)
     with pytest.raises(ValueError, match="tolerance_mode must be one of 'ANGLE', 'DISTANCE', got 'MM'"):
         options.build(None, tolerance_mode="MM")
+
+
+def test_the_distance_is_in_scene_units_through_the_armature_objects_scale():
+    """An armature scaled 2x: its bones move twice as far in the scene as in
+    armature space; the distance holds in the scene."""
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    arm.scale = (2, 2, 2)
+    bpy.context.view_layer.update()
+    twin = copy_of(arm)
+    d = 0.004 * float(max(arm.dimensions))
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=d,
+                    location="KEEP")
+    f0, f1 = bpy.context.scene.frame_start, bpy.context.scene.frame_end
+    worst = 2 * max(displacement_at(arm, twin, np.arange(f0, f1 + 1, 3)).values())   # armature space to the scene
+    assert worst <= d * (1 + 1e-4) and s["max_distance"] <= d * (1 + 1e-4)
+    assert worst > 0.3 * d and worst <= s["max_distance"] * (1 + 1e-3) + 1e-6

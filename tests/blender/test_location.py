@@ -225,3 +225,96 @@ def test_location_is_reduced_only_where_the_source_keys_are_free(change):
         np.testing.assert_array_equal(keys_of(fc)["co"], b)
     with pytest.raises(ValueError, match="location must be one of 'KEEP', 'REDUCE', got 'ALL'"):
         options.build(None, location="ALL")
+
+
+def test_a_range_keeps_the_keys_outside_and_the_motion_up_to_them():
+    arm, root, base = mocap()
+    twin = copy_of(arm)
+    before = [keys_of(fc) for fc in location_curves(arm, base)]
+    s = api.convert([root], options.REDUCE_MOCAP, distance=2.0, frame_range="CUSTOM", frame_start=100,
+                    frame_end=200)
+    assert s["status"] == "FINISHED" and s["locations"] == 1
+    for b, fc, fc0 in zip(before, location_curves(arm, base), location_curves(twin, base)):
+        a = keys_of(fc)
+        f = a["co"][:, 0]
+        outside, outside0 = (f < 100) | (f > 200), (b["co"][:, 0] < 100) | (b["co"][:, 0] > 200)
+        np.testing.assert_array_equal(a["co"][outside], b["co"][outside0])
+        assert np.sum(~outside) < 0.3 * np.sum(~outside0)
+        x = np.arange(b["co"][0, 0], b["co"][-1, 0], STEP)
+        err = np.abs(played([fc], x) - played([fc0], x))[:, 0]
+        assert np.all(err[(x < 100) | (x > 200)] <= 1e-5), "the motion outside the range changed"
+        assert err.max() <= 2.0 * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("how", ["armature scaled", "object parented with an inverse", "a sharer's parent"])
+def test_the_distance_is_in_scene_units(how):
+    """The location's error as the scene shows it: through the armature
+    object's scale, an object's parent (with its parent inverse), and the
+    largest scale among the targets that play one action."""
+    d = 0.1
+    if how == "armature scaled":
+        arm, root, base = mocap()
+        arm.scale = (3, 3, 3)
+        bpy.context.view_layer.update()
+        owner, things, factor = arm, [root], 3.0
+    else:
+        owner = bpy.data.objects.new("Prop", None)
+        bpy.context.scene.collection.objects.link(owner)
+        for f in range(1, 121):
+            owner.location = (0.05 * f, np.sin(f / 9), 0.3 * np.cos(f / 13))
+            owner.rotation_euler = (0.0, 0.0, 0.02 * f)
+            owner.keyframe_insert("location", frame=f)
+            owner.keyframe_insert("rotation_euler", frame=f)
+        base, things = "", [owner]
+        parent = bpy.data.objects.new("Parent", None)
+        bpy.context.scene.collection.objects.link(parent)
+        if how == "object parented with an inverse":
+            parent.scale = (0.5, 0.5, 0.5)
+            bpy.context.view_layer.update()
+            owner.parent = parent
+            owner.matrix_parent_inverse = parent.matrix_world.inverted()
+            parent.scale = (2, 2, 2)                 # the location's space: 4x
+            factor = 4.0
+        else:
+            sharer = owner.copy()
+            bpy.context.scene.collection.objects.link(sharer)
+            sharer.parent = parent
+            parent.scale = (10, 10, 10)
+            things, factor = [owner, sharer], 10.0
+        bpy.context.view_layer.update()
+    twin = copy_of(owner)
+    s = api.convert(things, options.REDUCE_MOCAP, distance=d)
+    assert s["locations"] == 1
+    x = np.arange(2.0, 119.0, STEP)
+    err = factor * np.linalg.norm(played(location_curves(owner, base), x) - played(location_curves(twin, base), x),
+                                  axis=1)
+    assert err.max() <= d * (1 + 1e-4), f"{err.max():.4g} scene units > {d}"
+    assert err.max() > 0.3 * d, "reduced at all"
+
+
+@pytest.mark.parametrize("spoil, words", [
+    (lambda fc: setattr(fc, "extrapolation", "LINEAR"), "it extrapolates LINEAR past its keys"),
+    (lambda fc: _sharp_handle(fc, 20), "more than a cubic through them can follow"),
+])
+def test_a_location_the_keys_cannot_follow_is_left_as_it_is(spoil, words):
+    ob = bpy.data.objects.new("Prop", None)
+    bpy.context.scene.collection.objects.link(ob)
+    for f in range(1, 61):
+        ob.location = (0.1 * f, 0.0, 0.0)
+        ob.rotation_euler = (0.0, 0.0, 0.02 * f)
+        ob.keyframe_insert("location", frame=f)
+        ob.keyframe_insert("rotation_euler", frame=f)
+    spoil(location_curves(ob, "")[0])
+    before = [keys_of(fc)["co"].copy() for fc in location_curves(ob, "")]
+    s = api.convert([ob], options.REDUCE_MOCAP, distance=0.1)
+    assert s["status"] == "FINISHED" and s["locations"] == 0
+    assert any("location left as it is" in w and words in w for w in s["warnings"]), s["warnings"]
+    for b, fc in zip(before, location_curves(ob, "")):
+        np.testing.assert_array_equal(keys_of(fc)["co"], b)
+
+
+def _sharp_handle(fc, k):
+    kp = fc.keyframe_points[k]
+    kp.handle_right_type = "FREE"
+    kp.handle_right = (kp.co[0] + 0.3, kp.co[1] + 40.0)
+    fc.update()
