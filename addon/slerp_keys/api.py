@@ -68,6 +68,7 @@ class _Run:
         self.wm = wm
         self.total = 1
         self.done = 0
+        self.shown = 0.0
 
     def start_progress(self, total):
         self.total = max(1, total)
@@ -75,8 +76,10 @@ class _Run:
             self.wm.progress_begin(0, self.total)
 
     def tick(self, amount=1.0):
+        # each progress_update costs ~45 us (bpy 5.3): the cursor moves in steps of 1/200 of the run
         self.done += amount
-        if self.wm is not None:
+        if self.wm is not None and self.done - self.shown >= self.total / 200:
+            self.shown = self.done
             self.wm.progress_update(min(self.done, self.total))
 
     def end_progress(self):
@@ -139,7 +142,7 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
         _notes_after_planning(run)
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
-                _why_no_keys(targets_, context) if not run.gather.skipped else
+                _why_no_keys(targets_, context, run) if not run.gather.skipped else
                 "; ".join(f"{t} skipped: {r}" for t, r in run.gather.skipped))
             return _summary("CANCELLED", message, run, t0)
         t_write = time.perf_counter()
@@ -235,10 +238,14 @@ def _one_job_per_curve_set(run, jobs):
     return out
 
 
-def _why_no_keys(targets, context):
+def _why_no_keys(targets, context, run):
     """What to do instead, when the selection has no rotation keys to convert."""
     hints = []
     for t in targets:
+        if run.options.location == "REDUCE" and _has_location(run, t):
+            hints.append(f"{t.name}'s location is keyed: location REDUCE reduces a location with its target's "
+                         "rotation, and it has no rotation keys")
+            continue
         adt = t.owner.animation_data
         if not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
                                                                             for s in tr.strips):

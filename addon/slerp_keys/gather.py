@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 
 from . import animdata, location as loc_mod, record, rotations as rot
-from .source import AUTOMATIC, IPO_BEZIER, Channel, Source, SourceError
+from .source import AUTOMATIC, IPO_BEZIER, Channel, Source, SourceError, one_of
 
 # rotation properties that drive a target, by its rotation mode
 DRIVING = {
@@ -315,7 +315,7 @@ class Gatherer:
         keys = ch.keys
         n = len(ch)
         ipo = keys["interpolation"]
-        auto = np.isin(keys["handle_left_type"], AUTOMATIC) | np.isin(keys["handle_right_type"], AUTOMATIC)
+        auto = one_of(keys["handle_left_type"], AUTOMATIC) | one_of(keys["handle_right_type"], AUTOMATIC)
         bezier_near = np.zeros(n, bool)
         bezier_near[:-1] |= ipo[:-1] == IPO_BEZIER
         bezier_near[1:] |= ipo[:-1] == IPO_BEZIER

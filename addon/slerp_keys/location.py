@@ -12,6 +12,8 @@ from typing import Optional
 
 import numpy as np
 
+from .source import one_of
+
 #: Under DISTANCE, the part of the distance the locations get (the rest is the rotations').
 LOCATION_SHARE = 0.25
 #: Samples between candidate keys this far apart (frames): the spacing the rotations are checked at.
@@ -127,7 +129,7 @@ def plain_refusal(name, channels, axes="xyz"):
     for c, ch in enumerate(channels):
         if ch is None:
             continue
-        bad = np.flatnonzero(~np.isin(ch["interpolation"][:-1], list(PLAIN)))
+        bad = np.flatnonzero(~one_of(ch["interpolation"][:-1], PLAIN))
         if bad.size:
             k = int(bad[0])
             return (f"{name} location[{c}] ({axes[c]}): the key at frame {ch['co'][k, 0]:g} is not Bezier or linear "

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import rotations as rot
 from .source import (CURVE, CUT, HOLD, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32,
-                     kept_samples, member_sorted, playback, playback_velocity, union_sorted)
+                     kept_samples, member_sorted, one_of, playback, playback_velocity, union_sorted)
 
 # Sub-frame spacing at which deviations are measured (every 0.05 frame).
 SUBFRAME = 0.05
@@ -198,9 +198,9 @@ def _segment_kinds(rule, linear, interpolation):
     kinds = np.full(len(rule), chosen, np.uint8)
     if interpolation == "FROM_KEYS":
         kinds[np.asarray(linear, bool)] = 1
-    kinds[np.isin(rule, (SHAPED, SPIN))] = 2
+    kinds[one_of(rule, (SHAPED, SPIN))] = 2
     kinds[rule == HOLD] = 1
-    kinds[np.isin(rule, (STEP, CUT))] = 0
+    kinds[one_of(rule, (STEP, CUT))] = 0
     return kinds
 
 

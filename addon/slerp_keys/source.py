@@ -147,6 +147,16 @@ def member_sorted(a, b):
     return b[np.minimum(np.searchsorted(b, a), len(b) - 1)] == a
 
 
+def one_of(a, codes):
+    """np.isin(a, codes) for a few integer codes (enum values): one
+    comparison per code, without np.isin's sort."""
+    a = np.asarray(a)
+    out = np.zeros(a.shape, bool)
+    for c in codes:
+        out |= a == c
+    return out
+
+
 def f32(x):
     """Frames as Blender stores them (float32), back in float64."""
     return np.asarray(x, dtype=np.float32).astype(np.float64)
@@ -170,8 +180,8 @@ def _channel_codes(ch, a, b):
         return out
     jj = np.clip(j, 0, max(n - 2, 0))
     ipo = keys["interpolation"][jj]
-    right_auto = np.isin(keys["handle_right_type"][jj], AUTOMATIC)
-    left_auto = np.isin(keys["handle_left_type"][np.minimum(jj + 1, n - 1)], AUTOMATIC)
+    right_auto = one_of(keys["handle_right_type"][jj], AUTOMATIC)
+    left_auto = one_of(keys["handle_left_type"][np.minimum(jj + 1, n - 1)], AUTOMATIC)
     moved = ch.moved if ch.moved is not None else np.zeros(n, bool)
     auto = right_auto & left_auto & ~moved[jj] & ~moved[np.minimum(jj + 1, n - 1)]
     code = np.where(ipo == IPO_CONSTANT, _STEPPED,

@@ -318,3 +318,16 @@ def _sharp_handle(fc, k):
     kp.handle_right_type = "FREE"
     kp.handle_right = (kp.co[0] + 0.3, kp.co[1] + 40.0)
     fc.update()
+
+
+def test_a_location_without_rotation_keys_says_why_nothing_was_reduced():
+    ob = bpy.data.objects.new("Slider", None)
+    bpy.context.scene.collection.objects.link(ob)
+    for f in range(1, 31):
+        ob.location = (0.1 * f, 0.0, 0.0)
+        ob.keyframe_insert("location", frame=f)
+    before = keys_of(location_curves(ob, "")[0])["co"].copy()
+    s = api.convert([ob], options.REDUCE_MOCAP)
+    assert s["status"] == "CANCELLED"
+    assert "Slider's location is keyed: location REDUCE reduces a location with its target's rotation" in s["message"]
+    np.testing.assert_array_equal(keys_of(location_curves(ob, "")[0])["co"], before)
