@@ -190,6 +190,10 @@ class Gatherer:
             entry = entries[name]
             if not hasattr(entry, "get") or entry.get("slot") != slot or entry.get("kind") == record.LOCATION:
                 continue
+            base = entry.get("base")
+            if isinstance(base, str) and base != target.base and not (target.is_bone and
+                                                                       _bone_gone(target.owner, base)):
+                continue            # another target's: decoding every entry for every target is quadratic
             try:
                 rec = record.decode(entry)
             except (KeyError, ValueError, TypeError) as e:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotations as rot
+from .source import one_of
 
 PROPERTY = "slerp_keys"
 VERSION = 2
@@ -298,14 +299,18 @@ def _edited_added(keys, w):
     return out
 
 
-def reconstruct(rec, current, added_type):
+def reconstruct(rec, current, added_type, shortcut=True):
     """The source channels' keys as they are now: per source channel None or
     key arrays with every attribute (sorted by frame).
 
     current: per output channel (rec.out_prop) None or its key arrays now,
-    with every attribute."""
+    with every attribute. shortcut: curves nobody touched since the
+    conversion give the recorded source back at once (what the key by key
+    walk below gives then, in a fraction of the time)."""
     out_kind = "QUATERNION" if rec.out_prop.endswith("quaternion") else rec.kind
     same = out_kind == rec.kind
+    if shortcut and same and _untouched(rec, current, added_type):
+        return [{name: v.copy() for name, v in k.items()} if k is not None else None for k in rec.channels]
     rec_f = np.asarray(rec.frames, np.float32).astype(float)
     recorded_all = set(rec_f.tolist())
     per_channel = [set(k["co"][:, 0].astype(float).tolist()) if k is not None else set() for k in rec.channels]
@@ -357,6 +362,51 @@ def reconstruct(rec, current, added_type):
         rows.sort(key=lambda r: float(r["co"][0]))
         channels.append(_stack(rows, keys))
     return channels
+
+
+def _untouched(rec, current, added_type):
+    """Whether the output curves are exactly what the conversion wrote (same
+    representation): every key's frame and value, at source frames the
+    written interpolation, handle types, non-automatic handles, no other
+    easing and the source key's type, elsewhere the added type; and no
+    source key with hand-moved automatic handles (those need the walk)."""
+    if len(current) != len(rec.written) or any(m is not None and np.any(m) for m in rec.moved):
+        return False
+    for c, (w, cur) in enumerate(zip(rec.written, current)):
+        if w is None or cur is None:
+            if (w is None) != (cur is None) or (c < len(rec.channels) and rec.channels[c] is not None):
+                return False
+            continue
+        if cur["co"].shape != w["co"].shape or not np.array_equal(_f32(cur["co"]), w["co"]):
+            return False
+        at = w["at"]
+        types = np.asarray(cur["type"])
+        others = np.ones(len(types), bool)
+        others[at] = False
+        if np.any(types[others] != added_type):
+            return False
+        src = rec.channels[c] if c < len(rec.channels) else None
+        if src is None:
+            if len(at):
+                return False
+            continue
+        pos = np.searchsorted(src["co"][:, 0], w["co"][at, 0])
+        if np.any(pos >= len(src["co"])) or not np.array_equal(src["co"][np.minimum(pos, len(src["co"]) - 1), 0],
+                                                                 w["co"][at, 0]):
+            return False
+        if np.any(types[at] != src["type"][pos]):
+            return False
+        for name in _WRITTEN_INTS:
+            if np.any(np.asarray(cur[name])[at] != w[name]):
+                return False
+        easing = np.asarray(cur["easing"])[at]
+        if np.any((easing != 0) & (easing != src["easing"][pos])):
+            return False
+        for name in ("handle_left", "handle_right"):
+            free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
+            if not np.array_equal(_f32(cur[name])[at][free], w[name][free]):
+                return False
+    return True
 
 
 def _first(items):

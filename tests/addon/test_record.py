@@ -137,3 +137,30 @@ def test_a_record_matches_its_output_until_it_is_edited_away():
     cur[1]["co"][wf == 10.0, 1] += 0.5
     assert not record.matches(rec, cur)
     assert not record.matches(rec, [None, None, None])
+
+
+def test_untouched_curves_take_the_shortcut_to_the_same_source():
+    """reconstruct's shortcut (curves exactly as written give the recorded
+    source at once) returns what the key-by-key walk returns, and any edit
+    sends it down the walk."""
+    src, entry, wf, wv = source_and_entry()
+    rec = record.decode(entry)
+    cur = current_from(wf, wv)
+    assert record._untouched(rec, cur, ADDED)
+    fast, slow = record.reconstruct(rec, cur, ADDED), record.reconstruct(rec, cur, ADDED, shortcut=False)
+    for c in range(3):
+        for name in slow[c]:
+            np.testing.assert_array_equal(fast[c][name], slow[c][name], err_msg=f"{c} {name}")
+
+    def edited(change):
+        cur = current_from(wf, wv)
+        change(cur)
+        return cur
+    at20 = wf == 20.0
+    for what, change in [
+            ("a value", lambda cur: cur[1]["co"].__setitem__((at20, 1), cur[1]["co"][at20, 1] + 0.5)),
+            ("an added key's type", lambda cur: cur[0]["type"].__setitem__(wf == 5.0, 0)),
+            ("a source key's interpolation", lambda cur: cur[2]["interpolation"].__setitem__(at20, 0)),
+            ("a key deleted", lambda cur: cur.__setitem__(0, _take(cur[0], wf != 7.0))),
+            ("a curve deleted", lambda cur: cur.__setitem__(2, None))]:
+        assert not record._untouched(rec, edited(change), ADDED), what
