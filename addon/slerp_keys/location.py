@@ -145,8 +145,8 @@ def plan(src, tolerance, preferred_frames, curves):
     values = src.values
     preferred = np.isin(np.float32(frames), np.float32(np.asarray(preferred_frames, float)))
     forced = np.zeros(len(frames), bool)
-    kept, sl, sr, worst = curves.fit_vector_keys(frames, values, src.samples, src.sample_values, forced, preferred,
-                                                 tolerance / src.scale)
+    kept, sl, sr, worst, _ = curves.fit_vector_keys(frames, values, src.samples, src.sample_values, forced,
+                                                    preferred, tolerance / src.scale)
     f, v = frames[kept], values[kept]
     lp = LocationPlan(src, f, v, sl[kept], sr[kept], tolerance, float(worst) * src.scale, float(f[0]),
                       int(np.sum(preferred[kept][1:-1])), preferred)

@@ -795,6 +795,7 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     breaks = np.flatnonzero(_jump_gaps(seg, src.frames, p.frames))   # steps and cuts: pieces end there
     bounds = np.concatenate([[0], breaks + 1]), np.concatenate([breaks, [len(p.frames) - 1]])
     kept, worst, where = [], 0.0, float(p.frames[0])
+    measured = fitted            # every piece's worst sample known from its fit
     # over kept segments the truth is the playback to within its sampling: keep
     # the keys that much closer to it, so that they hold the tolerance against
     # what Blender played before
@@ -807,20 +808,25 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
             continue
         sl = slice(a, b + 1)
         found = _fitted_piece(p, src, seg, a, b, tolerance, curves) if fitted else None
+        at = None
         if found is not None:
-            idx, err = found
+            idx, err, at = found
         else:
             idx, err = p.curve.fewest_keys(p.frames[sl], p.values[sl], p.slopes_left[sl], p.slopes_right[sl],
                                            p.forced[sl], tolerance, p.kind.lower(), p.order or "XYZ", SUBFRAME)
+        measured = measured and at is not None
         kept.append(np.asarray(idx) + a)
         if err > worst:
             worst = err
-            where = float(p.frames[a])
+            where = float(p.frames[a]) if at is None else float(at)
     idx = np.unique(np.concatenate(kept))
     p.keep(idx)
     p.max_deviation = float(worst)
-    frame, err = _worst_subframe(p, truth, seg, src)
-    p.deviation_frame = frame if err > 0 else where
+    if measured and worst > 0:
+        p.deviation_frame = where                     # fit_keys measured every sample of the kept keys
+    else:
+        frame, err = _worst_subframe(p, truth, seg, src)
+        p.deviation_frame = frame if err > 0 else where
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
@@ -867,15 +873,22 @@ def _fitted_piece(p, src, seg, a, b, tolerance, curves):
     at = member_sorted(X, F)
     if not np.allclose(Y[at], p.values[a:b + 1], rtol=0.0, atol=1e-6):
         return None
-    kept, sl, sr, err = curves.fit_keys(F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance, p.kind.lower(),
-                                        p.order or "XYZ")
+    kept, sl, sr, err, at = curves.fit_keys(F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance,
+                                            p.kind.lower(), p.order or "XYZ")
     kept = np.asarray(kept)
     p.slopes_right[a + kept[:-1]] = sr[kept[:-1]]
     p.slopes_left[a + kept[1:]] = sl[kept[1:]]
     f, still = src.frames, seg.still()
-    p.slopes_right[member_sorted(p.frames, f32(f[:-1][still]))] = 0.0
-    p.slopes_left[member_sorted(p.frames, f32(f[1:][still]))] = 0.0
-    return kept, err
+    flat_right = member_sorted(p.frames, f32(f[:-1][still]))
+    flat_left = member_sorted(p.frames, f32(f[1:][still]))
+    # flattened at a kept key, a fitted segment is not what fit_keys measured: then measure again
+    kept_here = np.zeros(len(p.frames), bool)
+    kept_here[a + kept] = True
+    changed = bool(np.any((flat_right & kept_here & (p.slopes_right != 0).any(axis=1)) |
+                       (flat_left & kept_here & (p.slopes_left != 0).any(axis=1))))
+    p.slopes_right[flat_right] = 0.0
+    p.slopes_left[flat_left] = 0.0
+    return kept, err, (None if changed else at)
 
 
 def _worst_subframe(p, truth, seg, src):

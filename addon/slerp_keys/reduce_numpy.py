@@ -270,20 +270,22 @@ def _worst(errors):
 def _fit_segment(F, V, X, Q, Y, first, i, j, big, order):
     """As the native Fit<RotationMetric>::check: the fitted slopes and the
     largest chord over the samples strictly between (the native loop stops
-    at the first above its limit: the same verdict)."""
+    at the first above its limit: the same verdict), and every sample's."""
     a, b, y = _fit_slopes(F, V, X, Y, first, i, j)
     if not len(y):
-        return 0.0, a, b
+        return 0.0, a, b, np.zeros(0)
     s0, s1 = first[i] + 1, first[j]
     q = rot.to_quats(big, order, y)
     q = np.where(np.einsum("ij,ij->i", q, Q[s0:s1])[:, None] < 0, -q, q)
-    return _worst(np.linalg.norm(q - Q[s0:s1], axis=1)), a, b
+    errors = np.linalg.norm(q - Q[s0:s1], axis=1)
+    return _worst(errors), a, b, errors
 
 
 def _fit_vector_segment(F, V, X, Y, first, i, j):
     """As the native Fit<VectorMetric>::check: Euclidean distances."""
     a, b, y = _fit_slopes(F, V, X, Y, first, i, j)
-    return (_worst(np.linalg.norm(y - Y[first[i] + 1:first[j]], axis=1)) if len(y) else 0.0), a, b
+    errors = np.linalg.norm(y - Y[first[i] + 1:first[j]], axis=1) if len(y) else np.zeros(0)
+    return _worst(errors), a, b, errors
 
 
 def _reach(passes, i, hi_key, guess):
@@ -343,26 +345,28 @@ def _shortest(passes, lo_key, hi_key, preferred):
     return path
 
 
-def _fitted(segment, F, forced, width, walk):
+def _fitted(segment, F, X, first, forced, width, walk):
     """Runs `walk(lo_key, hi_key)` over each stretch between forced keys and
-    fits the kept segments (segment(i, j) -> (error, a, b)): as the native
-    by_stretches and Fit::keep. Returns (kept, SL, SR, largest error)."""
+    fits the kept segments (segment(i, j) -> (error, a, b, errors at the
+    samples inside)): as the native by_stretches, Fit::keep and
+    Fit::worst_over. Returns (kept, SL, SR, largest error, its sample frame)."""
     m = len(F)
     SL, SR = np.zeros((m, width)), np.zeros((m, width))
     ends = [0] + [k for k in range(1, m - 1) if forced[k]] + ([m - 1] if m > 1 else [])
-    kept, worst = [0], 0.0
+    kept, worst, at = [0], 0.0, float(F[0]) if m else 0.0
     for lo_key, hi_key in zip(ends[:-1], ends[1:]):
         i = lo_key
         for j in walk(lo_key, hi_key):
-            err, a, b = segment(i, j)
+            err, a, b, errors = segment(i, j)
             h = F[j] - F[i]
             SR[i], SL[j] = a / h, b / h
-            worst = max(worst, err)
+            if len(errors) and err > worst:
+                worst, at = err, float(X[first[i] + 1 + int(np.argmax(errors))])
             kept.append(j)
             i = j
     if m > 1:
         SL[0], SR[m - 1] = SR[0], SL[m - 1]
-    return np.array(kept, dtype=np.int64), SL, SR, worst
+    return np.array(kept, dtype=np.int64), SL, SR, worst, at
 
 
 def _sample_index(F, X):
@@ -386,7 +390,7 @@ def _samples(samples):
 def fit_keys(frames, values, samples, sample_quats, sample_values, forced, tolerance, kind="quaternion",
              order="XYZ"):
     """As quatbezier.fit_keys: (kept (K,), slopes_left (M, C), slopes_right
-    (M, C), largest error in radians). The same greedy walk (doubled, then
+    (M, C), largest error in radians, its sample frame). The same greedy walk (doubled, then
     bisected) over the same samples, so the same keys to rounding."""
     F, (V, _, _), forced = _check(frames, values, values, values, forced, tolerance, kind, order, 1.0)
     big = _KINDS[kind]
@@ -411,13 +415,14 @@ def fit_keys(frames, values, samples, sample_quats, sample_values, forced, toler
     def passes(i, j):
         return segment(i, j)[0] <= limit
 
-    kept, SL, SR, worst = _fitted(segment, F, forced, width, lambda lo, hi: _greedy(passes, lo, hi))
-    return kept, SL, SR, 4.0 * math.atan2(worst, math.sqrt(max(0.0, 4.0 - worst * worst)))
+    kept, SL, SR, worst, at = _fitted(segment, F, X, first, forced, width, lambda lo, hi: _greedy(passes, lo, hi))
+    return kept, SL, SR, 4.0 * math.atan2(worst, math.sqrt(max(0.0, 4.0 - worst * worst))), at
 
 
 def fit_vector_keys(frames, values, samples, sample_values, forced, preferred, tolerance):
     """As quatbezier.fit_vector_keys: (kept (K,), slopes_left (M, C),
-    slopes_right (M, C), largest distance in the channels' units)."""
+    slopes_right (M, C), largest distance in the channels' units, its sample
+    frame)."""
     F = np.asarray(frames, dtype=float)
     if F.ndim != 1:
         raise ValueError(f"frames must have shape (M,), got {F.shape}")
@@ -453,4 +458,4 @@ def fit_vector_keys(frames, values, samples, sample_values, forced, preferred, t
     def passes(i, j):
         return segment(i, j)[0] <= tolerance
 
-    return _fitted(segment, F, forced, width, lambda lo, hi: _shortest(passes, lo, hi, preferred))
+    return _fitted(segment, F, X, first, forced, width, lambda lo, hi: _shortest(passes, lo, hi, preferred))

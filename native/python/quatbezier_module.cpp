@@ -148,14 +148,14 @@ Flags flags_of(const py::object& obj, const char* name, py::ssize_t m) {
     return a;
 }
 
-/// (kept (K,) int64, slopes_left (M, C), slopes_right (M, C), largest error).
+/// (kept (K,) int64, slopes_left (M, C), slopes_right (M, C), largest error, the frame where it is).
 py::tuple fitted_tuple(const qb::FittedReduction& r, py::ssize_t m, py::ssize_t width) {
     py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
     std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
     Array left(std::vector<py::ssize_t>{m, width}), right(std::vector<py::ssize_t>{m, width});
     std::copy(r.slopes_left.begin(), r.slopes_left.end(), left.mutable_data());
     std::copy(r.slopes_right.begin(), r.slopes_right.end(), right.mutable_data());
-    return py::make_tuple(kept, left, right, r.max_error);
+    return py::make_tuple(kept, left, right, r.max_error, r.worst_frame);
 }
 
 py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
@@ -472,7 +472,7 @@ PYBIND11_MODULE(quatbezier, m) {
           "frame; sample_quats (N, 4) the truth (w, x, y, z); sample_values (N, C) the truth in the "
           "candidates' channels and branch. Returns (kept (K,) int64, slopes_left (M, C), "
           "slopes_right (M, C) -- per frame, fitted at the kept keys, 0 elsewhere -- largest error in "
-          "radians).");
+          "radians, the sample frame where it is).");
 
     m.def("fit_vector_keys", &fit_vector_keys, py::arg("frames"), py::arg("values"), py::arg("samples"),
           py::arg("sample_values"), py::arg("forced"), py::arg("preferred"), py::arg("tolerance"),
@@ -480,7 +480,7 @@ PYBIND11_MODULE(quatbezier, m) {
           "channels (values (M, C), sample_values (N, C), a location's x, y, z), the error being the "
           "Euclidean distance to the samples in the channels' units (tolerance too). The fewest keys, "
           "and of those the most on `preferred` candidates (M,) bools. Returns (kept (K,) int64, "
-          "slopes_left (M, C), slopes_right (M, C), largest distance).");
+          "slopes_left (M, C), slopes_right (M, C), largest distance, the sample frame where it is).");
 
     m.def(
         "slerp",

@@ -244,6 +244,29 @@ struct Fit {
         return e;
     }
 
+    // The largest metric over the samples strictly inside the kept segments,
+    // with the slopes as kept (rows sr leaving, sl arriving), and its frame.
+    std::pair<double, double> worst_over(const std::vector<std::size_t>& kept, const double* sl,
+                                         const double* sr) const {
+        double worst = 0, at = f[kept.front()], row[4];
+        for (std::size_t n = 0; n + 1 < kept.size(); ++n) {
+            const std::size_t i = kept[n], j = kept[n + 1];
+            const double x0 = f[i], h = f[j] - f[i];
+            for (std::size_t s = first[i] + 1; s < first[j]; ++s) {
+                const double u = (x[s] - x0) / h, u2 = u * u, u3 = u2 * u;
+                const double A = 2 * u3 - 3 * u2 + 1, B = (u3 - 2 * u2 + u) * h, D = -2 * u3 + 3 * u2,
+                             E = (u3 - u2) * h;
+                for (std::size_t k = 0; k < c; ++k) {
+                    row[k] = A * v[i * c + k] + B * sr[i * c + k] + D * v[j * c + k] + E * sl[j * c + k];
+                }
+                double e = metric(row, s);
+                if (std::isnan(e)) e = std::numeric_limits<double>::infinity();
+                if (e > worst) worst = e, at = x[s];
+            }
+        }
+        return {worst, at};
+    }
+
     // The farthest end in (i, hi_key] that passes, from a guess (the previous
     // key's reach): one gap always passes; widened by doubling, then bisected.
     std::size_t reach(std::size_t i, std::size_t hi_key, std::size_t guess, double limit) const {
@@ -412,7 +435,9 @@ FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, cons
         return fit.stretch(lo, hi, limit, k, out.slopes_left.data(), out.slopes_right.data());
     });
     out.kept = std::move(kept);
-    out.max_error = chord_to_angle(worst);
+    const auto [chord, at] = fit.worst_over(out.kept, out.slopes_left.data(), out.slopes_right.data());
+    out.max_error = chord_to_angle(std::max(worst, chord));
+    out.worst_frame = at;
     mirror_end_slopes(out, m, c);
     return out;
 }
@@ -441,7 +466,9 @@ FittedReduction fit_vector_keys(std::size_t c, const double* frames, const doubl
         return fit.shortest(lo, hi, tolerance, preferred, k, out.slopes_left.data(), out.slopes_right.data());
     });
     out.kept = std::move(kept);
-    out.max_error = worst;
+    const auto [dist, at] = fit.worst_over(out.kept, out.slopes_left.data(), out.slopes_right.data());
+    out.max_error = std::max(worst, dist);
+    out.worst_frame = at;
     mirror_end_slopes(out, m, c);
     return out;
 }

@@ -54,16 +54,18 @@ def test_fitted_keys_hold_the_tolerance_at_every_sample_with_least_squares_slope
     v = to_channels(q[np.searchsorted(x, t)], kind, order)
     forced = np.isin(t, [30.0, 61.0])
     tol = math.radians(0.5)
-    kept, sl, sr, worst = qb.fit_keys(t, v, x, q, y, forced, tol, kind, order)
+    kept, sl, sr, worst, at = qb.fit_keys(t, v, x, q, y, forced, tol, kind, order)
     assert kept.dtype == np.int64 and kept[0] == 0 and kept[-1] == len(t) - 1 and np.all(np.diff(kept) > 0)
     assert set(np.flatnonzero(forced)) <= set(kept.tolist())
     assert len(kept) < len(t) / 4, f"{len(kept)} of {len(t)} kept"
-    measured = 0.0
+    measured, where = 0.0, None
     for i, j in zip(kept[:-1], kept[1:]):
         inside = (x > t[i]) & (x < t[j])
         # independently: Blender's Hermite with the returned slopes, against the truth at the samples
         got = from_channels(hermite(t, v, sl, sr, i, j, x[inside]), kind, order)
-        measured = max(measured, float(rotation_angle(got, q[inside]).max()))
+        angles = rotation_angle(got, q[inside])
+        if angles.max() > measured:
+            measured, where = float(angles.max()), float(x[inside][np.argmax(angles)])
         # the slopes are the least-squares ones (numpy.linalg.lstsq on the Hermite basis)
         h = t[j] - t[i]
         u = (x[inside] - t[i]) / h
@@ -73,7 +75,7 @@ def test_fitted_keys_hold_the_tolerance_at_every_sample_with_least_squares_slope
         np.testing.assert_allclose(sr[i] * h, ab[0], atol=1e-7)
         np.testing.assert_allclose(sl[j] * h, ab[1], atol=1e-7)
     assert 0 < measured <= tol
-    assert worst == pytest.approx(measured, rel=1e-6)
+    assert worst == pytest.approx(measured, rel=1e-6) and at == pytest.approx(where)     # and where
 
 
 @pytest.mark.parametrize("kind, order", KINDS)
@@ -105,16 +107,16 @@ def test_the_fallback_walks_to_the_same_keys(kind, order):
         np.testing.assert_array_equal(numpy[0], native[0])
         np.testing.assert_allclose(numpy[1], native[1], atol=1e-9)
         np.testing.assert_allclose(numpy[2], native[2], atol=1e-9)
-        assert numpy[3] == pytest.approx(native[3], rel=1e-9, abs=1e-12)
+        assert numpy[3] == pytest.approx(native[3], rel=1e-9, abs=1e-12) and numpy[4] == native[4]
 
 
 def test_a_lone_segment_beyond_the_tolerance_is_kept_and_one_candidate_has_no_error():
     t = np.array([0.0, 1.0])
     x = np.array([0.0, 0.5, 1.0])
     q = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0.0, 0, 1.0, 0]])   # half a turn in the middle of one gap
-    kept, _, _, worst = qb.fit_keys(t, q[[0, 2]], x, q, q, [False, False], 1e-3, "quaternion", "XYZ")
+    kept, _, _, worst, _ = qb.fit_keys(t, q[[0, 2]], x, q, q, [False, False], 1e-3, "quaternion", "XYZ")
     assert kept.tolist() == [0, 1] and worst > 0.5
-    kept, sl, sr, worst = qb.fit_keys([3.0], [[1.0, 0, 0, 0]], [3.0], [[1.0, 0, 0, 0]], [[1.0, 0, 0, 0]],
+    kept, sl, sr, worst, _ = qb.fit_keys([3.0], [[1.0, 0, 0, 0]], [3.0], [[1.0, 0, 0, 0]], [[1.0, 0, 0, 0]],
                                       [True], 0.1, "quaternion", "XYZ")
     assert kept.tolist() == [0] and worst == 0.0 and not sl.any() and not sr.any()
 
@@ -129,7 +131,7 @@ def test_threads_do_not_change_the_fit(monkeypatch):
     results = []
     for threads in ("1", "2", "7", "16"):
         monkeypatch.setenv("QUATBEZIER_NUM_THREADS", threads)
-        kept, sl, sr, worst = qb.fit_keys(t, v, x, q, y, forced, math.radians(0.3), "euler", "YZX")
+        kept, sl, sr, worst, _ = qb.fit_keys(t, v, x, q, y, forced, math.radians(0.3), "euler", "YZX")
         results.append((kept.tolist(), sl.tobytes(), sr.tobytes(), worst))
     assert forced.sum() > 16 and all(r == results[0] for r in results)
 

@@ -53,11 +53,12 @@ def test_the_distance_holds_at_every_sample_with_least_squares_slopes(module):
     x, y = samples_of(t, loc)
     forced = np.isin(t, [40.0])
     tol = 0.003
-    kept, sl, sr, worst = module.fit_vector_keys(t, loc, x, y, forced, np.zeros(len(t), bool), tol)
+    kept, sl, sr, worst, at = module.fit_vector_keys(t, loc, x, y, forced, np.zeros(len(t), bool), tol)
     assert kept[0] == 0 and kept[-1] == len(t) - 1 and 40 in kept.tolist() and np.all(np.diff(kept) > 0)
     assert len(kept) < len(t) / 4, f"{len(kept)} of {len(t)} kept"
     err = np.linalg.norm(played(t, loc, kept, sl, sr, x) - y, axis=1)
     assert err.max() <= tol * (1 + 1e-9) and worst == pytest.approx(err.max(), rel=1e-9, abs=1e-12)
+    assert at == pytest.approx(x[np.argmax(err)])                 # where it is
     # each kept segment's slopes: the least squares of the cubic through the samples strictly inside
     for i, j in zip(kept[:-1], kept[1:]):
         inside = (x > t[i]) & (x < t[j])
@@ -124,7 +125,7 @@ def test_the_fallback_finds_the_same_keys(seed):
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_allclose(a[1], b[1], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(a[2], b[2], rtol=1e-9, atol=1e-12)
-    assert a[3] == pytest.approx(b[3], rel=1e-9, abs=1e-15)
+    assert a[3] == pytest.approx(b[3], rel=1e-9, abs=1e-15) and a[4] == b[4]
 
 
 @pytest.mark.parametrize("module", MODULES)

@@ -62,6 +62,7 @@ struct FittedReduction {
     std::vector<double> slopes_left;  // m rows of channels(): at kept keys the fitted slope arriving
     std::vector<double> slopes_right; // ... and leaving (other rows 0); d(value)/d(frame)
     double max_error = 0;             // radians, the largest over every sample of every kept segment
+    double worst_frame = 0;           // the sample frame where it is (the first frame when there is none)
 };
 
 /// Key reduction with fitted handles (motion-capture reduction, docs/MATH.md
