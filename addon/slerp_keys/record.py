@@ -126,6 +126,10 @@ def encode(info, src, written):
             "ints": np.stack([np.asarray(w[n], np.int32)[at] for n in _WRITTEN_INTS], axis=1).ravel(),
             "hl": _f32(w["handle_left"][at]).ravel(), "hr": _f32(w["handle_right"][at]).ravel(),
         }
+        if all(n in w for n in ("type", "easing") + _FLOATS):     # so that an edit of them shows too
+            out[f"w{c}"]["kinds"] = np.stack([np.asarray(w[n], np.int32)[at] for n in ("type", "easing")],
+                                             axis=1).ravel()
+            out[f"w{c}"]["params"] = np.stack([_f32(w[n])[at] for n in _FLOATS], axis=1).ravel()
     return out
 
 
@@ -241,6 +245,11 @@ def decode(entry):
         written.append({"co": co, "at": at, **{n: ints[:, i] for i, n in enumerate(_WRITTEN_INTS)},
                         "handle_left": _array(w["hl"], np.float32).reshape(len(at), 2),
                         "handle_right": _array(w["hr"], np.float32).reshape(len(at), 2)})
+        if w.get("kinds") is not None:        # recorded since key types, easings and their parameters are
+            kinds = _array(w["kinds"], np.int32).reshape(len(at), 2)
+            params = _array(w["params"], np.float32).reshape(len(at), len(_FLOATS))
+            written[-1].update(type=kinds[:, 0], easing=kinds[:, 1],
+                               **{n: params[:, i] for i, n in enumerate(_FLOATS)})
     frames = _array(entry["frames"], np.float32).astype(float)
     return Record(
         slot=str(entry["slot"]), base=str(entry["base"]), prop=str(entry["prop"]), mode=str(entry["mode"]),
@@ -394,13 +403,16 @@ def _untouched(rec, current, added_type):
         if np.any(pos >= len(src["co"])) or not np.array_equal(src["co"][np.minimum(pos, len(src["co"]) - 1), 0],
                                                                  w["co"][at, 0]):
             return False
-        if np.any(types[at] != src["type"][pos]):
+        if np.any(types[at] != (w["type"] if "type" in w else src["type"][pos])):
             return False
         for name in _WRITTEN_INTS:
             if np.any(np.asarray(cur[name])[at] != w[name]):
                 return False
         easing = np.asarray(cur["easing"])[at]
-        if np.any((easing != 0) & (easing != src["easing"][pos])):
+        if "easing" in w:
+            if any(np.any(np.float32(np.asarray(cur[n])[at]) != np.float32(w[n])) for n in ("easing",) + _FLOATS):
+                return False
+        elif np.any((easing != 0) & (easing != src["easing"][pos])):
             return False
         for name in ("handle_left", "handle_right"):
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
@@ -469,7 +481,11 @@ def _source_key(keys, i, frame, value, cur, w, same):
             row[name] = cur[name][k]
             if name == "interpolation":
                 row["easing"] = cur["easing"][k]
-    if int(cur["easing"][k]) != 0 and int(cur["easing"][k]) != int(row["easing"]):
+    if "easing" in w:           # what was written there is known: whatever differs from it is the animator's
+        for name in ("type", "easing") + _FLOATS:
+            if np.float32(cur[name][k]) != np.float32(w[name][a]):
+                row[name] = cur[name][k]
+    elif int(cur["easing"][k]) != 0 and int(cur["easing"][k]) != int(row["easing"]):
         row["easing"] = cur["easing"][k]
     if same:
         moved_by = cur["co"][k] - w["co"][wi]          # the key moved or keyed by the animator: handles along

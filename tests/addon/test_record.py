@@ -9,9 +9,14 @@ ADDED = 5          # GENERATED
 F = [1.0, 10.0, 20.0, 30.0]
 
 
-def written_keys(wf, wv):
-    """What a conversion writes: per output channel keys at frames wf with values wv[:, c]."""
-    return [keys(wf, wv[:, c]) for c in range(wv.shape[1])]
+def written_keys(wf, wv, frames=F):
+    """What a conversion writes: per output channel keys at frames wf with
+    values wv[:, c]; at source frames of the source's type, the others of
+    the added type."""
+    out = [keys(wf, wv[:, c]) for c in range(wv.shape[1])]
+    for c, k in enumerate(out):
+        k["type"] = np.where(np.isin(wf, frames), c % 2, ADDED).astype(np.int32)
+    return out
 
 
 def source_and_entry(values=None, frames=F, written_frames=None, out="rotation_euler", written=None):
@@ -27,12 +32,8 @@ def source_and_entry(values=None, frames=F, written_frames=None, out="rotation_e
 
 
 def current_from(wf, wv, frames=F):
-    """The output curves as written: a key at every written frame, source
-    frames of the source's type, the others of the added type."""
-    out = written_keys(wf, wv)
-    for c, k in enumerate(out):
-        k["type"] = np.where(np.isin(wf, frames), c % 2, ADDED).astype(np.int32)
-    return out
+    """The output curves as written."""
+    return written_keys(wf, wv, frames)
 
 
 def _take(k, keep):
@@ -161,6 +162,33 @@ def test_untouched_curves_take_the_shortcut_to_the_same_source():
             ("a value", lambda cur: cur[1]["co"].__setitem__((at20, 1), cur[1]["co"][at20, 1] + 0.5)),
             ("an added key's type", lambda cur: cur[0]["type"].__setitem__(wf == 5.0, 0)),
             ("a source key's interpolation", lambda cur: cur[2]["interpolation"].__setitem__(at20, 0)),
+            ("a source key's type", lambda cur: cur[2]["type"].__setitem__(at20, 3)),
+            ("a source key's easing", lambda cur: cur[2]["easing"].__setitem__(at20, 1)),
+            ("a source key's amplitude", lambda cur: cur[2]["amplitude"].__setitem__(at20, 2.0)),
             ("a key deleted", lambda cur: cur.__setitem__(0, _take(cur[0], wf != 7.0))),
             ("a curve deleted", lambda cur: cur.__setitem__(2, None))]:
         assert not record._untouched(rec, edited(change), ADDED), what
+
+
+def test_edited_key_types_easings_and_their_parameters_are_the_animators():
+    """What the conversion wrote at a source key is recorded, so an edit of
+    its type, easing (back to AUTO too) or easing parameters shows."""
+    src, entry, wf, wv = source_and_entry()
+    src.channels[1].keys["easing"][2] = 1                # EASE_IN at frame 20 in the source
+    info = {**record_info(), "settings": [None] * 3}
+    written = written_keys(wf, wv)
+    written[1]["easing"][wf == 20.0] = 1                  # a kept shaped segment: written as its source
+    rec = record.decode(record.encode(info, src, written))
+    cur = written_keys(wf, wv)
+    cur[1]["easing"][wf == 20.0] = 1
+    at = wf == 20.0
+    cur[1]["easing"][at] = 0                              # back to AUTO
+    cur[1]["amplitude"][at] = 2.0
+    cur[1]["type"][at] = 3                                # EXTREME
+    got = record.reconstruct(rec, cur, ADDED)
+    k = int(np.flatnonzero(got[1]["co"][:, 0] == 20.0)[0])
+    assert (got[1]["easing"][k], got[1]["amplitude"][k], got[1]["type"][k]) == (0, np.float32(2.0), 3)
+    # the other keys are the source's
+    for name in ("easing", "amplitude", "type"):
+        others = got[1]["co"][:, 0] != 20.0
+        np.testing.assert_array_equal(got[1][name][others], src.channels[1].keys[name][others], err_msg=name)

@@ -131,3 +131,43 @@ def test_nothing_edited_means_a_re_run_writes_what_the_first_run_wrote():
     again = [[tuple(k.co) + tuple(k.handle_left) + tuple(k.handle_right) + (k.interpolation, k.easing)
               for k in fc.keyframe_points] for fc in scenes.curves_of(ob, "rotation_euler")]
     assert again == first
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_a_key_type_changed_after_a_conversion_is_kept(then):
+    ob = scenes.tumbler()                                   # keys 1, 25, 50, 120, 140
+    api.convert([ob])
+    for fc in scenes.curves_of(ob, "rotation_quaternion"):
+        key_at(fc, 25).type = "EXTREME"
+    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert [key_at(fc, 25).type for fc in scenes.curves_of(ob, "rotation_quaternion")] == ["EXTREME"] * 4
+    if then == "re-run":
+        api.restore([ob])
+        assert [key_at(fc, 25).type for fc in scenes.curves_of(ob, "rotation_quaternion")] == ["EXTREME"] * 4
+
+
+def test_an_easing_set_back_to_auto_and_its_parameters_changed_are_kept():
+    """A kept ELASTIC segment (shaped segments KEEP writes it as the source
+    key): its easing set back to AUTO and its amplitude and period changed
+    after the conversion stay through a re-run and a restore."""
+    def edit(ob):
+        for fc in scenes.curves_of(ob, "rotation_euler"):
+            k = key_at(fc, 10)
+            k.easing, k.amplitude, k.period = "AUTO", 2.0, 6.0
+            fc.update()
+    g = grid(0, 52)
+    ob = scenes.eased(interpolation="ELASTIC")             # keys 1, 10, 40, 50; 10-40 ELASTIC ease out
+    edit(ob)
+    edited = rotation_at(ob, "rotation_euler", g)           # the source as if keyed so
+    scenes.empty_scene()
+    ob = scenes.eased(interpolation="ELASTIC")
+    api.convert([ob])
+    edit(ob)
+    api.convert([ob], interpolation="SLERP")
+    k = key_at(scenes.curves_of(ob, "rotation_euler")[0], 10)
+    assert (k.easing, k.amplitude, k.period) == ("AUTO", 2.0, 6.0)
+    api.restore([ob])
+    k = key_at(scenes.curves_of(ob, "rotation_euler")[0], 10)
+    assert (k.interpolation, k.easing, k.amplitude, k.period) == ("ELASTIC", "AUTO", 2.0, 6.0)
+    assert worst(rotation_at(ob, "rotation_euler", g), edited) <= 1e-4
