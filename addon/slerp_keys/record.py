@@ -443,11 +443,13 @@ def _values_now(rec, current, frame, original, out_kind, edited):
     unedited = np.isnan(now) | (same & (not edited))
     if np.all(unedited):
         return original.copy()
-    if out_kind == rec.kind and rec.kind != "QUATERNION":     # channel by channel
+    if out_kind == rec.kind == "EULER":                      # channel by channel
         return np.where(unedited, original, now)
     filled = np.where(np.isnan(now), np.nan_to_num(written, nan=0.0), now)
-    if out_kind == rec.kind:                                  # a quaternion: keep the original's sign
+    if out_kind == rec.kind == "QUATERNION":                 # keep the original's sign
         return filled if np.dot(filled, original) >= 0 else -filled
+    if out_kind == rec.kind:                                  # axis-angle: (-angle, -axis) on the original's side
+        return filled if np.dot(filled[1:], original[1:]) >= 0 else -filled
     q = rot.to_quats(out_kind, None, filled[None])
     return rot.from_quats(rec.kind, rec.order, q, original)[0]
 

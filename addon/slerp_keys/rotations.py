@@ -212,9 +212,11 @@ def axis_angle_continuous(q, reference):
         axis = np.where(last[:, None] >= 0, axis[np.maximum(last, first)], axis[first])
     else:
         axis = np.broadcast_to(ref_axis, axis.shape).copy()
-    # keep each axis on the side of the previous one; (-angle, -axis) is the same rotation
+    # keep each axis on the side of the previous one; (-angle, -axis) is the same rotation. Axes at right
+    # angles (hand keys about X, then Y) are on neither side: they keep their own (positive-angle) form,
+    # not whatever the last bit of rounding says (a margin, not a decision at exactly 0)
     prev = np.concatenate([ref_axis[None], axis[:-1]])
-    same = np.sum(axis * prev, axis=1) >= 0
+    same = np.sum(axis * prev, axis=1) >= -1e-9
     sign = np.cumprod(np.where(same, 1.0, -1.0))
     axis = axis * sign[:, None]
     angle = angle * sign

@@ -171,3 +171,26 @@ def test_an_easing_set_back_to_auto_and_its_parameters_changed_are_kept():
     k = key_at(scenes.curves_of(ob, "rotation_euler")[0], 10)
     assert (k.interpolation, k.easing, k.amplitude, k.period) == ("ELASTIC", "AUTO", 2.0, 6.0)
     assert worst(rotation_at(ob, "rotation_euler", g), edited) <= 1e-4
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_an_axis_angle_key_edited_after_a_conversion_keeps_the_animators_pose(then):
+    """Axis-angle keys about axes at right angles: each source key is
+    written in its own form (not the equivalent (-angle, -axis), whichever
+    way rounding tips), and a value edited there afterwards is the pose the
+    animator keyed, channels together."""
+    ob = scenes.add_empty("AA", "AXIS_ANGLE")
+    for f, v in ((1, (0.0, 0, 0, 1)), (25, (1.5, 0, 1, 0)), (50, (2.5, 1, 1, 0)), (80, (0.3, 0, 0, 1))):
+        scenes.key(ob, "rotation_axis_angle", f, v)
+    api.convert([ob])
+    fcs = scenes.curves_of(ob, "rotation_axis_angle")
+    assert [round(key_at(fc, 25).co[1], 6) for fc in fcs] == [1.5, 0.0, 1.0, 0.0]
+    k = key_at(fcs[1], 25)
+    k.co[1] += 0.2
+    k.handle_left[1] += 0.2
+    k.handle_right[1] += 0.2
+    fcs[1].update()
+    keyed = rotation_at(ob, "rotation_axis_angle", [25.0])
+    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_axis_angle", [25.0]), keyed) < 1e-3
