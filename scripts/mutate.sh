@@ -161,6 +161,19 @@ MUTATIONS = [
     ("distance-measure", "DISTANCE keeps widened budgets that break the distance (api._tighten_distances)",
      "addon/slerp_keys/api.py", "            if after.get(arm, 0.0) > d:", "            if after.get(arm, 0.0) > 10 * d:",
      ("blender",), ["tests/blender/test_distance.py"]),
+    # --- location in the same pass, re-runs ---------------------------------------------------
+    ("location-sync", "location keys ignore the rotation's frames (fit_vector_keys' tie-break, C++)",
+     "native/src/reduce.cpp", "const std::size_t oj = oi + (preferred[j] ? 0 : 1);",
+     "const std::size_t oj = oi + 1;", ("pytest", "blender"), ["tests/blender/test_location.py"]),
+    ("location-scale", "a bone's location error read in armature units, not scene units (gather)", GATHER,
+     "scale, b = axis_scale(target.owner.matrix_world), target.rna.parent", "scale, b = 1.0, target.rna.parent",
+     ("blender",), ["tests/blender/test_location.py"]),
+    ("record-shortcut", "re-runs take the recorded source even where the curves were edited (record)",
+     "addon/slerp_keys/record.py", "    if shortcut and same and _untouched(rec, current, added_type):",
+     "    if shortcut and same:", ("pytest", "blender"), ["tests/blender/test_edits.py"]),
+    ("written-kinds", "an edited key type or easing parameter at a source key is not the animator's (record)",
+     "addon/slerp_keys/record.py", "    if \"easing\" in w:           # what was written",
+     "    if False:           # what was written", ("pytest", "blender"), ["tests/blender/test_edits.py"]),
 ]
 
 
