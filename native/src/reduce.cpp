@@ -406,6 +406,29 @@ void mirror_end_slopes(FittedReduction& out, std::size_t m, std::size_t c) {
     }
 }
 
+// The fitted reduction over every stretch between forced keys: walk(lo, hi,
+// kept, sl, sr) chooses and fits one stretch; then the kept segments are
+// measured once more with their final slopes. max_error is in the metric's
+// own units (the caller converts a chord to an angle).
+template <class Metric, class Walk>
+FittedReduction fitted(const Fit<Metric>& fit, std::size_t m, std::size_t c, const std::uint8_t* forced,
+                       unsigned threads, Walk walk) {
+    FittedReduction out;
+    out.slopes_left.assign(m * c, 0.0);
+    out.slopes_right.assign(m * c, 0.0);
+    // stretches write disjoint rows of the slopes (a shared forced key: its
+    // arriving slope from one stretch, its leaving slope from the next)
+    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
+        return walk(lo, hi, k, out.slopes_left.data(), out.slopes_right.data());
+    });
+    out.kept = std::move(kept);
+    const auto [measured, at] = fit.worst_over(out.kept, out.slopes_left.data(), out.slopes_right.data());
+    out.max_error = std::max(worst, measured);
+    out.worst_frame = at;
+    mirror_end_slopes(out, m, c);
+    return out;
+}
+
 }  // namespace
 
 FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, const double* values, std::size_t m,
@@ -425,20 +448,11 @@ FittedReduction fit_keys(const ChannelLayout& layout, const double* frames, cons
     check_increasing(samples, n, "samples");
     const Fit<RotationMetric> fit{c, frames, values, samples, sample_values, sample_index(frames, m, samples, n),
                                   RotationMetric{layout, sample_quats}};
-    FittedReduction out;
-    out.slopes_left.assign(m * c, 0.0);
-    out.slopes_right.assign(m * c, 0.0);
     const double limit = angle_to_chord(tolerance);
-    // stretches write disjoint rows of the slopes (a shared forced key: its
-    // arriving slope from one stretch, its leaving slope from the next)
-    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
-        return fit.stretch(lo, hi, limit, k, out.slopes_left.data(), out.slopes_right.data());
+    FittedReduction out = fitted(fit, m, c, forced, threads, [&](auto lo, auto hi, auto& k, double* sl, double* sr) {
+        return fit.stretch(lo, hi, limit, k, sl, sr);
     });
-    out.kept = std::move(kept);
-    const auto [chord, at] = fit.worst_over(out.kept, out.slopes_left.data(), out.slopes_right.data());
-    out.max_error = chord_to_angle(std::max(worst, chord));
-    out.worst_frame = at;
-    mirror_end_slopes(out, m, c);
+    out.max_error = chord_to_angle(out.max_error);
     return out;
 }
 
@@ -459,18 +473,9 @@ FittedReduction fit_vector_keys(std::size_t c, const double* frames, const doubl
     check_increasing(samples, n, "samples");
     const Fit<VectorMetric> fit{c, frames, values, samples, sample_values, sample_index(frames, m, samples, n),
                                 VectorMetric{c, sample_values}};
-    FittedReduction out;
-    out.slopes_left.assign(m * c, 0.0);
-    out.slopes_right.assign(m * c, 0.0);
-    auto [kept, worst] = by_stretches(forced, m, threads, [&](std::size_t lo, std::size_t hi, auto& k) {
-        return fit.shortest(lo, hi, tolerance, preferred, k, out.slopes_left.data(), out.slopes_right.data());
+    return fitted(fit, m, c, forced, threads, [&](auto lo, auto hi, auto& k, double* sl, double* sr) {
+        return fit.shortest(lo, hi, tolerance, preferred, k, sl, sr);
     });
-    out.kept = std::move(kept);
-    const auto [dist, at] = fit.worst_over(out.kept, out.slopes_left.data(), out.slopes_right.data());
-    out.max_error = std::max(worst, dist);
-    out.worst_frame = at;
-    mirror_end_slopes(out, m, c);
-    return out;
 }
 
 Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const double* frames,
