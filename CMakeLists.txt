@@ -44,6 +44,7 @@ set(QB_FLAGS -fno-math-errno)
 set(QB_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
 add_library(quatbezier_core STATIC
+  native/src/channels.cpp
   native/src/curve.cpp
   native/src/errors.cpp
   native/src/parallel.cpp

@@ -116,8 +116,8 @@ Curve::Curve(const double* key_times, const double* key_quats, std::size_t n,
 }
 
 std::vector<SegmentKind> Curve::segment_kinds() const {
-    std::vector<SegmentKind> out(segments_.size());
-    for (std::size_t k = 0; k < segments_.size(); ++k) out[k] = segments_[k].kind;
+    std::vector<SegmentKind> out(spans_.size());
+    for (std::size_t k = 0; k < spans_.size(); ++k) out[k] = spans_[k].kind;
     return out;
 }
 
@@ -176,28 +176,35 @@ void Curve::build(const CurveShape& shape) {
         }
     });
 
-    segments_.resize(n - 1);
+    // Each segment's own record, in the array of its kind (filled in key
+    // order, so a curve of one kind has index == k).
+    spans_.resize(n - 1);
+    std::size_t count[4] = {0, 0, 0, 0};
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+        const auto c = static_cast<std::size_t>(kinds[k]);
+        spans_[k] = Span{1.0 / (t[k + 1] - t[k]), static_cast<std::uint32_t>(count[c]++), kinds[k]};
+        uniform_ = uniform_ && kinds[k] == kinds[0];
+    }
+    constants_.resize(count[0]);
+    slerps_.resize(count[1]);
+    beziers_.resize(count[2]);
+    squads_.resize(count[3]);
     parallel_for(n - 1, kKeysPerThread, 0, [&](std::size_t lo, std::size_t hi) {
         for (std::size_t k = lo; k < hi; ++k) {
-            Segment& seg = segments_[k];
-            seg.kind = kinds[k];
-            seg.t0 = t[k];
-            seg.t1 = t[k + 1];
-            seg.inv_dt = 1.0 / (t[k + 1] - t[k]);
-            switch (seg.kind) {
+            const Span& span = spans_[k];
+            switch (span.kind) {
                 case SegmentKind::Constant:
-                    seg.keys = Arc<double>(q[k], q[k + 1]);  // holds q_k, jumps to q_{k+1} at the end
+                    constants_[span.index] = ConstantSegment{q[k], q[k + 1]};
                     break;
                 case SegmentKind::Slerp:
-                    seg.keys = Arc<double>(q[k], q[k + 1]);
-                    seg.omega = log_rotvec(glm::conjugate(q[k]) * q[k + 1]) * seg.inv_dt;
+                    slerps_[span.index] =
+                        SlerpSegment{Arc<double>(q[k], q[k + 1]), log_rotvec(glm::conjugate(q[k]) * q[k + 1]) * span.inv_dt};
                     break;
                 case SegmentKind::Bezier:
-                    seg.cubic = SphericalCubic<double>(q[k], a[k], b[k + 1], q[k + 1]);
+                    beziers_[span.index] = BezierSegment{SphericalCubic<double>(q[k], a[k], b[k + 1], q[k + 1])};
                     break;
                 case SegmentKind::Squad:
-                    seg.keys = Arc<double>(q[k], q[k + 1]);
-                    seg.inner = Arc<double>(sp[k], sm[k + 1]);
+                    squads_[span.index] = SquadSegment{Arc<double>(q[k], q[k + 1]), Arc<double>(sp[k], sm[k + 1])};
                     break;
             }
         }
@@ -230,128 +237,110 @@ struct Curve::Cursor {
     }
 };
 
-Quat<double> Curve::value(const Segment& s, double x) const {
-    const double u = (x - s.t0) * s.inv_dt;
-    switch (s.kind) {
-        case SegmentKind::Constant: {
-            // compared in time, not in u: (t1 - t0) * inv_dt may round below 1
-            if (x < s.t1) return s.keys.p;
-            const Quat<double> p = s.keys.at(1.0);  // the last key, when the last segment is constant
-            return p * (1.0 / norm4(p));
-        }
-        case SegmentKind::Slerp: {
-            const Quat<double> p = s.keys.at(u);
-            return p * (1.0 / norm4(p));
-        }
-        case SegmentKind::Bezier:
-            return s.cubic.at(u);
-        case SegmentKind::Squad: {
-            const Quat<double> p = Arc<double>(s.keys.at(u), s.inner.at(u)).at(2.0 * u * (1.0 - u));
-            return p * (1.0 / norm4(p));
-        }
-    }
-    return identity<double>();
-}
-
-QuatJet<double> Curve::jet(const Segment& s, double u) const {
-    if (s.kind == SegmentKind::Bezier) return s.cubic.jet(u);
-    const QuatJet<double> outer{s.keys.at(u), s.keys.derivative(u)};
-    const QuatJet<double> inner{s.inner.at(u), s.inner.derivative(u)};
-    return slerp_jet(outer, inner, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
-}
-
-Vec3<double> Curve::velocity(const Segment& s, double u) const {
-    if (s.kind == SegmentKind::Slerp || s.kind == SegmentKind::Constant) return s.omega;  // zero when constant
-    const QuatJet<double> j = jet(s, u);
-    // d/dt = d/du * du/dt.
-    return body_angular_velocity(j.v, j.d) * s.inv_dt;
-}
-
-template <typename Kernel>
-void Curve::run(const double* times, std::size_t m, unsigned threads, Kernel&& kernel) const {
-    validate_finite(times, m, "times");
+template <typename Out, typename Lookup>
+void Curve::walk(const double* times, std::size_t m, unsigned threads, Out& out, Lookup&& lookup) const {
+    const Quat<double> first = keys_.front(), last = keys_.back();
     parallel_for(m, kSamplesPerThread, threads, [&](std::size_t lo, std::size_t hi) {
         Cursor cur{times_.data(), times_.size()};
         for (std::size_t i = lo; i < hi; ++i) {
             const double x = times[i];
             const Cursor::Where w = cur.locate(x);
-            kernel(i, w, cur.k, x);
+            if (w == Cursor::Inside) {
+                lookup(cur.k, [&](const auto& seg) { out.inside(i, seg, times_of(cur.k), x); });
+            } else {
+                out.still(i, w == Cursor::Before ? first : last);
+            }
         }
     });
 }
+
+template <typename Out>
+void Curve::sample(const double* times, std::size_t m, unsigned threads, Out&& out) const {
+    validate_finite(times, m, "times");
+    if (times_.size() == 1) {
+        for (std::size_t i = 0; i < m; ++i) out.still(i, keys_[0]);
+        return;
+    }
+    // The segment's type: fixed for the whole call when the curve has one kind.
+    auto of = [](const auto& segments) {
+        return [&segments](std::size_t k, auto&& f) { f(segments[k]); };
+    };
+    auto mixed = [this](std::size_t k, auto&& f) {
+        const Span& s = spans_[k];
+        switch (s.kind) {
+            case SegmentKind::Constant: return f(constants_[s.index]);
+            case SegmentKind::Slerp: return f(slerps_[s.index]);
+            case SegmentKind::Bezier: return f(beziers_[s.index]);
+            case SegmentKind::Squad: return f(squads_[s.index]);
+        }
+    };
+    if (!uniform_) return walk(times, m, threads, out, mixed);
+    switch (spans_[0].kind) {
+        case SegmentKind::Constant: return walk(times, m, threads, out, of(constants_));
+        case SegmentKind::Slerp: return walk(times, m, threads, out, of(slerps_));
+        case SegmentKind::Bezier: return walk(times, m, threads, out, of(beziers_));
+        case SegmentKind::Squad: return walk(times, m, threads, out, of(squads_));
+    }
+}
+
+namespace {
+
+void store_vec3(const Vec3<double>& v, double* out) {
+    out[0] = v.x;
+    out[1] = v.y;
+    out[2] = v.z;
+}
+
+// What each evaluation stores: at a time inside a segment (the segment's own
+// kernel) and where the curve is still (one key, or outside the keys).
+struct Values {
+    double* out;
+    void still(std::size_t i, const Quat<double>& q) const { store_wxyz(q, out + 4 * i); }
+    template <typename Seg>
+    void inside(std::size_t i, const Seg& seg, const SegmentTimes& s, double x) const {
+        store_wxyz(seg.value(s, x), out + 4 * i);
+    }
+};
+
+struct Velocities {
+    double* out;
+    void still(std::size_t i, const Quat<double>&) const { store_vec3(Vec3<double>(0, 0, 0), out + 3 * i); }
+    template <typename Seg>
+    void inside(std::size_t i, const Seg& seg, const SegmentTimes& s, double x) const {
+        store_vec3(seg.velocity(s, x), out + 3 * i);
+    }
+};
+
+struct ValuesAndVelocities {
+    double* quats;
+    double* omega;
+    void still(std::size_t i, const Quat<double>& q) const {
+        store_wxyz(q, quats + 4 * i);
+        store_vec3(Vec3<double>(0, 0, 0), omega + 3 * i);
+    }
+    template <typename Seg>
+    void inside(std::size_t i, const Seg& seg, const SegmentTimes& s, double x) const {
+        Quat<double> q;
+        Vec3<double> w;
+        seg.both(s, x, q, w);
+        store_wxyz(q, quats + 4 * i);
+        store_vec3(w, omega + 3 * i);
+    }
+};
+
+}  // namespace
 
 void Curve::evaluate(const double* times, std::size_t m, double* out, unsigned threads) const {
-    if (times_.size() == 1) {
-        validate_finite(times, m, "times");
-        for (std::size_t i = 0; i < m; ++i) store_wxyz(keys_[0], out + 4 * i);
-        return;
-    }
-    const Quat<double> first = keys_.front(), last = keys_.back();
-    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
-        Quat<double> q;
-        if (w == Cursor::Before) {
-            q = first;
-        } else if (w == Cursor::After) {
-            q = last;
-        } else {
-            const Segment& s = segments_[k];
-            q = value(s, x);
-        }
-        store_wxyz(q, out + 4 * i);
-    });
+    sample(times, m, threads, Values{out});
 }
 
-void Curve::angular_velocity(const double* times, std::size_t m, double* out,
-                             unsigned threads) const {
-    auto store = [out](std::size_t i, const Vec3<double>& v) {
-        out[3 * i] = v.x;
-        out[3 * i + 1] = v.y;
-        out[3 * i + 2] = v.z;
-    };
-    if (times_.size() == 1) {
-        validate_finite(times, m, "times");
-        for (std::size_t i = 0; i < m; ++i) store(i, Vec3<double>(0, 0, 0));
-        return;
-    }
-    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
-        if (w != Cursor::Inside) {
-            store(i, Vec3<double>(0, 0, 0));
-            return;
-        }
-        const Segment& s = segments_[k];
-        store(i, velocity(s, (x - s.t0) * s.inv_dt));
-    });
+void Curve::angular_velocity(const double* times, std::size_t m, double* out, unsigned threads) const {
+    sample(times, m, threads, Velocities{out});
 }
 
-void Curve::evaluate_with_velocity(const double* times, std::size_t m, double* quats_out,
-                                   double* omega_out, unsigned threads) const {
-    auto store = [=](std::size_t i, const Quat<double>& q, const Vec3<double>& v) {
-        store_wxyz(q, quats_out + 4 * i);
-        omega_out[3 * i] = v.x;
-        omega_out[3 * i + 1] = v.y;
-        omega_out[3 * i + 2] = v.z;
-    };
-    const Vec3<double> still(0, 0, 0);
-    if (times_.size() == 1) {
-        validate_finite(times, m, "times");
-        for (std::size_t i = 0; i < m; ++i) store(i, keys_[0], still);
-        return;
-    }
-    const Quat<double> first = keys_.front(), last = keys_.back();
-    run(times, m, threads, [&](std::size_t i, Cursor::Where w, std::size_t k, double x) {
-        if (w != Cursor::Inside) {
-            store(i, w == Cursor::Before ? first : last, still);
-            return;
-        }
-        const Segment& s = segments_[k];
-        const double u = (x - s.t0) * s.inv_dt;
-        if (s.kind == SegmentKind::Slerp || s.kind == SegmentKind::Constant) {
-            store(i, value(s, x), s.omega);
-            return;
-        }
-        const QuatJet<double> j = jet(s, u);
-        store(i, j.v * (1.0 / norm4(j.v)), body_angular_velocity(j.v, j.d) * s.inv_dt);
-    });
+void Curve::evaluate_with_velocity(const double* times, std::size_t m, double* quats_out, double* omega_out,
+                                   unsigned threads) const {
+    sample(times, m, threads, ValuesAndVelocities{quats_out, omega_out});
 }
 
 void control_points(const double* key_times, const double* key_quats, std::size_t n,

@@ -112,3 +112,41 @@ TEST(Shape, ShapeErrorsNameTheArgument) {
     }
     EXPECT_THROW(parse_ends("flat"), InputError);
 }
+
+// Each kind has its own segment type, and a curve of one kind evaluates with
+// that type fixed for the whole call, a mixed one segment by segment: both
+// must give a segment what a curve of that kind alone gives it wherever its
+// construction sees the same neighbours (slerp: always; Bezier and squad:
+// when the neighbouring segments are linked in both).
+TEST(Shape, MixedCurvesEvaluateEachSegmentAsACurveOfItsKindAlone) {
+    std::mt19937_64 rng(47);
+    const std::vector<SegmentKind> kinds{SegmentKind::Slerp, SegmentKind::Bezier, SegmentKind::Bezier,
+                                         SegmentKind::Bezier, SegmentKind::Squad, SegmentKind::Squad,
+                                         SegmentKind::Squad, SegmentKind::Slerp};
+    for (int trial = 0; trial < 100; ++trial) {
+        const qbtest::Keys k = qbtest::random_keys(rng, kinds.size() + 1, 2.0);
+        CurveShape shape;
+        shape.segments = kinds;
+        const Curve mixed(k.t.data(), k.q.data(), k.size(), Interpolation::Bezier, shape);
+        const Curve slerp(k.t.data(), k.q.data(), k.size(), Interpolation::Slerp);
+        const Curve bezier(k.t.data(), k.q.data(), k.size(), Interpolation::Bezier);
+        const Curve squad(k.t.data(), k.q.data(), k.size(), Interpolation::Squad);
+        // segment -> the uniform curve that must agree there
+        const std::pair<std::size_t, const Curve*> same[] = {{0, &slerp}, {2, &bezier}, {5, &squad}, {7, &slerp}};
+        for (const auto& [seg, alone] : same) {
+            for (double f : {0.0, 0.25, 0.5, 0.9}) {
+                const double t = k.t[seg] + f * (k.t[seg + 1] - k.t[seg]);
+                const std::string where = "trial " + std::to_string(trial) + " segment " + std::to_string(seg) +
+                                          " at " + std::to_string(f);
+                EXPECT_TRUE(SameRotation(value_at(mixed, t), value_at(*alone, t), 1e-14, where));
+                EXPECT_TRUE(SameVec(omega_at(mixed, t), omega_at(*alone, t), 1e-14, where));
+                double q[4], w[3];
+                mixed.evaluate_with_velocity(&t, 1, q, w);
+                EXPECT_TRUE(SameRotation(load_wxyz<double>(q), value_at(*alone, t), 1e-12, where + " (with velocity)"));
+                EXPECT_TRUE(SameVec(Vec3<double>(w[0], w[1], w[2]), omega_at(*alone, t), 1e-14,
+                                    where + " (with velocity)"));
+            }
+        }
+        EXPECT_EQ(mixed.segment_kinds(), kinds);
+    }
+}

@@ -58,6 +58,84 @@ struct CurveShape {
     Ends ends = Ends::Natural;
 };
 
+/// Segment k's times: [t0, t1] frames, inv_dt = 1 / (t1 - t0).
+struct SegmentTimes {
+    double t0, t1, inv_dt;
+    double u(double x) const { return (x - t0) * inv_dt; }
+};
+
+// One type per segment kind (docs/MATH.md, "Segments"), each holding only
+// what its own evaluation needs; each gives the value, the body angular
+// velocity (radians per frame) and both at once at a time x inside [t0, t1].
+
+/// Holds the first key's orientation up to t1, where it jumps to the next.
+struct ConstantSegment {
+    Quat<double> first, next;
+    // compared in time, not in u: (t1 - t0) * inv_dt may round below 1
+    Quat<double> value(const SegmentTimes& s, double x) const { return x < s.t1 ? first : next; }
+    Vec3<double> velocity(const SegmentTimes&, double) const { return Vec3<double>(0, 0, 0); }
+    void both(const SegmentTimes& s, double x, Quat<double>& q, Vec3<double>& w) const {
+        q = value(s, x);
+        w = Vec3<double>(0, 0, 0);
+    }
+};
+
+/// The great arc between the keys at a constant angular velocity.
+struct SlerpSegment {
+    Arc<double> arc;
+    Vec3<double> omega;
+    Quat<double> value(const SegmentTimes& s, double x) const {
+        const Quat<double> p = arc.at(s.u(x));
+        return p * (1.0 / norm4(p));
+    }
+    Vec3<double> velocity(const SegmentTimes&, double) const { return omega; }
+    void both(const SegmentTimes& s, double x, Quat<double>& q, Vec3<double>& w) const {
+        q = value(s, x);
+        w = omega;
+    }
+};
+
+/// Velocity and value-with-velocity of a segment whose derivative is carried
+/// along its evaluation (Bezier, squad): d/dt = d/du * du/dt.
+template <typename Seg>
+Vec3<double> jet_velocity(const Seg& seg, const SegmentTimes& s, double x) {
+    const QuatJet<double> j = seg.jet(s, x);
+    return body_angular_velocity(j.v, j.d) * s.inv_dt;
+}
+template <typename Seg>
+void jet_both(const Seg& seg, const SegmentTimes& s, double x, Quat<double>& q, Vec3<double>& w) {
+    const QuatJet<double> j = seg.jet(s, x);
+    q = j.v * (1.0 / norm4(j.v));
+    w = body_angular_velocity(j.v, j.d) * s.inv_dt;
+}
+
+/// Shoemake's spherical Bezier q_k, a_k, b_{k+1}, q_{k+1} (de Casteljau with slerp).
+struct BezierSegment {
+    SphericalCubic<double> cubic;
+    Quat<double> value(const SegmentTimes& s, double x) const { return cubic.at(s.u(x)); }
+    QuatJet<double> jet(const SegmentTimes& s, double x) const { return cubic.jet(s.u(x)); }
+    Vec3<double> velocity(const SegmentTimes& s, double x) const { return jet_velocity(*this, s, x); }
+    void both(const SegmentTimes& s, double x, Quat<double>& q, Vec3<double>& w) const { jet_both(*this, s, x, q, w); }
+};
+
+/// Squad: slerp(slerp(q_k, q_{k+1}, u), slerp(s+_k, s-_{k+1}, u), 2u(1 - u)).
+struct SquadSegment {
+    Arc<double> keys, inner;
+    Quat<double> value(const SegmentTimes& s, double x) const {
+        const double u = s.u(x);
+        const Quat<double> p = Arc<double>(keys.at(u), inner.at(u)).at(2.0 * u * (1.0 - u));
+        return p * (1.0 / norm4(p));
+    }
+    QuatJet<double> jet(const SegmentTimes& s, double x) const {
+        const double u = s.u(x);
+        const QuatJet<double> outer{keys.at(u), keys.derivative(u)};
+        const QuatJet<double> in{inner.at(u), inner.derivative(u)};
+        return slerp_jet(outer, in, 2.0 * u * (1.0 - u), 2.0 - 4.0 * u);
+    }
+    Vec3<double> velocity(const SegmentTimes& s, double x) const { return jet_velocity(*this, s, x); }
+    void both(const SegmentTimes& s, double x, Quat<double>& q, Vec3<double>& w) const { jet_both(*this, s, x, q, w); }
+};
+
 class Curve {
 public:
     /// key_quats: n rows (w, x, y, z). Throws InputError on bad keys or shape.
@@ -90,33 +168,38 @@ public:
                                 double* omega_out, unsigned threads = 0) const;
 
 private:
-    // Everything segment k = [t_k, t_{k+1}] needs, in one cache-friendly place.
-    struct Segment {
-        double t0 = 0, t1 = 0, inv_dt = 0;
-        SegmentKind kind = SegmentKind::Slerp;
-        SphericalCubic<double> cubic;  // bezier: q_k, a_k, b_{k+1}, q_{k+1}
-        Arc<double> keys;              // constant, slerp and squad: q_k -> q_{k+1}
-        Arc<double> inner;             // squad: s+_k -> s-_{k+1}
-        Vec3<double> omega{0, 0, 0};   // slerp: constant angular velocity
+    // Segment k: its kind and its index in that kind's array (16 bytes; the
+    // times come from times_). A slerp segment costs 16 + 96 bytes, a Bezier
+    // one 16 + 216, instead of one 400-byte record able to be any of them.
+    struct Span {
+        double inv_dt;
+        std::uint32_t index;
+        SegmentKind kind;
     };
 
     void build(const CurveShape& shape);
 
     struct Cursor;  // segment search state of one thread
 
-    template <typename Kernel>
-    void run(const double* times, std::size_t m, unsigned threads, Kernel&& kernel) const;
-
-    Quat<double> value(const Segment& s, double x) const;
-    Vec3<double> velocity(const Segment& s, double u) const;
-    /// Value and d/du (bezier and squad; slerp's velocity is s.omega).
-    QuatJet<double> jet(const Segment& s, double u) const;
+    SegmentTimes times_of(std::size_t k) const { return {times_[k], times_[k + 1], spans_[k].inv_dt}; }
+    /// Runs out's kernel at each time: the one-key and outside-the-keys cases
+    /// here, once for all three quantities; inside, the kernel of the
+    /// segment's own type, chosen once per call when every segment is of one kind.
+    template <typename Out>
+    void sample(const double* times, std::size_t m, unsigned threads, Out&& out) const;
+    template <typename Out, typename Lookup>
+    void walk(const double* times, std::size_t m, unsigned threads, Out& out, Lookup&& lookup) const;
 
     Interpolation mode_;
     Ends ends_ = Ends::Natural;
     std::vector<double> times_;
     std::vector<Quat<double>> keys_;
-    std::vector<Segment> segments_;
+    std::vector<Span> spans_;
+    bool uniform_ = true;  // every segment of one kind: spans_[k].index == k
+    std::vector<ConstantSegment> constants_;
+    std::vector<SlerpSegment> slerps_;
+    std::vector<BezierSegment> beziers_;
+    std::vector<SquadSegment> squads_;
 };
 
 /// Bezier control points a, b (n each) of keys made unit and continuous,

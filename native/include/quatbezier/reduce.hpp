@@ -4,7 +4,7 @@
 //
 // Blender's Bezier segment with handles a third of the gap long is the cubic
 // Hermite of the two keys' values and one-sided slopes, channel by channel;
-// it turns the channels into a rotation as below (channels_to_quat). Errors
+// it turns the channels into a rotation as Blender does (channels.hpp). Errors
 // are rotation angles (radians) measured at every candidate frame and at
 // samples at most `spacing` frames apart inside each candidate gap, against
 // the curve there: the result holds at every sample by construction.
@@ -15,27 +15,11 @@
 #include <string>
 #include <vector>
 
+#include "quatbezier/channels.hpp"
 #include "quatbezier/curve.hpp"
 #include "quatbezier/quat.hpp"
 
 namespace quatbezier {
-
-/// How a rotation's channels are stored. Quaternion: (w, x, y, z), normalised
-/// as Blender does; Euler: (x, y, z) angles applied in `order`; AxisAngle:
-/// (angle, x, y, z), a zero axis being the identity.
-struct ChannelLayout {
-    enum Kind { Quaternion, Euler, AxisAngle } kind = Quaternion;
-    int axes[3] = {0, 1, 2};  // Euler: axis index of the first, second, third rotation
-
-    std::size_t channels() const { return kind == Euler ? 3 : 4; }
-};
-
-/// kind: "quaternion" | "euler" | "axis_angle" (any case); order: an Euler
-/// order such as "XYZ" (ignored for the others). Throws InputError.
-ChannelLayout parse_layout(const std::string& kind, const std::string& order);
-
-/// The unit quaternion Blender builds from one row of channel values.
-Quat<double> channels_to_quat(const ChannelLayout& layout, const double* v);
 
 struct Reduction {
     std::vector<std::size_t> kept;  // increasing candidate indices, first and last included
