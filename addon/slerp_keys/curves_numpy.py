@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .quaternion import exp as _exp, log as _log, qconj, qmul  # noqa: F401
+from .quaternion import continuous, exp as _exp, log as _log, qconj, qmul  # noqa: F401
 from . import reduce_numpy
 from .reduce_numpy import fit_keys, fit_vector_keys  # noqa: F401  (quatbezier's twins)
 
@@ -109,7 +109,7 @@ def _keys(key_times, key_quats):
         i = int(bad[0]) + 1
         raise ValueError(f"key_times[{i}] - key_times[{i - 1}] = {_fmt(gaps[i - 1])} frames cannot be divided by: "
                          "gaps between keys must lie between 1e-300 and 1e300 frames")
-    return t, _continuous(_normalized(q))
+    return t, continuous(_normalized(q))
 
 
 # --- quaternion algebra on (..., 4) arrays -----------------------------------
@@ -118,16 +118,6 @@ def _normalized(q):
     big = np.max(np.abs(q), axis=-1, keepdims=True)
     s = q / big
     return s / np.linalg.norm(s, axis=-1, keepdims=True)
-
-
-def _continuous(q):
-    """Negate q[n] where dot(q[n-1], q[n]) < 0, walking in order (MATH.md)."""
-    q = q.copy()
-    if len(q) > 1:
-        flip = np.sum(q[1:] * q[:-1], axis=1) < 0       # against the original neighbour
-        sign = np.concatenate([[1.0], np.cumprod(np.where(flip, -1.0, 1.0))])
-        q *= sign[:, None]
-    return q
 
 
 def _dot(a, b):
@@ -521,7 +511,7 @@ def make_continuous(quats):
     q = _quat_rows(quats, "quats")
     if len(q):
         _check_quats(q, "quats")
-    return _continuous(q)
+    return continuous(q)
 
 
 def slerp(q0, q1, u):

@@ -21,6 +21,18 @@ def qmul(a, b):
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
+def continuous(q, reference=None):
+    """Copy of rows q (N, 4) with signs made continuous (docs/MATH.md): q[n]
+    negated where it points away from q[n-1] as the rows were given, walking
+    in order; the first row on the side of `reference` (4,), if given."""
+    q = np.array(q, dtype=float)
+    if not len(q):
+        return q
+    first = (np.sign(np.dot(q[0], reference)) or 1.0) if reference is not None else 1.0
+    flip = np.concatenate([[first < 0], np.sum(q[1:] * q[:-1], axis=1) < 0])
+    return q * np.cumprod(np.where(flip, -1.0, 1.0))[:, None]
+
+
 def qconj(q):
     """Conjugate of (..., 4) rows (w, x, y, z): the inverse of a unit quaternion."""
     return q * np.array([1.0, -1.0, -1.0, -1.0])

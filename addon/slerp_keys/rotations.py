@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .quaternion import log_between, qconj, qmul  # noqa: F401  (re-exported: the one quaternion module)
+from .quaternion import continuous, log_between, qconj, qmul  # noqa: F401  (re-exported: the one quaternion module)
 
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
@@ -248,44 +248,114 @@ def quat_rates(q, omega):
 
 def quat_continuous(q, reference):
     """Signs made continuous, the first sample on the side of `reference`."""
-    q = np.array(q, dtype=float)
-    first = np.sign(np.dot(q[0], reference)) or 1.0
-    flip = np.concatenate([[first < 0], np.sum(q[1:] * q[:-1], axis=1) < 0])
-    sign = np.cumprod(np.where(flip, -1.0, 1.0))
-    return q * sign[:, None]
+    return continuous(q, reference)
 
 
-# --- one place per representation ----------------------------------------------------
+# --- one object per representation -------------------------------------------------------
+
+class Representation:
+    """How Blender keys one kind of rotation: its channel count, the unit
+    quaternions it plays (to_quats), the continuous channel values of given
+    quaternions (from_quats: each equivalent closest to the one before, the
+    first to `reference`), and the channel rates d(channel)/d(frame) of values
+    moving with body angular velocity omega (radians per frame)."""
+    kind = ""
+    channels = 0
+    order = None
+
+    def to_quats(self, values):
+        raise NotImplementedError
+
+    def from_quats(self, quats, reference):
+        raise NotImplementedError
+
+    def rates(self, values, omega):
+        raise NotImplementedError
+
+
+class Quaternion(Representation):
+    """(w, x, y, z); Blender normalises the four channels (a zero row: the identity)."""
+    kind, channels = "QUATERNION", 4
+
+    def to_quats(self, values):
+        values = np.asarray(values, dtype=float)
+        norm = np.linalg.norm(values, axis=1, keepdims=True)
+        return np.where(norm > 0, values / np.where(norm > 0, norm, 1.0), np.array([1.0, 0, 0, 0]))
+
+    def from_quats(self, quats, reference):
+        return continuous(quats, reference)
+
+    def rates(self, values, omega):
+        return quat_rates(values, omega)
+
+
+class Euler(Representation):
+    """(x, y, z) radians of `order`, the first axis applied first; continuous
+    like Blender's Euler filter."""
+    kind, channels = "EULER", 3
+
+    def __init__(self, order):
+        _order(order)
+        self.order = order
+
+    def to_quats(self, values):
+        return quat_from_euler(values, self.order)
+
+    def from_quats(self, quats, reference):
+        return euler_continuous(quats, self.order, reference)
+
+    def rates(self, values, omega):
+        return euler_rates(values, self.order, omega)
+
+
+class AxisAngle(Representation):
+    """(angle, x, y, z), radians; a zero axis is the identity. Continuous with
+    the axis kept on one side and the angle unwrapped."""
+    kind, channels = "AXIS_ANGLE", 4
+
+    def to_quats(self, values):
+        return quat_from_axis_angle(values)
+
+    def from_quats(self, quats, reference):
+        return axis_angle_continuous(quats, reference)
+
+    def rates(self, values, omega):
+        return axis_angle_rates(values, omega)
+
+
+_SIMPLE = {"QUATERNION": Quaternion(), "AXIS_ANGLE": AxisAngle()}
+_EULERS = {order: Euler(order) for order in EULER_ORDERS}
+
+
+def representation(kind, order=None):
+    """The Representation of `kind` ('QUATERNION' | 'EULER' | 'AXIS_ANGLE';
+    Euler with its order, e.g. 'XYZ'). ValueError for anything else."""
+    if kind == "EULER":
+        rep = _EULERS.get(order)
+        if rep is None:
+            _order(order)                 # its error names the order
+        return rep
+    rep = _SIMPLE.get(kind)
+    if rep is None:
+        raise ValueError(f"unknown rotation kind {kind!r}: expected 'QUATERNION', 'EULER' or 'AXIS_ANGLE'")
+    return rep
+
 
 def channels(kind):
     """How many channels a rotation of this kind has."""
-    return 4 if kind in ("QUATERNION", "AXIS_ANGLE") else 3
+    return representation(kind, "XYZ").channels      # the same for every Euler order
 
 
 def to_quats(kind, order, values):
     """Channel values (N, C) -> unit quaternions (N, 4), as Blender builds the rotation."""
-    values = np.asarray(values, dtype=float)
-    if kind == "QUATERNION":
-        norm = np.linalg.norm(values, axis=1, keepdims=True)
-        return np.where(norm > 0, values / np.where(norm > 0, norm, 1.0), np.array([1.0, 0, 0, 0]))
-    if kind == "EULER":
-        return quat_from_euler(values, order)
-    return quat_from_axis_angle(values)
+    return representation(kind, order).to_quats(values)
 
 
 def from_quats(kind, order, quats, reference):
     """Unit quaternions -> continuous channel values, the first closest to `reference`."""
-    if kind == "QUATERNION":
-        return quat_continuous(quats, reference)
-    if kind == "EULER":
-        return euler_continuous(quats, order, reference)
-    return axis_angle_continuous(quats, reference)
+    return representation(kind, order).from_quats(quats, reference)
 
 
 def channel_rates(kind, order, values, omega):
     """d(channel)/d(frame) (N, C) of `values` moving with body angular velocity omega."""
-    if kind == "QUATERNION":
-        return quat_rates(values, omega)
-    if kind == "EULER":
-        return euler_rates(values, order, omega)
-    return axis_angle_rates(values, omega)
+    return representation(kind, order).rates(values, omega)

@@ -80,3 +80,53 @@ def test_quaternion_continuity_and_zero_axis():
     np.testing.assert_array_equal(rot.quat_from_axis_angle([[1.0, 0, 0, 0]]), [[1, 0, 0, 0]])
     with pytest.raises(ValueError, match="unknown Euler order 'XXY'"):
         rot.quat_from_euler([[0, 0, 0]], "XXY")
+
+
+@pytest.mark.parametrize("kind, order", [("QUATERNION", None), ("AXIS_ANGLE", None)] +
+                         [("EULER", o) for o in ORDERS])
+def test_each_representation_is_one_object_round_trip_and_rates(kind, order):
+    """One object per kind: its channel count, to and from quaternions (the
+    same orientations, continuous from the reference) and its rates (the
+    derivative of its own values along a motion)."""
+    rep = rot.representation(kind, order)
+    assert rep is rot.representation(kind, order)          # one per kind (and Euler order)
+    assert (rep.kind, rep.channels, rep.order) == (kind, 3 if kind == "EULER" else 4, order)
+    t = np.linspace(0.0, 4.0, 401)
+    w = np.array([0.1, -0.2, 0.15])                         # radians per frame, body frame
+    q0 = rot.quat_from_euler(np.array([[0.3, 0.2, -0.4]]), "XYZ")[0]   # far from gimbal lock throughout
+    q = curves_numpy.qmul(np.broadcast_to(q0, (len(t), 4)), curves_numpy._exp(t[:, None] * w))
+    values = rep.from_quats(q, rep.from_quats(q[:1], np.zeros(rep.channels))[0])
+    assert values.shape == (len(t), rep.channels)
+    assert np.max(rot.rotation_angle(rep.to_quats(values), q)) < 1e-9
+    assert np.max(np.abs(np.diff(values, axis=0))) < 0.5     # continuous: no flips or 2 pi jumps
+    rates = rep.rates(values, np.broadcast_to(w, (len(t), 3)))
+    inner = slice(1, -1)
+    numeric = (values[2:] - values[:-2]) / (t[2:] - t[:-2])[:, None]
+    np.testing.assert_allclose(rates[inner], numeric, atol=2e-4)
+    # the module's functions are these objects
+    np.testing.assert_array_equal(rot.to_quats(kind, order, values), rep.to_quats(values))
+    np.testing.assert_array_equal(rot.channel_rates(kind, order, values, np.broadcast_to(w, (len(t), 3))), rates)
+    assert rot.channels(kind) == rep.channels
+
+
+def test_unknown_representations_are_named():
+    with pytest.raises(ValueError, match="unknown rotation kind 'EULERS'"):
+        rot.representation("EULERS")
+    with pytest.raises(ValueError, match="unknown Euler order 'XXY'"):
+        rot.representation("EULER", "XXY")
+
+
+def test_one_sign_continuity_for_the_add_on_and_the_fallback():
+    """quaternion.continuous is the one sign rule: walking in order against
+    each row as given, the first row on the reference's side if one is given."""
+    from slerp_keys import quaternion
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(50, 4))
+    got = quaternion.continuous(q)
+    flips = np.sum(q[1:] * q[:-1], axis=1) < 0
+    expect = q * np.concatenate([[1.0], np.cumprod(np.where(flips, -1.0, 1.0))])[:, None]
+    np.testing.assert_array_equal(got, expect)
+    np.testing.assert_array_equal(quaternion.continuous(q, -q[0]), -expect)
+    np.testing.assert_array_equal(curves_numpy.make_continuous(q), expect)
+    np.testing.assert_array_equal(rot.quat_continuous(q, q[0]), expect)
+    assert quaternion.continuous(np.zeros((0, 4)), np.ones(4)).shape == (0, 4)
