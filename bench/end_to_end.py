@@ -77,7 +77,7 @@ def posed(arm):
 
 
 def rotation_fcurves(arm, pb):
-    spot = animdata.ActionSpot(arm)
+    spot = animdata.PlayedAction(arm)
     path = pb.path_from_id("rotation_quaternion")
     return [spot.find(path, c) for c in range(4)]
 

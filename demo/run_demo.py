@@ -44,7 +44,7 @@ def copy_of(ob, name, dx):
 def played(target, prop, frames, order=None):
     """Rotation Blender plays (F-curve evaluation per channel, normalised the way
     Blender builds the matrix), and the raw per-channel values."""
-    spot = animdata.ActionSpot(target.id_data)
+    spot = animdata.PlayedAction(target.id_data)
     base = target.path_from_id() + "." if isinstance(target, bpy.types.PoseBone) else ""
     static = list(getattr(target, prop))
     raw = np.empty((len(frames), len(static)))

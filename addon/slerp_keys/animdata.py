@@ -28,8 +28,9 @@ _FLOATS = ("back", "amplitude", "period")
 _BOOLS = ("select_control_point", "select_left_handle", "select_right_handle")
 
 
-class ActionSpot:
-    """The action an ID plays and where its F-curves are in it."""
+class PlayedAction:
+    """The action an ID plays (its slot from 4.4 on, and the NLA strip being
+    tweaked) and where its F-curves are in it. Held as `spot` by the jobs."""
 
     def __init__(self, id_data):
         self.id = id_data

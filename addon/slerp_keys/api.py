@@ -261,7 +261,7 @@ def _why_no_keys(targets, context, run):
 
 def _curves_of(owner):
     from . import animdata
-    fcs = animdata.ActionSpot(owner).fcurves
+    fcs = animdata.PlayedAction(owner).fcurves
     return list(fcs) if fcs is not None else []
 
 

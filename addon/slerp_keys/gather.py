@@ -62,7 +62,7 @@ class Job:
     only); source: the Source; record: the decoded Record of an earlier
     conversion, or None; group: the channel group new curves go to."""
     target: Target
-    spot: animdata.ActionSpot
+    spot: animdata.PlayedAction
     prop: str
     kind: str
     order: Optional[str]
@@ -113,7 +113,7 @@ def unique_targets(things):
 
 
 class Gatherer:
-    """Reads the jobs of a run: one ActionSpot per ID (shared by the bones of
+    """Reads the jobs of a run: one PlayedAction per ID (shared by the bones of
     an armature), one scratch action for curves that exist only while the run
     needs Blender to evaluate them."""
 
@@ -130,7 +130,7 @@ class Gatherer:
     def spot(self, owner):
         key = owner.as_pointer()
         if key not in self.spots:
-            self.spots[key] = animdata.ActionSpot(owner)
+            self.spots[key] = animdata.PlayedAction(owner)
         return self.spots[key]
 
     # --- which rotations ------------------------------------------------------------

@@ -43,7 +43,7 @@ def _kind(mode):
 def _curves(thing):
     owner, base, _ = status._owner_and_base(thing)
     prop = status.playing_prop(thing.rotation_mode)
-    fcurves = animdata.ActionSpot(owner).fcurves
+    fcurves = animdata.PlayedAction(owner).fcurves
     return [fcurves.find(base + prop, index=i) if fcurves is not None else None
             for i in range(status.WIDTH[prop])], prop
 
@@ -73,7 +73,7 @@ def _signature(thing, curves, scene):
             kp.foreach_get("handle_right", buf[4 * len(kp):])
         parts.append((len(kp), fc.extrapolation, hash(buf.tobytes())))
     owner, base, _ = status._owner_and_base(thing)
-    entry = status._entry(animdata.ActionSpot(owner), base, status.playing_prop(thing.rotation_mode))
+    entry = status._entry(animdata.PlayedAction(owner), base, status.playing_prop(thing.rotation_mode))
     parts.append(str(entry.get("summary")) if entry is not None else None)
     return tuple(parts)
 
@@ -93,7 +93,7 @@ def played_before(thing, frames):
     if there is no record. Makes (and removes) scratch curves: not from a
     draw callback."""
     owner, base, _ = status._owner_and_base(thing)
-    entry = status._entry(animdata.ActionSpot(owner), base, status.playing_prop(thing.rotation_mode))
+    entry = status._entry(animdata.PlayedAction(owner), base, status.playing_prop(thing.rotation_mode))
     if entry is None:
         return None
     rec = record.decode(entry)

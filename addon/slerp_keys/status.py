@@ -62,7 +62,7 @@ def status_of(thing):
     owner, base, name = _owner_and_base(thing)
     mode = thing.rotation_mode
     prop = playing_prop(mode)
-    spot = animdata.ActionSpot(owner)
+    spot = animdata.PlayedAction(owner)
     fcurves = spot.fcurves
     frames = set()
     if fcurves is not None:

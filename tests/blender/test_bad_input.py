@@ -221,7 +221,7 @@ def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
     ob = euler_object("E", "XZY")
     find(ob, "rotation_euler", 1).color_mode = "CUSTOM"
     before = snapshot()
-    real = animdata.ActionSpot.remove
+    real = animdata.PlayedAction.remove
     count = []
 
     def failing(self, fcurve):
@@ -230,10 +230,10 @@ def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
             raise RuntimeError("cannot remove")
         real(self, fcurve)
 
-    monkeypatch.setattr(animdata.ActionSpot, "remove", failing)
+    monkeypatch.setattr(animdata.PlayedAction, "remove", failing)
     with pytest.raises(api.ConvertError):
         api.convert([ob], output="QUATERNION")
-    monkeypatch.setattr(animdata.ActionSpot, "remove", real)
+    monkeypatch.setattr(animdata.PlayedAction, "remove", real)
     assert_unchanged(before, snapshot())
     assert find(ob, "rotation_euler", 1).color_mode == "CUSTOM"
 
@@ -317,10 +317,10 @@ def test_spins_beyond_180_degrees_in_euler_keys_are_kept():
 
 
 def test_the_action_index_stays_current_through_new_and_remove():
-    # ActionSpot.find answers from an index built once per run; it must agree with
+    # PlayedAction.find answers from an index built once per run; it must agree with
     # Blender's own fcurves.find before and after curves are added and removed.
     ob = euler_object("E", "XYZ")
-    spot = animdata.ActionSpot(ob)
+    spot = animdata.PlayedAction(ob)
     for i in range(3):
         assert spot.find("rotation_euler", i) == find(ob, "rotation_euler", i) is not None
     assert spot.find("rotation_quaternion", 0) is None

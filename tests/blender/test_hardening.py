@@ -186,7 +186,7 @@ def test_a_rollback_leaves_no_group_behind(monkeypatch):
     for fc in scenes.curves_of(ob, "rotation_euler"):
         if fc.group is not None:
             fc.group = None
-    groups = sorted(g.name for g in animdata.ActionSpot(ob).groups)
+    groups = sorted(g.name for g in animdata.PlayedAction(ob).groups)
     real = animdata.write_keys
     calls = []
 
@@ -201,7 +201,7 @@ def test_a_rollback_leaves_no_group_behind(monkeypatch):
     with pytest.raises(api.ConvertError):
         api.convert([ob], output="QUATERNION")
     monkeypatch.setattr(animdata, "write_keys", real)
-    assert sorted(g.name for g in animdata.ActionSpot(ob).groups) == groups
+    assert sorted(g.name for g in animdata.PlayedAction(ob).groups) == groups
 
 
 def shared_spinner():

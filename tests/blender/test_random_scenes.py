@@ -80,7 +80,7 @@ def options(rng):
 def curves_of(target):
     owner = target.id_data
     base = target.path_from_id() + "." if isinstance(target, bpy.types.PoseBone) else ""
-    fcs = animdata.ActionSpot(owner).fcurves or []
+    fcs = animdata.PlayedAction(owner).fcurves or []
     return [fc for fc in fcs if fc.data_path.startswith(base + "rotation") or
             (not base and fc.data_path.startswith("delta_rotation"))]
 
