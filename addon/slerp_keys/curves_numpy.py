@@ -442,7 +442,7 @@ class Curve:
             km, um = k[m], u[m]
             if code == _CONSTANT:
                 arc = self._keys_arc.take(km)
-                out[m] = np.where((x[m] < self._t1[km])[:, None], arc.p, _unit(arc.at(np.ones(len(km)))))
+                out[m] = np.where((x[m] < self._t1[km])[:, None], arc.p, self._q[km + 1])   # the next key itself
             elif code == _SLERP:
                 out[m] = _unit(self._keys_arc.take(km).at(um))
             elif code == _BEZIER:

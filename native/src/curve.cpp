@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <limits>
 
 #include "quatbezier/construction.hpp"
 #include "quatbezier/continuity.hpp"
@@ -107,6 +108,16 @@ Curve::Curve(const double* key_times, const double* key_quats, std::size_t n,
     if (!shape.segments.empty() && shape.segments.size() + 1 != n) {
         throw InputError("segments must give one kind per segment: " + std::to_string(n - 1) +
                          " for " + std::to_string(n) + " keys, got " + std::to_string(shape.segments.size()));
+    }
+    for (std::size_t k = 0; k < shape.segments.size(); ++k) {
+        const auto code = static_cast<unsigned>(shape.segments[k]);
+        if (code > static_cast<unsigned>(SegmentKind::Squad)) {
+            throw InputError("segments[" + std::to_string(k) + "] = " + std::to_string(code) +
+                             " is not a segment kind: expected 0 (constant), 1 (slerp), 2 (bezier) or 3 (squad)");
+        }
+    }
+    if (n - 1 > std::numeric_limits<std::uint32_t>::max()) {  // a span's index is 32 bits
+        throw InputError("too many keys: " + std::to_string(n) + " (at most 2^32 per curve)");
     }
     validate_velocities(shape.velocity_left, n, "velocity_left");
     validate_velocities(shape.velocity_right, n, "velocity_right");

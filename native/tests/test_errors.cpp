@@ -55,6 +55,18 @@ TEST(Errors, KeysAreChecked) {
     EXPECT_NE(error_of(build(tb, q3, 3)).find("key_times[2] = 10 is not after key_times[1] = 10.0000001"), std::string::npos);
 }
 
+// A segment kind outside the four (a C++ caller's cast) is refused before it
+// can index the per-kind arrays.
+TEST(Errors, SegmentKindsAreChecked) {
+    const double t3[] = {0, 1, 2};
+    const double q3[] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+    CurveShape shape;
+    shape.segments = {SegmentKind::Slerp, static_cast<SegmentKind>(7)};
+    EXPECT_NE(error_of([&] { Curve c(t3, q3, 3, Interpolation::Bezier, shape); })
+                  .find("segments[1] = 7 is not a segment kind"),
+              std::string::npos);
+}
+
 TEST(Errors, SampleTimesAndNamesAreChecked) {
     const double t[] = {0, 1};
     const double q[] = {1, 0, 0, 0, 0, 1, 0, 0};

@@ -113,3 +113,20 @@ def test_fallback_refuses_bad_shapes_with_the_same_words(bad):
     with pytest.raises(ValueError) as numpy_:
         fb.Curve(t, q, "bezier", **bad)
     assert str(numpy_.value) == str(native.value)
+
+
+def test_a_last_constant_segment_ends_on_its_key_in_both():
+    """At the very last key, a constant last segment gives that key itself (the
+    value the curve holds after it), bit for bit in the native module and the
+    fallback alike, not the key rebuilt from its arc."""
+    rng = np.random.default_rng(13)
+    for trial in range(50):
+        t, q = random_keys(rng, 3 + trial % 5)
+        kinds = np.full(len(t) - 1, 2)
+        kinds[-1] = 0
+        last = t[-1:]
+        for mod in (qb, fb):
+            c = mod.Curve(t, q, "bezier", segments=kinds)
+            held = c.evaluate(t[-1:] + 1.0)                        # after the last key
+            np.testing.assert_array_equal(c.evaluate(last), held)
+            np.testing.assert_array_equal(c.evaluate_with_velocity(last)[0], held)
