@@ -127,6 +127,7 @@ class Plan:
     refined: int = 0
     merged: int = 0
     counts: dict = field(default_factory=dict)
+    gap_errors: Optional[np.ndarray] = None   # (M-1,) radians: what _keys_for measured of these keys, if it did
     max_distance: Optional[float] = None     # DISTANCE: scene units its bone's shell moves at most, and where
     distance_frame: Optional[float] = None
 
@@ -134,6 +135,7 @@ class Plan:
         """Keeps only the keys at indices idx (ADAPTIVE)."""
         for name in ("frames", "values", "slopes_left", "slopes_right", "interpolation", "source_key", "forced"):
             setattr(self, name, getattr(self, name)[idx])
+        self.gap_errors = None
 
     def aligned(self):
         """(M,) bool: left and right slopes agree (the curve is C1 there)."""
@@ -464,9 +466,8 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
     for depth in range(REFINE_DEPTH + 1):
         q, omega, values = _values(src, truth, frames, kind, order, reference)
         values = _through_copied(src, seg, frames, values, kind, order)
-        key_at = np.full(len(frames), -1)
-        is_key = member_sorted(frames, f32(f))
-        key_at[is_key] = np.searchsorted(f32(f), frames[is_key])
+        key_at = _source_keys_at(frames, f)
+        is_key = key_at >= 0
         if anchored and np.any(is_key):
             own, exact, defined = _own_values(kind, src.values[key_at[is_key]])
             same, turns = _compare_keys(own, values[is_key], defined)
@@ -485,6 +486,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         if kind == src.kind and kind in ("QUATERNION", "AXIS_ANGLE"):
             values, slopes_left, slopes_right = _with_source_lengths(src, frames, values, slopes_left, slopes_right)
         moving = _moving_gaps(seg, f, frames)
+        err = None
         if depth == REFINE_DEPTH or len(frames) < 2:
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
@@ -504,17 +506,50 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         forced = member_sorted(frames, was_forced)
         refined += len(mids)
     interpolation = np.full(len(frames), IPO_BEZIER, np.int32)
-    starts = f32(f[:-1][(seg.rule == STEP) | (seg.rule == CUT)])
-    interpolation[member_sorted(frames, starts)] = IPO_CONSTANT
+    at_key = _frames_of_keys(key_at, len(f))       # source key -> its written frame (or -1)
+    interpolation[_marked(at_key[:-1], (seg.rule == STEP) | (seg.rule == CUT), len(frames))] = IPO_CONSTANT
     # flat where a hold, step or cut begins and ends: still means still
-    still_starts = member_sorted(frames, f32(f[:-1][seg.still()]))
-    still_ends = member_sorted(frames, f32(f[1:][seg.still()]))
+    still_starts = _marked(at_key[:-1], seg.still(), len(frames))
+    still_ends = _marked(at_key[1:], seg.still(), len(frames))
     slopes_right[still_starts] = 0.0
     slopes_left[still_ends] = 0.0
     p = Plan(kind, order, frames, values, slopes_left, slopes_right, interpolation, key_at,
              np.ones(values.shape[1], bool), 0.0, 0.0, curve=truth.curve, forced=forced)
     p.refined = refined
+    if err is not None:
+        # the last round measured these very keys; only the gaps whose slopes
+        # were just made flat (inside holds, steps and cuts) are measured again
+        flat = still_starts[:-1] | still_ends[1:]
+        err = err.copy()
+        err[flat] = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve, flat)
+        p.gap_errors = err
     return p
+
+
+def _source_keys_at(frames, f):
+    """(M,) the index of the source key (frames f, float32-exact like
+    `frames`) at each written frame, -1 where there is none: one search."""
+    f = f32(f)
+    if not len(f):
+        return np.full(len(frames), -1)
+    i = np.minimum(np.searchsorted(f, frames), len(f) - 1)
+    return np.where(f[i] == frames, i, -1)
+
+
+def _frames_of_keys(key_at, n):
+    """(n,) the inverse of _source_keys_at: each source key's index among the written frames, or -1."""
+    out = np.full(n, -1)
+    hit = np.flatnonzero(key_at >= 0)
+    out[key_at[hit]] = hit
+    return out
+
+
+def _marked(positions, mask, m):
+    """(m,) bool: True at positions[mask] that are written frames (>= 0)."""
+    out = np.zeros(m, bool)
+    pos = positions[mask]
+    out[pos[pos >= 0]] = True
+    return out
 
 
 def _with_source_lengths(src, frames, values, slopes_left, slopes_right):
@@ -751,12 +786,25 @@ def hermite_midpoints(frames, values, slopes_left, slopes_right):
     return 0.5 * (values[:-1] + values[1:]) + h * (slopes_right[:-1] - slopes_left[1:]) / 8.0
 
 
-def _midgap_errors(kind, order, frames, values, sl, sr, curve):
+def _midgap_errors(kind, order, frames, values, sl, sr, curve, gaps=None):
+    """(M-1,) the error of the Hermite at the middle of each gap; gaps: only
+    those of this (M-1,) mask (the result then has one per True)."""
     if len(frames) < 2:
         return np.zeros(0)
-    mids = 0.5 * (frames[:-1] + frames[1:])
-    got = rot.to_quats(kind, order, hermite_midpoints(frames, values, sl, sr))
-    return rot.rotation_angle(got, curve.evaluate(mids), unit=True)
+    if gaps is not None:
+        i = np.flatnonzero(gaps)
+        if not len(i):
+            return np.zeros(0)
+        j = np.concatenate([i, i + 1])
+        frames, values, sl, sr = frames[j], values[j], sl[j], sr[j]
+        n = len(i)
+        mids = 0.5 * (frames[:n] + frames[n:])
+        h = (frames[n:] - frames[:n])[:, None]
+        ours = 0.5 * (values[:n] + values[n:]) + h * (sr[:n] - sl[n:]) / 8.0
+    else:
+        mids = 0.5 * (frames[:-1] + frames[1:])
+        ours = hermite_midpoints(frames, values, sl, sr)
+    return rot.rotation_angle(rot.to_quats(kind, order, ours), curve.evaluate(mids), unit=True)
 
 
 def subframes(frames, spacing=SUBFRAME):
@@ -773,11 +821,13 @@ def _measure(p, truth, seg, src):
     """EVERY_STEP: the largest deviation between what Blender will play and
     the truth, at the middle of every moving gap (where a cubic Hermite
     strays most), and where."""
-    err = _midgap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right, p.curve)
-    kept = _kept_gaps(seg, src.frames, p.frames)
-    if np.any(kept):
-        err = np.maximum(err, _gap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right,
-                                          p.curve, kept))
+    err = p.gap_errors
+    if err is None:
+        err = _midgap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left, p.slopes_right, p.curve)
+        kept = _kept_gaps(seg, src.frames, p.frames)
+        if np.any(kept):
+            err = np.maximum(err, _gap_errors(p.kind, p.order, p.frames, p.values, p.slopes_left,
+                                              p.slopes_right, p.curve, kept))
     err = np.where(~_jump_gaps(seg, src.frames, p.frames), err, 0.0)
     if len(err):
         worst = int(np.argmax(err))

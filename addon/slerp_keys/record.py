@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotations as rot
-from .source import one_of
+from .source import member_sorted, one_of
 
 PROPERTY = "slerp_keys"
 VERSION = 2
@@ -119,7 +119,7 @@ def encode(info, src, written):
     for c, w in enumerate(written):
         if w is None:
             continue
-        at = np.isin(_f32(w["co"][:, 0]), source_frames)
+        at = member_sorted(_f32(w["co"][:, 0]), source_frames)   # both sorted: no np.isin sort
         out[f"w{c}"] = {
             "co": _f32(w["co"]).ravel(),
             "at": np.flatnonzero(at).astype(np.int32),

@@ -138,14 +138,19 @@ def key_types(job, p, width):
     src = job.source
     types = np.full((width, len(p.frames)), animdata.KEY_TYPE_ADDED, np.int32)
     same = p.kind == src.kind
+    keyed = p.source_key >= 0
     for c, ch in enumerate(src.channels):
         if ch is None or not len(ch):
             continue
-        kf = f32(ch.frames)
-        at = member_sorted(p.frames, kf)
+        if len(ch) == len(src.frames):          # keyed at every source key: p.source_key says where
+            at = keyed
+            t = ch.keys["type"][p.source_key[at]]
+        else:
+            kf = f32(ch.frames)
+            at = member_sorted(p.frames, kf)
+            t = ch.keys["type"][np.searchsorted(kf, p.frames[at])]
         if not np.any(at):
             continue
-        t = ch.keys["type"][np.searchsorted(kf, p.frames[at])]
         if same:
             types[c, at] = t
         else:
@@ -184,7 +189,7 @@ def write_job(job, p, out_prop, tx, report):
         kept = source_channel.keys if source_channel is not None else None
         if kept is not None and after is not None:
             kept = _mapped_after(kept, p.end, *after[c])
-        around = _neighbours(kept, p.start, p.end)
+        around = _kept_keys_around(kept, p.start, p.end)
         if around not in arrays:
             arrays[around] = p.channel_arrays(*around)
         co, left, right = arrays[around]
@@ -297,7 +302,7 @@ def _outer_handles(block, kept, around):
     return True
 
 
-def _neighbours(kept, start, end):
+def _kept_keys_around(kept, start, end):
     """Frames of the kept keys just before and after the written block."""
     if kept is None or len(kept["co"]) == 0:
         return None, None
@@ -428,7 +433,7 @@ def write_location(target, spot, lp, tx):
         block = _block(co, left, right, np.full(n, animdata.IPO_BEZIER, np.int32),
                        np.full(n, HANDLE_FREE, np.int32), types)
         start, end = float(lp.frames[0]), float(lp.frames[-1])
-        around = _neighbours(kept, start, end)
+        around = _kept_keys_around(kept, start, end)
         frozen = _outer_handles(block, kept, around)
         keys = merge(kept, block, start, end)
         animdata.write_keys(fc, keys)
