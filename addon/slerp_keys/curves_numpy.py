@@ -473,6 +473,10 @@ class Curve:
         w[before | after] = 0.0
         return w.reshape(shape + (3,))
 
+    def midgap_errors(self, frames, values, slopes_left, slopes_right, kind="quaternion", order="XYZ"):
+        """As quatbezier.Curve.midgap_errors (reduce_numpy.midgap_errors on this curve)."""
+        return reduce_numpy.midgap_errors(self, frames, values, slopes_left, slopes_right, kind, order)
+
     def fewest_keys(self, frames, values, slopes_left, slopes_right, forced, tolerance, kind="quaternion",
                     order="XYZ", spacing=0.05):
         """As quatbezier.Curve.fewest_keys (reduce_numpy.fewest_keys on this curve)."""

@@ -801,9 +801,8 @@ def _midgap_errors(kind, order, frames, values, sl, sr, curve, gaps=None):
         mids = 0.5 * (frames[:n] + frames[n:])
         h = (frames[n:] - frames[:n])[:, None]
         ours = 0.5 * (values[:n] + values[n:]) + h * (sr[:n] - sl[n:]) / 8.0
-    else:
-        mids = 0.5 * (frames[:-1] + frames[1:])
-        ours = hermite_midpoints(frames, values, sl, sr)
+    else:        # every gap: one native call (quatbezier.Curve.midgap_errors, or its NumPy twin)
+        return curve.midgap_errors(frames, values, sl, sr, kind.lower(), order or "XYZ")
     return rot.rotation_angle(rot.to_quats(kind, order, ours), curve.evaluate(mids), unit=True)
 
 

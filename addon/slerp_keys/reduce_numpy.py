@@ -174,8 +174,8 @@ def _check_increasing(name, x):
                          f"{name}[{k - 1}] = {_fmt(x[k - 1])}")
 
 
-def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, order, spacing):
-    """The native module's checks, with its words."""
+def _check_channels(frames, values, slopes_left, slopes_right, kind, order):
+    """frames (M,) and three (M, C) channel arrays of `kind`, checked with the native module's words."""
     if kind not in _KINDS:
         raise ValueError(f"unknown channel kind '{kind}': expected 'quaternion', 'euler' or 'axis_angle'")
     if _KINDS[kind] == "EULER" and order not in rot.EULER_ORDERS:
@@ -191,6 +191,13 @@ def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, o
             raise ValueError(f"{name} must have shape ({m}, {width}) for {m} frames of {kind} channels, "
                              f"got {a.shape}")
         arrays.append(a)
+    return F, arrays
+
+
+def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, order, spacing):
+    """The native module's checks, with its words."""
+    F, arrays = _check_channels(frames, values, slopes_left, slopes_right, kind, order)
+    m = len(F)
     forced = np.asarray(forced, dtype=bool)
     if forced.shape != (m,):
         raise ValueError(f"forced must be a ({m},) array of booleans")
@@ -210,6 +217,22 @@ def _check(frames, values, slopes_left, slopes_right, forced, tolerance, kind, o
         raise ValueError(f"frames[{k}] to frames[{k + 1}] is {_fmt(gaps[k])} frames: more than "
                          f"{int(MAX_SAMPLES_PER_GAP)} samples {_fmt(spacing)} frames apart")
     return F, arrays, forced
+
+
+def midgap_errors(curve, frames, values, slopes_left, slopes_right, kind="quaternion", order="XYZ"):
+    """As quatbezier.Curve.midgap_errors on `curve`: (M - 1,) radians between
+    Blender's per-channel Hermite at the middle of each gap, in closed form,
+    and the curve there."""
+    F, (V, SL, SR) = _check_channels(frames, values, slopes_left, slopes_right, kind, order)
+    _check_finite("frames", F)
+    if len(F) < 2:
+        return np.zeros(0)
+    big = _KINDS[kind]
+    mids = 0.5 * (F[:-1] + F[1:])
+    h = np.diff(F)[:, None]
+    ours = 0.5 * (V[:-1] + V[1:]) + h * (SR[:-1] - SL[1:]) / 8.0
+    return rot.rotation_angle(rot.to_quats(big, order if big == "EULER" else None, ours), curve.evaluate(mids),
+                              unit=True)
 
 
 def fewest_keys(curve, frames, values, slopes_left, slopes_right, forced, tolerance, kind="quaternion",

@@ -139,6 +139,23 @@ Array rows_of(const py::object& obj, const char* name, py::ssize_t count, py::ss
     return a;
 }
 
+/// (m, width) channel rows for m frames of `kind`, or InputError naming them.
+Array channel_rows(const py::object& obj, const char* name, py::ssize_t m, py::ssize_t width,
+                   const std::string& kind) {
+    Array a = to_array(obj, name);
+    if (a.ndim() != 2 || a.shape(0) != m || a.shape(1) != width) {
+        throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(m) + ", " +
+                             std::to_string(width) + ") for " + std::to_string(m) + " frames of " + kind +
+                             " channels, got " + shape_text(a));
+    }
+    return a;
+}
+
+/// Frames to evaluate at: finite, or InputError naming the first that is not.
+void validate_finite_frames(const Array& frames) {
+    qb::validate_finite(frames.data(), static_cast<std::size_t>(frames.shape(0)), "frames");
+}
+
 /// A (m,) array of booleans, or InputError naming it.
 Flags flags_of(const py::object& obj, const char* name, py::ssize_t m) {
     const Flags a = Flags::ensure(obj);
@@ -158,6 +175,26 @@ py::tuple fitted_tuple(const qb::FittedReduction& r, py::ssize_t m, py::ssize_t 
     return py::make_tuple(kept, left, right, r.max_error, r.worst_frame);
 }
 
+Array midgap_errors(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
+                    const py::object& left_obj, const py::object& right_obj, const std::string& kind,
+                    const std::string& order) {
+    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
+    const Array frames = vector_of(frames_obj, "frames");
+    const auto m = static_cast<py::ssize_t>(frames.shape(0));
+    const auto width = static_cast<py::ssize_t>(layout.channels());
+    const Array values = channel_rows(values_obj, "values", m, width, kind),
+                left = channel_rows(left_obj, "slopes_left", m, width, kind),
+                right = channel_rows(right_obj, "slopes_right", m, width, kind);
+    validate_finite_frames(frames);
+    Array out(std::vector<py::ssize_t>{std::max<py::ssize_t>(m - 1, 0)});
+    {
+        py::gil_scoped_release nogil;
+        qb::midgap_errors(c, layout, frames.data(), values.data(), left.data(), right.data(),
+                          static_cast<std::size_t>(m), out.mutable_data());
+    }
+    return out;
+}
+
 py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
                       const py::object& left_obj, const py::object& right_obj, const py::object& forced_obj,
                       double tolerance, const std::string& kind, const std::string& order, double spacing) {
@@ -165,17 +202,9 @@ py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py
     const Array frames = vector_of(frames_obj, "frames");
     const auto m = static_cast<py::ssize_t>(frames.shape(0));
     const auto width = static_cast<py::ssize_t>(layout.channels());
-    auto rows = [&](const py::object& obj, const char* name) {
-        Array a = to_array(obj, name);
-        if (a.ndim() != 2 || a.shape(0) != m || a.shape(1) != width) {
-            throw qb::InputError(std::string(name) + " must have shape (" + std::to_string(m) + ", " +
-                                 std::to_string(width) + ") for " + std::to_string(m) + " frames of " +
-                                 kind + " channels, got " + shape_text(a));
-        }
-        return a;
-    };
-    const Array values = rows(values_obj, "values"), left = rows(left_obj, "slopes_left"),
-                right = rows(right_obj, "slopes_right");
+    const Array values = channel_rows(values_obj, "values", m, width, kind),
+                left = channel_rows(left_obj, "slopes_left", m, width, kind),
+                right = channel_rows(right_obj, "slopes_right", m, width, kind);
     const Flags forced = flags_of(forced_obj, "forced", m);
     qb::Reduction r;
     {
@@ -359,6 +388,12 @@ PYBIND11_MODULE(quatbezier, m) {
         .def("evaluate_with_velocity", &value_and_velocity_curve, py::arg("times"),
              "(evaluate(times), angular_velocity(times)) in one pass: the orientations "
              "equal evaluate()'s within a few ulps, the velocities are angular_velocity()'s.")
+        .def("midgap_errors", &midgap_errors, py::arg("frames"), py::arg("values"), py::arg("slopes_left"),
+             py::arg("slopes_right"), py::arg("kind") = "quaternion", py::arg("order") = "XYZ",
+             "EVERY_STEP's measurement: for each gap between consecutive keys (frames (M,); values, "
+             "slopes_left, slopes_right (M, C) in the channels of `kind`, as for fewest_keys), the "
+             "rotation angle in radians between Blender's per-channel Hermite at the middle of the "
+             "gap and this curve there. Returns (M - 1,) float64.")
         .def("fewest_keys", &fewest_keys, py::arg("frames"), py::arg("values"), py::arg("slopes_left"),
              py::arg("slopes_right"), py::arg("forced"), py::arg("tolerance"), py::arg("kind") = "quaternion",
              py::arg("order") = "XYZ", py::arg("spacing") = 0.05,

@@ -419,6 +419,28 @@ FittedReduction fit_vector_keys(std::size_t c, const double* frames, const doubl
     });
 }
 
+void midgap_errors(const Curve& curve, const ChannelLayout& layout, const double* frames, const double* values,
+                   const double* slopes_left, const double* slopes_right, std::size_t m, double* out,
+                   unsigned threads) {
+    if (m < 2) return;
+    const std::size_t gaps = m - 1, c = layout.channels();
+    std::vector<double> mids(gaps), truth(4 * gaps);
+    for (std::size_t i = 0; i < gaps; ++i) mids[i] = 0.5 * (frames[i] + frames[i + 1]);
+    curve.evaluate(mids.data(), gaps, truth.data(), threads);
+    parallel_for(gaps, 4096, threads, [&](std::size_t lo, std::size_t hi) {
+        double y[4];
+        for (std::size_t i = lo; i < hi; ++i) {
+            const std::size_t j = i + 1;
+            const double h = frames[j] - frames[i];
+            for (std::size_t k = 0; k < c; ++k) {
+                y[k] = 0.5 * (values[i * c + k] + values[j * c + k]) +
+                       h * (slopes_right[i * c + k] - slopes_left[j * c + k]) / 8.0;
+            }
+            out[i] = chord_to_angle(chord(channels_to_quat(layout, y), load_wxyz<double>(&truth[4 * i])));
+        }
+    });
+}
+
 Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const double* frames,
                       const double* values, const double* slopes_left, const double* slopes_right,
                       const std::uint8_t* forced, std::size_t m, double tolerance, double spacing,

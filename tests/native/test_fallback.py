@@ -1,6 +1,7 @@
 """The add-on's NumPy fallback against the native module: same curves within
 1e-12 rad, same angular velocity, same errors for the same bad input."""
 import pathlib
+import re
 import sys
 
 import numpy as np
@@ -130,3 +131,34 @@ def test_a_last_constant_segment_ends_on_its_key_in_both():
             held = c.evaluate(t[-1:] + 1.0)                        # after the last key
             np.testing.assert_array_equal(c.evaluate(last), held)
             np.testing.assert_array_equal(c.evaluate_with_velocity(last)[0], held)
+
+
+@pytest.mark.parametrize("kind, order", [("quaternion", "XYZ"), ("euler", "ZXY"), ("axis_angle", "XYZ")])
+def test_midgap_errors_are_the_hermite_against_the_curve(kind, order):
+    """Curve.midgap_errors, native and fallback: the angle between Blender's
+    Hermite at the middle of each gap (evaluated by the general formula, not
+    the closed form) and the curve there; the same bad input, the same words."""
+    from slerp_keys import plan, rotations as rot
+    rng = np.random.default_rng(17)
+    t, q = random_keys(rng, 12)
+    big = kind.upper()
+    c = rot.channels(big)
+    frames = np.sort(rng.uniform(t[0], t[-1], 40))
+    values = rng.normal(size=(40, c))
+    sl, sr = rng.normal(size=(40, c)), rng.normal(size=(40, c))
+    mids = 0.5 * (frames[:-1] + frames[1:])
+    for mod in (qb, fb):
+        curve = mod.Curve(t, q, "bezier")
+        y = plan.hermite(frames, values, sl, sr, mids, np.arange(len(mids)))
+        expect = rot.rotation_angle(rot.to_quats(big, order if big == "EULER" else None, y), curve.evaluate(mids))
+        got = curve.midgap_errors(frames, values, sl, sr, kind, order)
+        assert got.shape == (39,)
+        np.testing.assert_allclose(got, expect, atol=1e-12)
+        assert curve.midgap_errors(frames[:1], values[:1], sl[:1], sr[:1], kind, order).shape == (0,)
+    for args, words in [((frames, values[:, :2], sl, sr, kind, order), "values must have shape (40, %d)" % c),
+                        ((frames, values, sl, sr, "matrix", order), "unknown channel kind 'matrix'"),
+                        ((np.where(frames == frames[3], np.nan, frames), values, sl, sr, kind, order),
+                         "frames[3] is nan")]:
+        for mod in (qb, fb):
+            with pytest.raises(ValueError, match=re.escape(words)):
+                mod.Curve(t, q, "bezier").midgap_errors(*args)

@@ -40,6 +40,15 @@ Reduction reduce_keys(const Curve& curve, const ChannelLayout& layout, const dou
                       const std::uint8_t* forced, std::size_t m, double tolerance, double spacing,
                       unsigned threads = 0);
 
+/// EVERY_STEP's measurement (docs/MATH.md, "Keys Blender plays"): for each of
+/// the m - 1 gaps between consecutive keys (frames, values, slopes_left,
+/// slopes_right as for reduce_keys), the rotation angle in radians between
+/// Blender's per-channel Hermite at the middle of the gap, in closed form
+/// (y_i + y_j)/2 + h (s_i - s_j)/8, and `curve` there. out: m - 1 values.
+void midgap_errors(const Curve& curve, const ChannelLayout& layout, const double* frames, const double* values,
+                   const double* slopes_left, const double* slopes_right, std::size_t m, double* out,
+                   unsigned threads = 0);
+
 /// A reduction whose kept keys carry their own slopes, fitted to the samples.
 struct FittedReduction {
     std::vector<std::size_t> kept;    // increasing candidate indices, first and last included
