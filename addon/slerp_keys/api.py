@@ -21,8 +21,8 @@ import bpy
 import numpy as np
 
 from . import distance as dist, location as loc_mod, native, options as opts_mod, plan as planner, rotations as rot, write
-from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, location_scale, parent_space_scale,
-                     read_location, sampler, targets_from_context, unique_targets)
+from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, location_scale, mode_label,
+                     parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -657,6 +657,16 @@ def restore(targets=None, *, context=None):
         found = []
         for target in unique_targets(_things(targets, context)):
             jobs = [j for j in run.gather.jobs(target) if j.record is not None]
+            if not jobs:
+                jobs = run.gather.unplayed_records(target)
+                # what jobs() said of those curves ("left as they are") no longer holds
+                run.gather.notes = [n for n in run.gather.notes if not n.startswith(f"{target.name}: ") or
+                                    not any(f": {j.current_prop} curves" in n for j in jobs)]
+                for j in jobs:
+                    run.gather.notes.append(
+                        f"{target.name}: its rotation mode was set to {mode_label(target.rna.rotation_mode)} "
+                        f"after the conversion to {mode_label(j.record.out_mode)}: its recorded {j.prop} keys "
+                        f"come back all the same, in {mode_label(j.record.mode)}")
             if not jobs:
                 run.gather.no_keys.append(target.name)
             found += jobs

@@ -112,6 +112,11 @@ def unique_targets(things):
     return targets
 
 
+def mode_label(mode):
+    """A rotation mode as Blender's menu names it: "Quaternion (WXYZ)", "XYZ Euler", "Axis Angle"."""
+    return {"QUATERNION": "Quaternion (WXYZ)", "AXIS_ANGLE": "Axis Angle"}.get(mode, f"{mode} Euler")
+
+
 class Gatherer:
     """Reads the jobs of a run: one PlayedAction per ID (shared by the bones of
     an armature), one scratch action for curves that exist only while the run
@@ -168,8 +173,29 @@ class Gatherer:
             if prop in driving or (prop.startswith("delta_") and target.is_bone):
                 continue
             if any(spot.find(target.base + prop, i) is not None for i in range(4)):
-                self.notes.append(f"{target.name}: {prop} curves left as they are: the rotation mode is "
+                rec = records.get(prop)
+                made = (f" (converted by Slerp Keys from {rec.prop} in {mode_label(rec.mode)}: Restore Source "
+                        "Keys gives those back)" if rec is not None else "")
+                self.notes.append(f"{target.name}: {prop} curves{made} left as they are: the rotation mode is "
                                   f"{mode.replace('_', ' ').title()}, so they do not play")
+        return jobs
+
+    def unplayed_records(self, target):
+        """Jobs for the conversions of a target whose output its rotation mode
+        no longer plays (set by hand since: a quaternion output under an Euler
+        mode again): what Restore gives back when nothing converted plays."""
+        spot = self.spot(target.owner)
+        if spot.fcurves is None or animdata.is_linked(target.owner) or animdata.is_linked(spot.action):
+            return []
+        mode = target.rna.rotation_mode
+        family = mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
+        driving = {prop for prop, _ in DRIVING[family]}
+        jobs = []
+        for prop, rec in self._records(spot, target).items():
+            if prop in driving or (prop.startswith("delta_") and target.is_bone):
+                continue
+            fcs = [spot.find(target.base + prop, i) for i in range(rot.channels(rec.out_kind))]
+            jobs.append(self._rerun_job(target, spot, prop, fcs, rec))
         return jobs
 
     def _records(self, spot, target):

@@ -81,6 +81,12 @@ class Record:
         return "QUATERNION" if self.mode == "QUATERNION" else "AXIS_ANGLE" if self.mode == "AXIS_ANGLE" else "EULER"
 
     @property
+    def out_kind(self):
+        """The kind of the curves the conversion wrote."""
+        return ("QUATERNION" if self.out_prop.endswith("quaternion") else
+                "AXIS_ANGLE" if self.out_prop.endswith("axis_angle") else "EULER")
+
+    @property
     def order(self):
         return self.mode if self.kind == "EULER" else None
 

@@ -172,3 +172,28 @@ def test_the_record_is_a_custom_property_of_the_action():
     entry = entries[list(entries.keys())[0]]
     assert entry["prop"] == "rotation_quaternion" and entry["mode"] == "QUATERNION"
     assert len(entry["frames"]) == 5
+
+
+def test_restore_after_the_rotation_mode_was_changed_by_hand():
+    """Converted to quaternions, then put in another Euler mode by hand (so the
+    quaternion curves no longer play): a conversion says what those curves
+    are and how to get the source back; Restore gives the recorded Euler keys
+    back in their own mode, says why, and leaves no quaternion curves."""
+    ob = scenes.eased()
+    mode = ob.rotation_mode
+    before = snapshot()
+    api.convert([ob], output="QUATERNION")
+    assert ob.rotation_mode == "QUATERNION" and find(ob, "rotation_euler", 0) is None
+    ob.rotation_mode = "ZYX"
+    s = api.convert([ob])
+    assert s["status"] == "CANCELLED"
+    assert any("rotation_quaternion curves (converted by Slerp Keys from rotation_euler in "
+               f"{mode} Euler: Restore Source Keys gives those back)" in w for w in s["warnings"]), s["warnings"]
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert s["restored"][0]["rotation_mode"] == mode and ob.rotation_mode == mode
+    assert any("set to ZYX Euler after the conversion to Quaternion (WXYZ)" in w for w in s["warnings"]), s["warnings"]
+    assert not any("left as they are" in w for w in s["warnings"]), s["warnings"]
+    assert all(find(ob, "rotation_quaternion", c) is None for c in range(4))
+    assert_unchanged(before, snapshot())
+    assert "slerp_keys" not in ob.animation_data.action
