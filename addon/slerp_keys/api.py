@@ -671,6 +671,10 @@ def restore(targets=None, *, context=None):
                 run.gather.no_keys.append(target.name)
             found += jobs
         for job in _one_job_per_curve_set(run, found):
+            reason = _refusal_of_restore(job)
+            if reason is not None:
+                run.skip(job, reason)
+                continue
             try:
                 run.gather.read(job)
             except SourceError as e:
@@ -713,6 +717,33 @@ def restore(targets=None, *, context=None):
     summary["restored"] = [{"target": j.target.name, "data_path": j.target.base + j.prop,
                             "keys": len(j.source.frames), "rotation_mode": j.mode} for j in restored]
     return summary
+
+
+def _refusal_of_restore(job):
+    """Why a recorded rotation cannot be given back without losing what the
+    animator did since, or None. A conversion to another property removed
+    the source's curves: curves there now were keyed since (after the
+    rotation mode was set back by hand), and restoring would overwrite them.
+    Players of the same action that are not restored with it would keep the
+    converted rotation mode over the source's curves (playing a still pose)."""
+    spot, base = job.spot, job.target.base
+    if job.current_prop != job.prop:
+        fcs = [fc for fc in (spot.find(base + job.prop, i) for i in range(4)) if fc is not None]
+        frames = [k.co[0] for fc in fcs for k in fc.keyframe_points]
+        if fcs:
+            what = f"keys at frames {min(frames):g}-{max(frames):g}" if frames else "curves"
+            return (f"its {job.prop} has {what} again since the conversion to {job.current_prop}; restoring "
+                    f"would replace them with the recorded source: delete those curves (or move those keys to "
+                    "another action) first")
+        along = {t.owner.name for t in job.sharers}
+        left = [name for name in spot.users_besides(job.target.owner) if name not in along and
+                getattr(bpy.data.objects[name].path_resolve(base[:-1], False) if base else bpy.data.objects[name],
+                        "rotation_mode", None) == job.record.out_mode]
+        if left:
+            return (f"{spot.describe()} is also played by {', '.join(left)}, which would keep the rotation mode "
+                    f"{mode_label(job.record.out_mode)} over restored {job.prop} curves: restore "
+                    f"{'them' if len(left) > 1 else 'it'} with it")
+    return None
 
 
 # --- the summary -----------------------------------------------------------------------

@@ -197,3 +197,44 @@ def test_restore_after_the_rotation_mode_was_changed_by_hand():
     assert all(find(ob, "rotation_quaternion", c) is None for c in range(4))
     assert_unchanged(before, snapshot())
     assert "slerp_keys" not in ob.animation_data.action
+
+
+def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
+    """Converted to quaternions, set back to Euler by hand and keyed again:
+    those Euler keys are the animator's; Restore refuses (naming them) rather
+    than replace them with the recorded source, and changes nothing."""
+    ob = scenes.eased()
+    api.convert([ob], output="QUATERNION")
+    ob.rotation_mode = "XYZ"
+    ob.rotation_euler = (0.3, 0.3, 0.3)
+    ob.keyframe_insert("rotation_euler", frame=60)
+    before = snapshot()
+    s = api.restore([ob])
+    assert s["status"] == "CANCELLED"
+    assert "its rotation_euler has keys at frames 60-60 again since the conversion to rotation_quaternion" in \
+        s["message"], s["message"]
+    assert_unchanged(before, snapshot())
+
+
+def test_restoring_one_player_of_a_shared_action_does_not_freeze_the_other():
+    """A and B play one action converted to quaternions together: restoring A
+    alone would leave B in Quaternion mode over Euler curves (a still pose),
+    so it is refused, naming B; restoring both gives both back."""
+    a = scenes.eased()
+    b = bpy.data.objects.new("Twin", None)
+    bpy.context.scene.collection.objects.link(b)
+    b.rotation_mode = a.rotation_mode
+    b.animation_data_create()
+    b.animation_data.action = a.animation_data.action
+    if hasattr(b.animation_data, "action_slot"):
+        b.animation_data.action_slot = a.animation_data.action_slot
+    before = snapshot()
+    api.convert([a, b], output="QUATERNION")
+    assert a.rotation_mode == b.rotation_mode == "QUATERNION"
+    converted = snapshot()
+    s = api.restore([a])
+    assert s["status"] == "CANCELLED" and "also played by Twin" in s["message"], s["message"]
+    assert_unchanged(converted, snapshot())
+    s = api.restore([a, b])
+    assert s["status"] == "FINISHED", s["message"]
+    assert_unchanged(before, snapshot())
