@@ -404,6 +404,24 @@ class Scratch:
         self.action = self._fcurves = None
 
 
+def unplayed_handles(interpolation, cyclic=False):
+    """(n,) keys whose handles play no part: no Bezier segment starts or ends
+    at them, and the last key is not Bezier itself (its own interpolation
+    decides its extrapolation); a cycle joins its ends. Blender's update
+    recomputes them anyway (a BVH import leaves them at (0, 0))."""
+    ipo = np.asarray(interpolation)
+    n = len(ipo)
+    near = np.zeros(n, bool)
+    if n:
+        bezier = ipo == IPO_BEZIER
+        near[:-1] |= bezier[:-1]
+        near[1:] |= bezier[:-1]
+        near[-1] |= bezier[-1]
+        if cyclic and (near[0] or near[-1]):
+            near[0] = near[-1] = True
+    return ~near
+
+
 def set_handles(fcurve, mask, left, right):
     """Handle positions of the keys in `mask`, written after any update (which
     would put automatic handles back where Blender computes them)."""

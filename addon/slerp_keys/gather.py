@@ -383,6 +383,10 @@ class Gatherer:
             full = animdata.read_keys(fc)          # with Blender's automatic handles for the edited keys
             for name in ("back", "amplitude", "period", "easing", "type"):
                 full[name] = k[name]
+            unplayed = animdata.unplayed_handles(k["interpolation"], s["cyclic"])
+            if len(full["co"]) == len(k["co"]) and np.any(unplayed):
+                for name in ("handle_left", "handle_right"):      # as they were, not as the update made them
+                    full[name][unplayed] = k[name][unplayed]
             channels.append(Channel(full, s["extrapolation"], s["cyclic"], m))
             curves.append(fc)
         job.settings = [dict(s) if s is not None else None for s in rec.settings]

@@ -404,9 +404,16 @@ def restore_job(job, tx):
         keys = {name: ch.keys[name] for name in animdata.ALL_ATTRS if name in ch.keys}
         keys["type"] = rec_types(rec, c, ch)
         animdata.write_keys(fc, keys)
-        if ch.moved is not None and np.any(ch.moved):
-            animdata.set_handles(fc, ch.moved, ch.keys["handle_left"], ch.keys["handle_right"])
+        # Blender's update computes automatic handles again: put back those
+        # moved by hand, and those of keys without a Bezier segment on either
+        # side, which play no part (a BVH import leaves them at (0, 0))
+        keep = animdata.unplayed_handles(ch.keys["interpolation"], ch.cyclic)
+        if ch.moved is not None:
+            keep |= ch.moved
+        if np.any(keep):
+            animdata.set_handles(fc, keep, ch.keys["handle_left"], ch.keys["handle_right"])
     drop_record(job, tx)
+
 
 
 # --- a location reduced in the same pass (location.py) ------------------------------------

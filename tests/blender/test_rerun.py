@@ -238,3 +238,17 @@ def test_restoring_one_player_of_a_shared_action_does_not_freeze_the_other():
     s = api.restore([a, b])
     assert s["status"] == "FINISHED", s["message"]
     assert_unchanged(before, snapshot())
+
+
+@pytest.mark.parametrize("options", [dict(), dict(density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)])
+def test_restore_gives_a_capture_back_exactly_handles_of_linear_keys_included(options):
+    """Blender's BVH importer leaves the handles of its LINEAR keys at (0, 0);
+    they play no part, and a restore gives them back as they were, not as
+    Blender's update would compute them."""
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    bones = list(arm.pose.bones)
+    before = snapshot()
+    api.convert(bones, interpolation="BEZIER", **options)
+    s = api.restore(bones)
+    assert s["status"] == "FINISHED" and len(s["restored"]) == 19, s["message"]
+    assert_unchanged(before, snapshot())
