@@ -252,3 +252,23 @@ def test_restore_gives_a_capture_back_exactly_handles_of_linear_keys_included(op
     s = api.restore(bones)
     assert s["status"] == "FINISHED" and len(s["restored"]) == 19, s["message"]
     assert_unchanged(before, snapshot())
+
+
+@pytest.mark.parametrize("offset", [6e4, 1e6])
+def test_at_large_frame_numbers_a_rerun_is_stable_and_restore_exact(offset):
+    """Blender makes an ALIGNED pair of handles colinear again in float32,
+    which moves one by rounding at large frame numbers: the record holds the
+    handles as the curve holds them, so that rounding is not taken for the
+    animator's edit (it used to restore a source handle 5 frames short,
+    playing up to 22 degrees off at frame 1e6, and a re-run changed the keys)."""
+    ob = scenes.add_empty("Far", "XYZ")
+    for f, e in ((offset, (0.3, 0.2, 0.1)), (offset + 10, (1.3, -0.2, 2.1)), (offset + 30, (0, 1, 0))):
+        scenes.key(ob, "rotation_euler", f, e)
+    before = snapshot()
+    api.convert([ob])
+    first = snapshot()
+    s = api.convert([ob])
+    assert s["kept"]["shaped"] == 0, "a handle rounded by Blender was taken for a shaped segment"
+    assert_unchanged(first, snapshot())
+    api.restore([ob])
+    assert_unchanged(before, snapshot())
