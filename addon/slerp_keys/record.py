@@ -422,9 +422,28 @@ def _untouched(rec, current, added_type):
             return False
         for name in ("handle_left", "handle_right"):
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
-            if not np.array_equal(_f32(cur[name])[at][free], w[name][free]):
+            if not np.all(_as_written(_f32(cur[name])[at][free], w[name][free], w["co"][at][free])):
                 return False
     return True
+
+
+def _as_written(cur, written, key):
+    """(n,) whether handles `cur` (n, 2) are the `written` ones of keys at
+    `key` (n, 2) up to what Blender's update does to an ALIGNED pair: it
+    makes the two colinear again in float32, which leaves a handle's frame
+    and tilts its value by rounding, a few ulps of the frame over the
+    handle's length (measured up to 0.46 of this bound at frames 0 to
+    1,000,000; 2.4e-7 at frame 0, 0.0075 at frame 1e6). An animator's drag
+    is more than that."""
+    cur = np.asarray(cur, np.float32).reshape(-1, 2).astype(float)
+    w32 = np.asarray(written, np.float32).reshape(-1, 2)
+    k32 = np.asarray(key, np.float32).reshape(-1, 2)
+    w, k = w32.astype(float), k32.astype(float)
+    ux = np.maximum(np.spacing(np.abs(k32[:, 0])), np.spacing(np.abs(w32[:, 0]))).astype(float)
+    uy = np.spacing(np.maximum(np.abs(w32[:, 1]), np.float32(1e-3))).astype(float)
+    dx, dy = np.abs(w[:, 0] - k[:, 0]), np.abs(w[:, 1] - k[:, 1])
+    tilt = 2.0 * (dy * ux / np.maximum(dx, ux) + uy)
+    return (np.abs(cur[:, 0] - w[:, 0]) <= 2.0 * ux) & (np.abs(cur[:, 1] - w[:, 1]) <= tilt)
 
 
 def _first(items):
@@ -503,9 +522,10 @@ def _source_key(keys, i, frame, value, cur, w, same):
             # handles are Blender's, dragging one makes it ALIGNED or FREE
             if int(cur[name + "_type"][k]) in _AUTOMATIC:
                 continue
-            off = [np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))
+            off = [np.any(np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))) and
+                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d)[0]
                    for d in (moved_by, 0.0)]
-            if np.any(off[0]) and np.any(off[1]):
+            if off[0] and off[1]:
                 row[name] = cur[name][k].copy()
                 row[name + "_type"] = cur[name + "_type"][k]
     return row

@@ -205,26 +205,10 @@ def write_job(job, p, out_prop, tx, report):
         if frozen is not None:
             mask = np.ones(len(keys["co"]), bool)
             animdata.set_handles(fc, mask, keys["handle_left"], keys["handle_right"])
-        written[c] = _as_held(fc, keys, block)
+        written[c] = block
         report(c)
     return written
 
-
-def _as_held(fcurve, keys, block):
-    """The written block with its handles as the curve holds them after
-    Blender's update: an ALIGNED pair is made colinear again in float32,
-    which moves a handle by rounding (a few ulps of a frame, enough to tilt
-    it at large frame numbers). The record must hold what the curve held, or
-    a later run takes that rounding for the animator's edit."""
-    m = len(block["co"])
-    if not m:
-        return block
-    first = int(np.searchsorted(keys["co"][:, 0], block["co"][0, 0]))
-    held = animdata.read_keys(fcurve, ("handle_left", "handle_right"))
-    out = dict(block)
-    for name in ("handle_left", "handle_right"):
-        out[name] = held[name][first:first + m]
-    return out
 
 
 _KEY_PARAMS = ("easing", "back", "amplitude", "period")

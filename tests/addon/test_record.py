@@ -192,3 +192,17 @@ def test_edited_key_types_easings_and_their_parameters_are_the_animators():
     for name in ("easing", "amplitude", "type"):
         others = got[1]["co"][:, 0] != 20.0
         np.testing.assert_array_equal(got[1][name][others], src.channels[1].keys[name][others], err_msg=name)
+
+
+def test_a_handle_tilted_by_float32_rounding_is_as_written_a_drag_is_not():
+    """Blender's update makes an ALIGNED pair colinear again in float32: the
+    value of a handle a third of a frame long moves by 2.4e-7 at frame 0 and
+    by 0.0075 at frame 1e6 (measured). That is what was written; a drag of a
+    thousandth of a unit at frame 0, or of half a unit at frame 1e6 (where
+    frames are 0.0625 apart and the rounding itself may tilt it 0.1), is not."""
+    for frame, tilt, drag in ((0.0, 2.4e-7, 1e-3), (6e4, 4.6e-4, 2e-2), (1e6, 7.5e-3, 0.5)):
+        key = np.array([[frame, 1.0]], np.float32)
+        written = np.array([[frame + 1 / 3, 1.5]], np.float32)
+        assert record._as_written(written + np.float32([0, tilt]), written, key)[0], frame
+        assert not record._as_written(written + np.float32([0, drag]), written, key)[0], frame
+        assert not record._as_written(written + np.float32([0.25, 0]), written, key)[0], frame
