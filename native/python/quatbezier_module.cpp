@@ -151,9 +151,25 @@ Array channel_rows(const py::object& obj, const char* name, py::ssize_t m, py::s
     return a;
 }
 
-/// Frames to evaluate at: finite, or InputError naming the first that is not.
-void validate_finite_frames(const Array& frames) {
-    qb::validate_finite(frames.data(), static_cast<std::size_t>(frames.shape(0)), "frames");
+/// Candidate keys as Curve.fewest_keys and Curve.midgap_errors take them:
+/// frames (M,) and values, slopes_left, slopes_right (M, C) in the channels
+/// of `kind`, checked in that order.
+struct KeyChannels {
+    qb::ChannelLayout layout;
+    Array frames, values, left, right;
+    py::ssize_t m;
+};
+
+KeyChannels key_channels(const py::object& frames_obj, const py::object& values_obj, const py::object& left_obj,
+                         const py::object& right_obj, const std::string& kind, const std::string& order) {
+    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
+    Array frames = vector_of(frames_obj, "frames");
+    const auto m = static_cast<py::ssize_t>(frames.shape(0));
+    const auto width = static_cast<py::ssize_t>(layout.channels());
+    Array values = channel_rows(values_obj, "values", m, width, kind);
+    Array left = channel_rows(left_obj, "slopes_left", m, width, kind);
+    Array right = channel_rows(right_obj, "slopes_right", m, width, kind);
+    return {layout, frames, values, left, right, m};
 }
 
 /// A (m,) array of booleans, or InputError naming it.
@@ -178,19 +194,13 @@ py::tuple fitted_tuple(const qb::FittedReduction& r, py::ssize_t m, py::ssize_t 
 Array midgap_errors(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
                     const py::object& left_obj, const py::object& right_obj, const std::string& kind,
                     const std::string& order) {
-    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
-    const Array frames = vector_of(frames_obj, "frames");
-    const auto m = static_cast<py::ssize_t>(frames.shape(0));
-    const auto width = static_cast<py::ssize_t>(layout.channels());
-    const Array values = channel_rows(values_obj, "values", m, width, kind),
-                left = channel_rows(left_obj, "slopes_left", m, width, kind),
-                right = channel_rows(right_obj, "slopes_right", m, width, kind);
-    validate_finite_frames(frames);
-    Array out(std::vector<py::ssize_t>{std::max<py::ssize_t>(m - 1, 0)});
+    const KeyChannels k = key_channels(frames_obj, values_obj, left_obj, right_obj, kind, order);
+    qb::validate_finite(k.frames.data(), static_cast<std::size_t>(k.m), "frames");
+    Array out(std::vector<py::ssize_t>{std::max<py::ssize_t>(k.m - 1, 0)});
     {
         py::gil_scoped_release nogil;
-        qb::midgap_errors(c, layout, frames.data(), values.data(), left.data(), right.data(),
-                          static_cast<std::size_t>(m), out.mutable_data());
+        qb::midgap_errors(c, k.layout, k.frames.data(), k.values.data(), k.left.data(), k.right.data(),
+                          static_cast<std::size_t>(k.m), out.mutable_data());
     }
     return out;
 }
@@ -198,19 +208,13 @@ Array midgap_errors(const qb::Curve& c, const py::object& frames_obj, const py::
 py::tuple fewest_keys(const qb::Curve& c, const py::object& frames_obj, const py::object& values_obj,
                       const py::object& left_obj, const py::object& right_obj, const py::object& forced_obj,
                       double tolerance, const std::string& kind, const std::string& order, double spacing) {
-    const qb::ChannelLayout layout = qb::parse_layout(kind, order);
-    const Array frames = vector_of(frames_obj, "frames");
-    const auto m = static_cast<py::ssize_t>(frames.shape(0));
-    const auto width = static_cast<py::ssize_t>(layout.channels());
-    const Array values = channel_rows(values_obj, "values", m, width, kind),
-                left = channel_rows(left_obj, "slopes_left", m, width, kind),
-                right = channel_rows(right_obj, "slopes_right", m, width, kind);
-    const Flags forced = flags_of(forced_obj, "forced", m);
+    const KeyChannels k = key_channels(frames_obj, values_obj, left_obj, right_obj, kind, order);
+    const Flags forced = flags_of(forced_obj, "forced", k.m);
     qb::Reduction r;
     {
         py::gil_scoped_release nogil;
-        r = qb::reduce_keys(c, layout, frames.data(), values.data(), left.data(), right.data(), forced.data(),
-                            static_cast<std::size_t>(m), tolerance, spacing);
+        r = qb::reduce_keys(c, k.layout, k.frames.data(), k.values.data(), k.left.data(), k.right.data(),
+                            forced.data(), static_cast<std::size_t>(k.m), tolerance, spacing);
     }
     py::array_t<std::int64_t> kept(std::vector<py::ssize_t>{static_cast<py::ssize_t>(r.kept.size())});
     std::copy(r.kept.begin(), r.kept.end(), kept.mutable_data());
