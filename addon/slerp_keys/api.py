@@ -656,17 +656,7 @@ def restore(targets=None, *, context=None):
     try:
         found = []
         for target in unique_targets(_things(targets, context)):
-            jobs = [j for j in run.gather.jobs(target) if j.record is not None]
-            if not jobs:
-                jobs = run.gather.unplayed_records(target)
-                # what jobs() said of those curves ("left as they are") no longer holds
-                run.gather.notes = [n for n in run.gather.notes if not n.startswith(f"{target.name}: ") or
-                                    not any(f": {j.current_prop} curves" in n for j in jobs)]
-                for j in jobs:
-                    run.gather.notes.append(
-                        f"{target.name}: its rotation mode was set to {mode_label(target.rna.rotation_mode)} "
-                        f"after the conversion to {mode_label(j.record.out_mode)}: its recorded {j.prop} keys "
-                        f"come back all the same, in {mode_label(j.record.mode)}")
+            jobs = run.gather.jobs(target, restoring=True)
             if not jobs:
                 run.gather.no_keys.append(target.name)
             found += jobs

@@ -140,8 +140,11 @@ class Gatherer:
 
     # --- which rotations ------------------------------------------------------------
 
-    def jobs(self, target):
-        """The rotations of a target that have keys (or a record)."""
+    def jobs(self, target, restoring=False):
+        """The rotations of a target that have keys (or a record).
+        restoring: only those with a record; when none of them plays, the
+        conversions whose output the rotation mode no longer plays (set back
+        by hand since: a quaternion output under an Euler mode again)."""
         spot = self.spot(target.owner)
         if spot.fcurves is None:
             return []
@@ -169,10 +172,15 @@ class Gatherer:
                 jobs.append(self._rerun_job(target, spot, prop, fcs, rec))
             elif any(fc is not None for fc in fcs):
                 jobs.append(Job(target, spot, prop, kind, order, fcs, mode))
-        for prop in ALL_ROTATION_PROPS:
-            if prop in driving or (prop.startswith("delta_") and target.is_bone):
-                continue
-            if any(spot.find(target.base + prop, i) is not None for i in range(4)):
+        others = [p for p in ALL_ROTATION_PROPS
+                  if p not in driving and not (p.startswith("delta_") and target.is_bone)]
+        if restoring:
+            jobs = [j for j in jobs if j.record is not None]
+            if not jobs:                    # nothing converted plays: what the mode no longer plays comes back
+                jobs = [self._unplayed_job(target, spot, records[p]) for p in others if p in records]
+        restored = {j.current_prop for j in jobs if j.record is not None}
+        for prop in others:
+            if prop not in restored and any(spot.find(target.base + prop, i) is not None for i in range(4)):
                 rec = records.get(prop)
                 made = (f" (converted by Slerp Keys from {rec.prop} in {mode_label(rec.mode)}: Restore Source "
                         "Keys gives those back)" if rec is not None else "")
@@ -180,23 +188,13 @@ class Gatherer:
                                   f"{mode.replace('_', ' ').title()}, so they do not play")
         return jobs
 
-    def unplayed_records(self, target):
-        """Jobs for the conversions of a target whose output its rotation mode
-        no longer plays (set by hand since: a quaternion output under an Euler
-        mode again): what Restore gives back when nothing converted plays."""
-        spot = self.spot(target.owner)
-        if spot.fcurves is None or animdata.is_linked(target.owner) or animdata.is_linked(spot.action):
-            return []
-        mode = target.rna.rotation_mode
-        family = mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
-        driving = {prop for prop, _ in DRIVING[family]}
-        jobs = []
-        for prop, rec in self._records(spot, target).items():
-            if prop in driving or (prop.startswith("delta_") and target.is_bone):
-                continue
-            fcs = [spot.find(target.base + prop, i) for i in range(rot.channels(rec.out_kind))]
-            jobs.append(self._rerun_job(target, spot, prop, fcs, rec))
-        return jobs
+    def _unplayed_job(self, target, spot, rec):
+        """A restore of a conversion whose output curves do not play in the rotation mode now."""
+        self.notes.append(f"{target.name}: its rotation mode was set to {mode_label(target.rna.rotation_mode)} "
+                          f"after the conversion to {mode_label(rec.out_mode)}: its recorded {rec.prop} keys "
+                          f"come back all the same, in {mode_label(rec.mode)}")
+        fcs = [spot.find(target.base + rec.out_prop, i) for i in range(rot.channels(rec.out_kind))]
+        return self._rerun_job(target, spot, rec.out_prop, fcs, rec)
 
     def _records(self, spot, target):
         """Records of earlier conversions of this target, by the property
