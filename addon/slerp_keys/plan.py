@@ -787,23 +787,19 @@ def hermite_midpoints(frames, values, slopes_left, slopes_right):
 
 
 def _midgap_errors(kind, order, frames, values, sl, sr, curve, gaps=None):
-    """(M-1,) the error of the Hermite at the middle of each gap; gaps: only
-    those of this (M-1,) mask (the result then has one per True)."""
+    """(M-1,) the error of the Hermite at the middle of each gap, in one
+    native call (quatbezier.Curve.midgap_errors, or its NumPy twin); gaps:
+    only those of this (M-1,) mask (the result then has one per True)."""
     if len(frames) < 2:
         return np.zeros(0)
-    if gaps is not None:
-        i = np.flatnonzero(gaps)
-        if not len(i):
-            return np.zeros(0)
-        j = np.concatenate([i, i + 1])
-        frames, values, sl, sr = frames[j], values[j], sl[j], sr[j]
-        n = len(i)
-        mids = 0.5 * (frames[:n] + frames[n:])
-        h = (frames[n:] - frames[:n])[:, None]
-        ours = 0.5 * (values[:n] + values[n:]) + h * (sr[:n] - sl[n:]) / 8.0
-    else:        # every gap: one native call (quatbezier.Curve.midgap_errors, or its NumPy twin)
+    if gaps is None:
         return curve.midgap_errors(frames, values, sl, sr, kind.lower(), order or "XYZ")
-    return rot.rotation_angle(rot.to_quats(kind, order, ours), curve.evaluate(mids), unit=True)
+    i = np.flatnonzero(gaps)
+    if not len(i):
+        return np.zeros(0)
+    # the keys of each chosen gap side by side: every other gap of that list is one of them
+    j = np.stack([i, i + 1], axis=1).ravel()
+    return curve.midgap_errors(frames[j], values[j], sl[j], sr[j], kind.lower(), order or "XYZ")[::2]
 
 
 def subframes(frames, spacing=SUBFRAME):
