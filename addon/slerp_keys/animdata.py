@@ -404,19 +404,24 @@ class Scratch:
         self.action = self._fcurves = None
 
 
+def bezier_near(interpolation):
+    """(n,) keys where a Bezier segment starts or ends (interpolation: the
+    keys' DNA codes, each key's being that of the segment it starts)."""
+    bezier = np.asarray(interpolation)[:-1] == IPO_BEZIER
+    near = np.zeros(len(interpolation), bool)
+    near[:-1] |= bezier
+    near[1:] |= bezier
+    return near
+
+
 def unplayed_handles(interpolation, cyclic=False):
     """(n,) keys whose handles play no part: no Bezier segment starts or ends
     at them, and the last key is not Bezier itself (its own interpolation
     decides its extrapolation); a cycle joins its ends. Blender's update
     recomputes them anyway (a BVH import leaves them at (0, 0))."""
-    ipo = np.asarray(interpolation)
-    n = len(ipo)
-    near = np.zeros(n, bool)
-    if n:
-        bezier = ipo == IPO_BEZIER
-        near[:-1] |= bezier[:-1]
-        near[1:] |= bezier[:-1]
-        near[-1] |= bezier[-1]
+    near = bezier_near(interpolation)
+    if len(near):
+        near[-1] |= interpolation[-1] == IPO_BEZIER
         if cyclic and (near[0] or near[-1]):
             near[0] = near[-1] = True
     return ~near

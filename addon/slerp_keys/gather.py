@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 
 from . import animdata, location as loc_mod, record, rotations as rot
-from .source import AUTOMATIC, IPO_BEZIER, Channel, Source, SourceError, one_of
+from .source import AUTOMATIC, Channel, Source, SourceError, one_of
 
 # rotation properties that drive a target, by its rotation mode
 DRIVING = {
@@ -344,9 +344,7 @@ class Gatherer:
         n = len(ch)
         ipo = keys["interpolation"]
         auto = one_of(keys["handle_left_type"], AUTOMATIC) | one_of(keys["handle_right_type"], AUTOMATIC)
-        bezier_near = np.zeros(n, bool)
-        bezier_near[:-1] |= ipo[:-1] == IPO_BEZIER
-        bezier_near[1:] |= ipo[:-1] == IPO_BEZIER
+        bezier_near = animdata.bezier_near(ipo)
         if not np.any(auto & bezier_near):
             return np.zeros(n, bool)
         copy = self.scratch.curve({k: keys[k] for k in ("co", "handle_left", "handle_right", "interpolation",

@@ -210,7 +210,6 @@ def write_job(job, p, out_prop, tx, report):
     return written
 
 
-
 _KEY_PARAMS = ("easing", "back", "amplitude", "period")
 
 
