@@ -16,6 +16,8 @@ it touched: a failed run leaves the scene as it was.
 """
 import math
 import time
+from dataclasses import dataclass
+from typing import Optional
 
 import bpy
 import numpy as np
@@ -131,8 +133,9 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
                                     "source keys free (keep_source_keys off); every location key stays")
         if opts.density == "ADAPTIVE" and opts.tolerance_mode == "DISTANCE":
             run.tolerances = _distance_budgets(jobs, opts.distance, run.located)
-        for job in jobs:
-            _plan_job(run, job)
+        # gather (bpy reads), then plan (no bpy but the source curves' evaluation), in the jobs' order
+        for r in [_prepared(run, job) for job in jobs]:
+            _accept(run, r, _planned(run, r))
         if run.located:
             _plan_locations(run)
         if run.tolerances:
@@ -158,18 +161,27 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
     return _summary("FINISHED", None, run, t0)
 
 
-def _plan_job(run, job):
-    """Reads and plans one rotation (run.planned), or notes why it is skipped."""
+@dataclass
+class _Prepared:
+    """One rotation read and checked, ready to plan (refusal None), or the
+    reason it is skipped."""
+    job: object
+    refusal: Optional[str] = None
+    out_prop: str = ""
+    out_kind: str = ""
+    options: Optional[planner.PlanOptions] = None
+
+
+def _prepared(run, job):
+    """Reads one rotation and checks it (bpy, the main thread)."""
     reason = run.gather.refusal(job, run.options.output)
     if reason is not None:
-        run.skip(job, reason)
-        return
+        return _Prepared(job, reason)
     t0 = time.perf_counter()
     try:
-        src = run.gather.read(job)
+        run.gather.read(job)
     except SourceError as e:
-        run.skip(job, str(e))
-        return
+        return _Prepared(job, str(e))
     finally:
         run.clock["read"] += time.perf_counter() - t0
         run.tick(0.25)
@@ -179,20 +191,35 @@ def _plan_job(run, job):
     start, end = _action_range(run, job)
     reason = _refusal_before_planning(run, job, out_prop, start, end)
     if reason is not None:
-        run.skip(job, reason)
-        return
+        return _Prepared(job, reason)
+    return _Prepared(job, None, out_prop, out_kind,
+                     planner.PlanOptions.of(opts, start, end, spot.scale(), run.tolerances.get(id(job))))
+
+
+def _planned(run, r):
+    """The Plan of a prepared rotation, or the SourceError that skips it
+    (None if it was refused)."""
+    if r.refusal is not None:
+        return None
     t0 = time.perf_counter()
     try:
-        p = planner.plan(src, planner.PlanOptions.of(opts, start, end, spot.scale(), run.tolerances.get(id(job))),
-                         run.curves, out_kind, job.order)
+        return planner.plan(r.job.source, r.options, run.curves, r.out_kind, r.job.order)
     except SourceError as e:
-        run.skip(job, str(e))
-        return
+        return e
     finally:
         run.clock["plan"] += time.perf_counter() - t0
         run.tick(0.75)
-    run.planned.append((job, p, out_prop, out_kind))
-    name = job.name
+
+
+def _accept(run, r, p):
+    """Takes one rotation's plan (or the error planning it) into
+    run.planned with its notes, or skips it."""
+    job = r.job
+    if r.refusal is not None or isinstance(p, SourceError):
+        run.skip(job, r.refusal if r.refusal is not None else str(p))
+        return
+    run.planned.append((job, p, r.out_prop, r.out_kind))
+    opts, name, out_kind = run.options, job.name, r.out_kind
     promise = (math.degrees(p.tolerance) if opts.density == "ADAPTIVE" else planner.EVERY_STEP_PROMISE)
     if math.degrees(p.max_deviation) > promise * (1 + 1e-9):
         shaped = "shaped segment" in p.deviation_cause and out_kind != job.kind
