@@ -654,9 +654,16 @@ def _write_all(run):
                 for fc in job.fcurves:
                     if fc is not None:
                         tx.remove(job.spot, fc)
+            if job.record is not None:
+                write.drop_record(job, tx)
+        for job, p, out_prop, out_kind in run.planned:
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
                               run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx,
                               statics[id(job)], written[id(job)])
+        for job, *_ in run.planned:
+            lp = run.locations.get(id(job))
+            if lp is not None and lp.source.entry is not None:
+                write.drop_location_record(job.spot, lp.source.entry, tx)
         for job, *_ in run.planned:
             lp = run.locations.get(id(job))
             if lp is not None:
@@ -703,11 +710,13 @@ def restore(targets=None, *, context=None):
                 "no converted rotation is selected" if not run.gather.skipped else
                 "; ".join(f"{t} skipped: {r}" for t, r in run.gather.skipped))
             return _summary("CANCELLED", message, run, t0)
+        # found before any record goes: bones that traded names hold each other's entry names
+        location_entries = {id(job): run.gather.location_entry(job.spot, job.target) for job in restored}
         tx = write.Transaction()
         try:
             for job in restored:
                 write.restore_job(job, tx)
-                n = write.restore_location(job.target, job.spot, tx)
+                n = write.restore_location(job.target, job.spot, location_entries[id(job)], tx)
                 if n is None:
                     run.gather.notes.append(f"{job.target.name}: its location was edited since it was reduced: "
                                             "kept as it is (its record stays)")

@@ -128,6 +128,8 @@ class Gatherer:
         self.skipped = []            # (name, reason)
         self.notes = []
         self.no_keys = []
+        self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
+        self._owners = {}            # (armature, action pointer, record entry name) -> its target's base
 
     def close(self):
         self.scratch.close()
@@ -198,9 +200,13 @@ class Gatherer:
 
     def _records(self, spot, target):
         """Records of earlier conversions of this target, by the property
-        they wrote. A record of a bone that is no longer there (renamed:
-        Blender renames the curves' paths, not the record) is this target's
-        if its curves are still that record's output."""
+        they wrote. Blender renames the curves' paths with a bone, not the
+        record: a pose bone's record is the bone's whose rest pose it
+        recorded (bone_rest; one bone has it), else the bone its path names
+        (a record from before rest poses were recorded, or a rest pose since
+        edited). A record of a bone that is no longer there and that no rest
+        pose claims is this target's if its curves are still that record's
+        output."""
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         out = {}
         if not entries or not hasattr(entries, "keys"):
@@ -214,9 +220,8 @@ class Gatherer:
             entry = entries[name]
             if not hasattr(entry, "get") or entry.get("slot") != slot or entry.get("kind") == record.LOCATION:
                 continue
-            base = entry.get("base")
-            if isinstance(base, str) and base != target.base and not (target.is_bone and
-                                                                       _bone_gone(target.owner, base)):
+            owner = self._owner_of(target, spot, name, entry)
+            if owner is not None and owner != target.base:
                 continue            # another target's: decoding every entry for every target is quadratic
             try:
                 rec = record.decode(entry)
@@ -224,10 +229,14 @@ class Gatherer:
                 self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({e}) was ignored")
                 continue
             rec.entry = name
-            if rec.base == target.base:
-                out[rec.out_prop] = rec
-            elif target.is_bone and _bone_gone(target.owner, rec.base):
+            if owner is None:
                 orphans.append(rec)
+                continue
+            if rec.base != target.base:
+                self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed; "
+                                  "the record follows the bone's rest pose)")
+                rec.base = target.base
+            out[rec.out_prop] = rec
         for rec in orphans:
             if rec.out_prop in out:
                 continue
@@ -238,6 +247,56 @@ class Gatherer:
                 rec.base = target.base
                 out[rec.out_prop] = rec
         return out
+
+    def location_entry(self, spot, target):
+        """The name of this target's location record entry in the action,
+        or None: the one its own name gives if it is this target's
+        (_owner_of), else the one that is."""
+        entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
+        if not entries or not hasattr(entries, "keys"):
+            return None
+        slot = spot.slot.identifier if spot.slot is not None else ""
+
+        def mine(name):
+            entry = entries.get(name)
+            return (hasattr(entry, "get") and entry.get("kind") == record.LOCATION and entry.get("slot") == slot
+                    and self._owner_of(target, spot, name, entry) == target.base)
+        key = record.location_key(slot, target.base)
+        if mine(key):
+            return key
+        return next((name for name in entries.keys() if name != key and mine(name)), None)
+
+    def _owner_of(self, target, spot, name, entry):
+        """The data-path prefix of the target the record entry `name` belongs
+        to now (see _records), or None: a bone record whose bone is gone and
+        whose rest pose no bone has. Found once per entry and armature in a
+        run (every target of an action asks about every entry)."""
+        base = entry.get("base")
+        if not isinstance(base, str) or not target.is_bone or not base.startswith('pose.bones["'):
+            return base if isinstance(base, str) else target.base   # decode() names what is wrong with it
+        key = (target.owner.as_pointer(), spot.action.as_pointer(), name)
+        if key not in self._owners:
+            rest = entry.get("rest")
+            found = self._rest_owner(target.owner, rest) if rest is not None else None
+            self._owners[key] = found if found is not None else None if _bone_gone(target.owner, base) else base
+        return self._owners[key]
+
+    def _rest_owner(self, armature, rest):
+        """The data-path prefix of the one pose bone of `armature` whose rest
+        pose is `rest` (None: no bone, or several, has it)."""
+        key = armature.as_pointer()
+        if key not in self._rests:
+            bones = list(armature.pose.bones)
+            self._rests[key] = ([pb.path_from_id() + "." for pb in bones],
+                                np.array([bone_rest(pb) for pb in bones], float).reshape(-1, REST_SIZE))
+        bases, rests = self._rests[key]
+        rest = np.array(rest, dtype=float).ravel()
+        if rest.shape != (REST_SIZE,) or not len(bases):
+            return None
+        # the same float32 matrix read back, or recomputed by Edit Mode (a few ulps): not a decision at 0
+        close = np.all(np.abs(rests - rest) <= REST_TOLERANCE * (1.0 + np.abs(rest).max()), axis=1)
+        hits = np.flatnonzero(close)
+        return bases[int(hits[0])] if len(hits) == 1 else None
 
     def _rerun_job(self, target, spot, current_prop, fcs, rec):
         """A rotation converted before: its source is the recorded one."""
@@ -443,7 +502,8 @@ def read_location(gatherer, target, start, end, scale=None):
         if fc.extrapolation != "CONSTANT":
             raise LocationRefused(f"{what}: it extrapolates {fc.extrapolation} past its keys, and new end keys "
                                   "would change its slope there")
-    rec = _location_record(spot, target, fcs, gatherer.notes)
+    entry = gatherer.location_entry(spot, target)
+    rec = _location_record(gatherer, spot, target, fcs, entry)
     if rec is not None:
         channels = rec["channels"]
         curves = [gatherer.scratch.curve(k, s["extrapolation"], False, s["auto_smoothing"])
@@ -472,29 +532,24 @@ def read_location(gatherer, target, start, end, scale=None):
     static = np.array(target.rna.location, dtype=float)
     scale = location_scale(target) if scale is None else scale
     return loc_mod.LocationSource(name, channels, static, frames, samples, sampler(curves, static)(samples),
-                                  scale, settings, start, end, rec)
+                                  scale, settings, start, end, rec, entry)
 
 
-def _location_record(spot, target, fcs, notes):
-    """The decoded location record of this target whose written keys are
-    still in its curves (None: none, or the animator has edited the keys
-    since: then they are the source)."""
-    entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
-    if not entries or not hasattr(entries, "keys"):
-        return None
-    slot = spot.slot.identifier if spot.slot is not None else ""
-    entry = entries.get(record.location_key(slot, target.base))
-    if entry is None:
+def _location_record(gatherer, spot, target, fcs, key):
+    """The decoded location record (entry `key`, or None) of this target
+    whose written keys are still in its curves; None: none, or the animator
+    has edited the keys since (then they are the source)."""
+    if key is None:
         return None
     try:
-        rec = record.decode_location(entry)
+        rec = record.decode_location(spot.action[record.PROPERTY][key])
     except (KeyError, ValueError, TypeError):
         return None
     current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
     if record.location_matches(rec, current):
         return rec
-    notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now are "
-                 "its source")
+    gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
+                          "are its source")
     return None
 
 
@@ -523,6 +578,21 @@ def location_scale(target):
         scale *= float(np.max(np.abs(np.array(b.scale))))
         b = b.parent
     return scale
+
+
+#: bone_rest's numbers: matrix_local (4 x 4, row-major) and length
+REST_SIZE = 17
+#: rest poses this close (relative to their largest number) are one bone's
+REST_TOLERANCE = 1e-5
+
+
+def bone_rest(pose_bone):
+    """A bone's rest pose as REST_SIZE numbers: its matrix_local (armature
+    space, row-major; its head in armature units) and its length. It tells
+    a bone apart when names change: Flip Names trades the names of a .L/.R
+    pair, whose rest poses stay mirrored."""
+    b = pose_bone.bone
+    return np.append(np.array(b.matrix_local, dtype=float).ravel(), float(b.length))
 
 
 def _bone_gone(armature, base):

@@ -33,7 +33,10 @@ class LocationSource:
     range); samples: (N,) those and every SUBFRAME between; sample_values:
     (N, 3) what Blender plays there now. scale: scene units per channel
     unit. settings: per channel None or {"extrapolation", "auto_smoothing"}.
-    record: the record this source came from (a re-run), or None."""
+    record: the record this source came from (a re-run), or None. entry:
+    the name of this target's location record in the action (even when the
+    keys were edited since and are the source), which the new record
+    replaces; None: it has none."""
     name: str
     channels: list
     static: np.ndarray
@@ -45,6 +48,7 @@ class LocationSource:
     start: Optional[float] = None
     end: Optional[float] = None
     record: object = None
+    entry: Optional[str] = None
 
     @property
     def keys_read(self):

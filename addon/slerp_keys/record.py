@@ -42,8 +42,21 @@ _AUTOMATIC = (1, 2, 4)        # HD_AUTO, HD_VECT, HD_AUTO_ANIM (AUTO_CLAMPED): D
 
 def entry_key(slot, base, out_prop):
     """The entry's name: short (ID-property names are at most 63 bytes) and
-    stable for one rotation of one target in one slot."""
+    stable for one rotation of one target in one slot. Records are found by
+    what they say (gather.Gatherer._records), not by this name: see free_key."""
     return "r%08x" % zlib.crc32(f"{slot}|{base}|{out_prop}".encode())
+
+
+def free_key(entries, key):
+    """`key`, or `key.1`, `key.2`, ... if taken: after bones traded names, a
+    bone's name may be the key of the record of the other, which a run that
+    converts only one of them must keep."""
+    n = 0
+    out = key
+    while out in entries:
+        n += 1
+        out = f"{key}.{n}"
+    return out
 
 
 @dataclass
@@ -98,7 +111,8 @@ def _f32(x):
 def encode(info, src, written):
     """The ID-property dict of one conversion. info: slot, base, prop, mode,
     out_prop, out_mode, start, end, options (dict), summary (dict), group,
-    settings (per channel dict or None), statics. src: the Source. written:
+    settings (per channel dict or None), statics, rest (a bone's bone_rest,
+    or None). src: the Source. written:
     per output channel None or the keys written to it (co, handle_left,
     handle_right, interpolation, handle types: arrays)."""
     out = {
@@ -110,6 +124,8 @@ def encode(info, src, written):
         "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
         "frames": _f32(src.frames), "values": _f32(src.values).ravel(), "width": len(written),
     }
+    if info.get("rest") is not None:
+        out["rest"] = np.asarray(info["rest"], float)      # a bone's rest pose: which bone it is (gather._records)
     source_frames = _f32(src.frames)
     for c, ch in enumerate(src.channels):
         if ch is None:
@@ -172,13 +188,16 @@ def location_key(slot, base):
     return "l%08x" % zlib.crc32(f"{slot}|{base}|location".encode())
 
 
-def encode_location(slot, base, src, written, summary):
+def encode_location(slot, base, src, written, summary, rest=None):
     """The ID-property dict of a reduced location: every source key of each
     channel (src: a location.LocationSource), and the keys of each curve
     after writing (written: per channel None or its co (n, 2)), which is how
-    a later run knows that the curves are still the reduction's."""
+    a later run knows that the curves are still the reduction's. rest: a
+    bone's gather.bone_rest (None: not a bone)."""
     out = {"version": VERSION, "kind": LOCATION, "slot": slot, "base": base,
            "summary": json.dumps(summary, default=str)}
+    if rest is not None:
+        out["rest"] = np.asarray(rest, float)
     for c, k in enumerate(src.channels):
         if k is None:
             continue

@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 
 from . import animdata, record, rotations as rot
-from .gather import QUATERNION_TWIN
+from .gather import QUATERNION_TWIN, bone_rest
 from .plan import HANDLE_FREE, equivalence as plan_equivalence
 from .source import f32, member_sorted
 
@@ -344,8 +344,10 @@ def static_rotations(job):
 
 
 def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, written):
-    """The record of this conversion's source, in the action (replacing the
-    record of an earlier conversion of the same rotation)."""
+    """The record of this conversion's source, in the action. The record of
+    an earlier conversion of the same rotation is dropped first, for every
+    job of the run (drop_record): bones that traded names trade entry names
+    too, and one's new record must not be the other's old one."""
     action = job.spot.action
     tx.save_record(action)
     slot = job.spot.slot.identifier if job.spot.slot is not None else ""
@@ -353,18 +355,18 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, writt
     if entries is None:
         action[record.PROPERTY] = {}
         entries = action[record.PROPERTY]
-    if job.record is not None:
-        old = job.record.entry or record.entry_key(slot, job.target.base, job.current_prop)
-        if old in entries:
-            del entries[old]
     info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
             "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
-            "statics": job.record.statics if job.record is not None else statics}
-    entries[record.entry_key(slot, job.target.base, out_prop)] = record.encode(info, job.source, written)
+            "statics": job.record.statics if job.record is not None else statics,
+            "rest": bone_rest(job.target.rna) if job.target.is_bone else None}
+    key = record.free_key(entries, record.entry_key(slot, job.target.base, out_prop))
+    entries[key] = record.encode(info, job.source, written)
 
 
 def drop_record(job, tx):
+    """Removes the record this job was gathered from (the whole record
+    property once it is empty)."""
     action = job.spot.action
     tx.save_record(action)
     entries = action.get(record.PROPERTY)
@@ -455,26 +457,37 @@ def write_location(target, spot, lp, tx):
 
 def save_location_record(target, spot, lp, written, summary, tx):
     """The record of a reduced location's source, in the action (the
-    source of an earlier reduction stays the source)."""
+    source of an earlier reduction stays the source; its record was dropped
+    first: drop_location_record)."""
     action = spot.action
     tx.save_record(action)
     slot = spot.slot.identifier if spot.slot is not None else ""
     if action.get(record.PROPERTY) is None:
         action[record.PROPERTY] = {}
-    action[record.PROPERTY][record.location_key(slot, target.base)] = record.encode_location(
-        slot, target.base, lp.source, written, summary)
+    entries = action[record.PROPERTY]
+    key = record.free_key(entries, record.location_key(slot, target.base))
+    entries[key] = record.encode_location(slot, target.base, lp.source, written, summary,
+                                          bone_rest(target.rna) if target.is_bone else None)
 
 
-def restore_location(target, spot, tx):
+def drop_location_record(spot, key, tx):
+    """Removes the location record entry `key` (gather.Gatherer.location_entry)."""
+    action = spot.action
+    entries = action.get(record.PROPERTY)
+    if entries is not None and key in entries:
+        tx.save_record(action)
+        del entries[key]
+
+
+def restore_location(target, spot, key, tx):
     """Gives a reduced location its source keys back, if its curves still
-    hold what the reduction wrote. Returns the keys restored (0: nothing to
-    restore), or None when the animator has edited them since (they stay,
-    and so does the record)."""
+    hold what the reduction wrote. key: its record entry
+    (gather.Gatherer.location_entry; None: there is none). Returns the keys
+    restored (0: nothing to restore), or None when the animator has edited
+    them since (they stay, and so does the record)."""
     action = spot.action
     entries = action.get(record.PROPERTY) if action is not None else None
-    slot = spot.slot.identifier if spot.slot is not None else ""
-    key = record.location_key(slot, target.base)
-    if not entries or not hasattr(entries, "get") or entries.get(key) is None:
+    if key is None or not entries or not hasattr(entries, "get") or entries.get(key) is None:
         return 0
     rec = record.decode_location(entries[key])
     path = target.base + "location"

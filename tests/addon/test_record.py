@@ -206,3 +206,20 @@ def test_a_handle_tilted_by_float32_rounding_is_as_written_a_drag_is_not():
         assert record._as_written(written + np.float32([0, tilt]), written, key)[0], frame
         assert not record._as_written(written + np.float32([0, drag]), written, key)[0], frame
         assert not record._as_written(written + np.float32([0.25, 0]), written, key)[0], frame
+
+
+def test_a_new_record_never_takes_the_entry_of_another():
+    """After bones trade names, one's name is the key of the other's record:
+    a new record goes under the next free name (and a bone's rest pose goes
+    into its record)."""
+    key = record.entry_key("OBRig", 'pose.bones["hand.L"].', "rotation_euler")
+    assert record.free_key({}, key) == key
+    assert record.free_key({key: 1}, key) == key + ".1"
+    assert record.free_key({key: 1, key + ".1": 2}, key) == key + ".2"
+    assert len(record.free_key({key: 1}, key)) <= 63
+    src, entry, wf, wv = source_and_entry()
+    assert "rest" not in entry                                  # an object's record: no rest pose
+    info = {"slot": "OBRig", "base": 'pose.bones["hand.L"].', "prop": "rotation_euler", "mode": "XYZ",
+            "out_prop": "rotation_euler", "out_mode": "XYZ", "start": 1.0, "end": 30.0, "options": {},
+            "summary": {}, "group": "hand.L", "settings": [None] * 3, "rest": np.arange(17.0)}
+    np.testing.assert_array_equal(record.encode(info, src, written_keys(wf, wv))["rest"], np.arange(17.0))

@@ -100,7 +100,8 @@ def test_a_handle_dragged_after_a_conversion_is_kept_by_the_restore():
     assert k.handle_left_type == "FREE" and tuple(k.handle_left) == pytest.approx(dragged, abs=1e-6)
 
 
-def test_a_bone_renamed_after_a_conversion_keeps_its_record():
+@pytest.mark.parametrize("rest", ["recorded", "not recorded"])
+def test_a_bone_renamed_after_a_conversion_keeps_its_record(rest):
     arm = scenes.armature("Rig", ["Arm"])
     pb = arm.pose.bones["Arm"]
     pb.rotation_mode = "XYZ"
@@ -110,6 +111,11 @@ def test_a_bone_renamed_after_a_conversion_keeps_its_record():
     source = rotation_at(pb, "rotation_euler", g)
     api.convert([pb], density="ADAPTIVE", keep_source_keys=False)
     converted = rotation_at(pb, "rotation_euler", g)
+    entries = arm.animation_data.action["slerp_keys"]
+    assert all("rest" in entries[k] for k in entries.keys())
+    if rest == "not recorded":                               # a record from before rest poses were recorded
+        for k in entries.keys():
+            del entries[k]["rest"]
     arm.data.bones["Arm"].name = "UpperArm"
     pb = arm.pose.bones["UpperArm"]
     s = api.convert([pb], density="ADAPTIVE", keep_source_keys=False)
@@ -194,3 +200,84 @@ def test_an_axis_angle_key_edited_after_a_conversion_keeps_the_animators_pose(th
     s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
     assert s["status"] == "FINISHED", s["message"]
     assert worst(rotation_at(ob, "rotation_axis_angle", [25.0]), keyed) < 1e-3
+
+
+def _two_keyed_bones():
+    """Bones hand.L and hand.R, XYZ Euler, keyed with different motions."""
+    arm = scenes.armature("Rig", ["hand.L", "hand.R"])
+    poses = {"hand.L": ((1, (0, 0, 0)), (12, (0.6, -0.3, 1.2)), (24, (-0.4, 0.9, 0.3)), (36, (0.2, 0.2, -0.8))),
+             "hand.R": ((1, (0.3, 0, 0)), (10, (-0.5, 0.4, 0.2)), (20, (0.1, -0.7, 0.9)), (30, (0.0, 0.6, 0.4)),
+                        (40, (-0.2, 0.1, 0.0)))}
+    for name, keys in poses.items():
+        pb = arm.pose.bones[name]
+        pb.rotation_mode = "XYZ"
+        for f, e in keys:
+            scenes.key(pb, "rotation_euler", f, e)
+    return arm
+
+
+def _flip_names(arm):
+    """Pose > Names > Flip Names on every bone: hand.L and hand.R trade
+    names (Blender renames the curves' paths with the bones, not the
+    records)."""
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="POSE")
+    for pb in arm.pose.bones:                # selection moved from Bone to PoseBone in 5.0
+        setattr(pb if hasattr(pb, "select") else pb.bone, "select", True)
+    assert bpy.ops.pose.flip_names() == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+@pytest.mark.parametrize("converted", ["both", "hand.L only"])
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_bones_that_swap_names_after_a_conversion_keep_their_own_records(then, converted):
+    g = grid(0, 42)
+    ref = _two_keyed_bones()                             # what converting each bone's own keys plays
+    api.convert(list(ref.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    want = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in ref.pose.bones}
+    arm = _two_keyed_bones()
+    bones = [arm.pose.bones["hand.L"], arm.pose.bones["hand.R"]]
+    first_name = {pb.bone.as_pointer(): pb.name for pb in bones}
+    source = {pb.bone.as_pointer(): rotation_at(pb, "rotation_euler", g) for pb in bones}
+    counts = {pb.bone.as_pointer(): [len(fc.keyframe_points) for fc in scenes.curves_of(pb, "rotation_euler")]
+              for pb in bones}
+    api.convert(bones if converted == "both" else bones[:1], density="ADAPTIVE", keep_source_keys=False)
+    left = arm.pose.bones["hand.L"].bone.as_pointer()
+    _flip_names(arm)
+    assert arm.pose.bones["hand.R"].bone.as_pointer() == left
+    bones = [arm.pose.bones["hand.L"], arm.pose.bones["hand.R"]]
+    s = api.convert(bones, density="ADAPTIVE", keep_source_keys=False) if then == "re-run" else api.restore(bones)
+    assert s["status"] == "FINISHED", s["message"]
+    for pb in bones:                                     # each bone: the motion it had, under its new name
+        bone = pb.bone.as_pointer()
+        if then == "restore":
+            assert [len(fc.keyframe_points) for fc in scenes.curves_of(pb, "rotation_euler")] == counts[bone]
+            assert worst(rotation_at(pb, "rotation_euler", g), source[bone]) < 1e-4, pb.name
+        else:                                            # converted from its own source, not the other's
+            assert worst(rotation_at(pb, "rotation_euler", g), want[first_name[bone]]) <= 0.1, pb.name
+    entries = arm.animation_data.action.get("slerp_keys")
+    if then == "restore":
+        assert entries is None
+    else:                                                # one record per bone, under its name now
+        assert sorted(entries[k]["base"] for k in entries.keys()) == ['pose.bones["hand.L"].',
+                                                                      'pose.bones["hand.R"].']
+
+
+def test_a_re_run_of_one_of_two_bones_that_traded_names_keeps_the_others_record():
+    """After Flip Names, the name of the bone re-run is the key of the
+    other's record: the other's record stays, and a restore of both gives
+    each its own keys."""
+    arm = _two_keyed_bones()
+    g = grid(0, 42)
+    bones = [arm.pose.bones["hand.L"], arm.pose.bones["hand.R"]]
+    source = {pb.bone.as_pointer(): rotation_at(pb, "rotation_euler", g) for pb in bones}
+    api.convert(bones, density="ADAPTIVE", keep_source_keys=False)
+    _flip_names(arm)
+    s = api.convert([arm.pose.bones["hand.L"]], density="ADAPTIVE", keep_source_keys=False, tolerance=0.5)
+    assert s["status"] == "FINISHED", s["message"]
+    assert len(arm.animation_data.action["slerp_keys"]) == 2
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED" and len(r["restored"]) == 2, r["message"]
+    for pb in arm.pose.bones:
+        assert worst(rotation_at(pb, "rotation_euler", g), source[pb.bone.as_pointer()]) < 1e-4, pb.name
+    assert "slerp_keys" not in arm.animation_data.action

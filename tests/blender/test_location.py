@@ -331,3 +331,53 @@ def test_a_location_without_rotation_keys_says_why_nothing_was_reduced():
     assert s["status"] == "CANCELLED"
     assert "Slider's location is keyed: location REDUCE reduces a location with its target's rotation" in s["message"]
     np.testing.assert_array_equal(keys_of(location_curves(ob, "")[0])["co"], before)
+
+
+def _two_captured_bones():
+    """hand.L and hand.R, each with its own rotation and location sampled at every frame (LINEAR keys)."""
+    arm = scenes.armature("Rig", ["hand.L", "hand.R"])
+    frames = np.arange(1, 61)
+    for sign, pb in ((1.0, arm.pose.bones["hand.L"]), (-1.0, arm.pose.bones["hand.R"])):
+        pb.rotation_mode = "QUATERNION"
+        for f in frames:
+            t = 0.05 * f
+            pb.rotation_quaternion = (np.cos(0.4 * t), sign * np.sin(0.4 * t), 0.0, 0.0)
+            pb.location = (sign * np.sin(t), 0.5 * np.cos(2 * t + sign), 0.1 * t * sign)
+            pb.keyframe_insert("rotation_quaternion", frame=f)
+            pb.keyframe_insert("location", frame=f)
+    for fc in scenes.curves_of(arm.pose.bones["hand.L"], "location") + \
+            scenes.curves_of(arm.pose.bones["hand.R"], "location"):
+        for k in fc.keyframe_points:
+            k.interpolation = "LINEAR"
+    return arm
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_bones_that_trade_names_keep_their_own_location_records(then):
+    """Pose > Names > Flip Names after a reduction: each bone's location
+    record follows the bone (its rest pose), not the name."""
+    arm = _two_captured_bones()
+    captured = {pb.bone.as_pointer(): [keys_of(fc)["co"].copy() for fc in location_curves(arm, pb.path_from_id() + ".")]
+                for pb in arm.pose.bones}
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.01)
+    assert s["locations"] == 2, s["warnings"]
+    reduced = {pb.bone.as_pointer(): [keys_of(fc)["co"].copy() for fc in location_curves(arm, pb.path_from_id() + ".")]
+               for pb in arm.pose.bones}
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="POSE")
+    for pb in arm.pose.bones:
+        setattr(pb if hasattr(pb, "select") else pb.bone, "select", True)
+    assert bpy.ops.pose.flip_names() == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+    if then == "re-run":
+        s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.01)
+        assert s["locations"] == 2 and not any("edited" in w for w in s["warnings"]), s["warnings"]
+        for pb in arm.pose.bones:                       # the capture reduced again: what the first run wrote
+            for a, fc in zip(reduced[pb.bone.as_pointer()], location_curves(arm, pb.path_from_id() + ".")):
+                np.testing.assert_array_equal(keys_of(fc)["co"], a, err_msg=pb.name)
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED" and r["location_keys_restored"] == 2 * 3 * 60, r["warnings"]
+    for pb in arm.pose.bones:
+        for a, fc in zip(captured[pb.bone.as_pointer()], location_curves(arm, pb.path_from_id() + ".")):
+            np.testing.assert_array_equal(keys_of(fc)["co"], a, err_msg=pb.name)
+    assert "slerp_keys" not in arm.animation_data.action
