@@ -201,12 +201,12 @@ class Gatherer:
     def _records(self, spot, target):
         """Records of earlier conversions of this target, by the property
         they wrote. Blender renames the curves' paths with a bone, not the
-        record: a pose bone's record is the bone's whose rest pose it
-        recorded (bone_rest; one bone has it), else the bone its path names
-        (a record from before rest poses were recorded, or a rest pose since
-        edited). A record of a bone that is no longer there and that no rest
-        pose claims is this target's if its curves are still that record's
-        output."""
+        record: a pose bone's record is the bone's its path names, or the
+        bone's whose rest pose it recorded (bone_rest) when that bone's
+        curves hold more of the record's output (_claimed: a bone renamed,
+        or bones that traded names). A record of a bone that is no longer
+        there and that no rest pose claims is this target's if its curves
+        are still that record's output."""
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         out = {}
         if not entries or not hasattr(entries, "keys"):
@@ -233,8 +233,7 @@ class Gatherer:
                 orphans.append(rec)
                 continue
             if rec.base != target.base:
-                self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed; "
-                                  "the record follows the bone's rest pose)")
+                self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed)")
                 rec.base = target.base
             out[rec.out_prop] = rec
         for rec in orphans:
@@ -251,50 +250,94 @@ class Gatherer:
     def location_entry(self, spot, target):
         """The name of this target's location record entry in the action,
         or None: the one its own name gives if it is this target's
-        (_owner_of), else the one that is."""
+        (_owner_of), else the one that is; else, as for rotations, one of a
+        bone no longer there whose output this target's curves still hold."""
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         if not entries or not hasattr(entries, "keys"):
             return None
         slot = spot.slot.identifier if spot.slot is not None else ""
 
-        def mine(name):
+        def owner(name):
             entry = entries.get(name)
-            return (hasattr(entry, "get") and entry.get("kind") == record.LOCATION and entry.get("slot") == slot
-                    and self._owner_of(target, spot, name, entry) == target.base)
+            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or entry.get("slot") != slot:
+                return False
+            return self._owner_of(target, spot, name, entry)
         key = record.location_key(slot, target.base)
-        if mine(key):
+        if owner(key) == target.base:
             return key
-        return next((name for name in entries.keys() if name != key and mine(name)), None)
+        names = [name for name in entries.keys() if name != key]
+        found = next((name for name in names if owner(name) == target.base), None)
+        if found is not None or not target.is_bone:
+            return found
+        fcs = [spot.find(target.base + "location", c) for c in range(3)]
+        current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
+        for name in names:
+            if owner(name) is None:
+                try:
+                    if record.location_matches(record.decode_location(entries[name]), current):
+                        return name
+                except (KeyError, ValueError, TypeError):
+                    continue
+        return None
 
     def _owner_of(self, target, spot, name, entry):
         """The data-path prefix of the target the record entry `name` belongs
         to now (see _records), or None: a bone record whose bone is gone and
-        whose rest pose no bone has. Found once per entry and armature in a
+        that no other bone claims. Found once per entry and armature in a
         run (every target of an action asks about every entry)."""
         base = entry.get("base")
         if not isinstance(base, str) or not target.is_bone or not base.startswith('pose.bones["'):
             return base if isinstance(base, str) else target.base   # decode() names what is wrong with it
         key = (target.owner.as_pointer(), spot.action.as_pointer(), name)
         if key not in self._owners:
-            rest = entry.get("rest")
-            found = self._rest_owner(target.owner, rest) if rest is not None else None
-            self._owners[key] = found if found is not None else None if _bone_gone(target.owner, base) else base
+            self._owners[key] = self._claimed(target.owner, spot, entry, base)
         return self._owners[key]
+
+    def _claimed(self, armature, spot, entry, base):
+        """The bone a bone record belongs to: the bone its path names, unless
+        the one bone with its rest pose is another and that bone's curves
+        hold more of what the record wrote. A rename (Flip Names) takes the
+        curves with the bone; bones that trade places in Edit Mode keep
+        their names and curves, and so their records."""
+        by_name = None if _bone_gone(armature, base) else base
+        by_rest = self._rest_owner(armature, entry.get("rest"))
+        if by_rest is None or by_rest == by_name:
+            return by_name
+        written, prop = record.written_co(entry)
+
+        def held(bone_base):
+            current = [spot.find(bone_base + prop, c) for c in range(len(written))]
+            current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in current]
+            return record.keys_in_place(written, current)
+        there = held(by_rest)
+        if there > (held(by_name) if by_name is not None else 0):
+            return by_rest
+        return by_name
 
     def _rest_owner(self, armature, rest):
         """The data-path prefix of the one pose bone of `armature` whose rest
-        pose is `rest` (None: no bone, or several, has it)."""
+        pose is `rest` (None: no bone, or several, has it, or it is not a
+        rest pose)."""
+        if rest is None:
+            return None
         key = armature.as_pointer()
         if key not in self._rests:
             bones = list(armature.pose.bones)
             self._rests[key] = ([pb.path_from_id() + "." for pb in bones],
                                 np.array([bone_rest(pb) for pb in bones], float).reshape(-1, REST_SIZE))
         bases, rests = self._rests[key]
-        rest = np.array(rest, dtype=float).ravel()
+        try:
+            rest = np.array(rest, dtype=float).ravel()
+        except (TypeError, ValueError):
+            return None
         if rest.shape != (REST_SIZE,) or not len(bases):
             return None
-        # the same float32 matrix read back, or recomputed by Edit Mode (a few ulps): not a decision at 0
-        close = np.all(np.abs(rests - rest) <= REST_TOLERANCE * (1.0 + np.abs(rest).max()), axis=1)
+        # the same float32 numbers read back, or recomputed by Edit Mode (a few
+        # ulps): the orientation absolutely, head and length relative to their
+        # own size (far from the origin a head's ulps are not an orientation's)
+        size = 1.0 + np.abs(rest[REST_PLACE]).max()
+        close = (np.all(np.abs(rests[:, REST_TURN] - rest[REST_TURN]) <= REST_TOLERANCE, axis=1) &
+                 np.all(np.abs(rests[:, REST_PLACE] - rest[REST_PLACE]) <= REST_TOLERANCE * size, axis=1))
         hits = np.flatnonzero(close)
         return bases[int(hits[0])] if len(hits) == 1 else None
 
@@ -582,8 +625,12 @@ def location_scale(target):
 
 #: bone_rest's numbers: matrix_local (4 x 4, row-major) and length
 REST_SIZE = 17
-#: rest poses this close (relative to their largest number) are one bone's
-REST_TOLERANCE = 1e-5
+#: of them, the orientation (the 3 x 3 part) and the place (head, length)
+REST_TURN = [0, 1, 2, 4, 5, 6, 8, 9, 10]
+REST_PLACE = [3, 7, 11, 16]
+#: rest poses this close (the place relative to its size) are one bone's:
+#: some 8 float32 ulps
+REST_TOLERANCE = 1e-6
 
 
 def bone_rest(pose_bone):

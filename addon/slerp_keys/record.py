@@ -596,6 +596,34 @@ def moved_of(rec, channels):
     return out
 
 
+def written_co(entry):
+    """Per output channel the (n, 2) float32 frames and values an entry (a
+    rotation's or a location's, as Blender hands it back) says were
+    written, or None; and the property they were written to."""
+    location = entry.get("kind") == LOCATION
+    out = []
+    for c in range(3 if location else 4):
+        w = entry.get(f"w{c}")
+        if w is not None and not location:
+            w = w.get("co") if hasattr(w, "get") else None
+        out.append(_array(w, np.float32).reshape(-1, 2) if w is not None else None)
+    return out, ("location" if location else str(entry.get("out_prop", "")))
+
+
+def keys_in_place(written, current):
+    """How many of the written keys (per channel (n, 2) co or None) the
+    curves `current` (per channel (k, 2) co or None) still hold, frame and
+    value equal in float32: which of two bones' curves a record's output
+    went with."""
+    n = 0
+    for w, cur in zip(written, current):
+        if w is None or cur is None or not len(w) or not len(cur):
+            continue
+        w, cur = np.ascontiguousarray(_f32(w)), np.ascontiguousarray(_f32(cur))
+        n += int(np.count_nonzero(np.isin(w.view(np.int64).ravel(), cur.view(np.int64).ravel())))
+    return n
+
+
 def matches(rec, current):
     """Whether the curves `current` (per output channel key arrays with co)
     are still this record's output: every key written at a source frame is

@@ -223,3 +223,16 @@ def test_a_new_record_never_takes_the_entry_of_another():
             "out_prop": "rotation_euler", "out_mode": "XYZ", "start": 1.0, "end": 30.0, "options": {},
             "summary": {}, "group": "hand.L", "settings": [None] * 3, "rest": np.arange(17.0)}
     np.testing.assert_array_equal(record.encode(info, src, written_keys(wf, wv))["rest"], np.arange(17.0))
+
+
+def test_keys_in_place_counts_the_written_keys_a_curve_still_holds():
+    src, entry, wf, wv = source_and_entry()
+    written, prop = record.written_co(entry)
+    assert prop == "rotation_euler" and len(written) == 4 and written[3] is None
+    current = [np.array(w, np.float32).copy() if w is not None else None for w in written]
+    assert record.keys_in_place(written, current) == 3 * len(wf)
+    current[0][4, 1] += 0.25                                   # a key re-posed
+    current[1] = np.delete(current[1], [0, 7], axis=0)         # two keys deleted
+    current[2][:, 1] = -current[2][:, 1] - 1.0                 # another bone's values
+    assert record.keys_in_place(written, current) == len(wf) - 1 + len(wf) - 2
+    assert record.keys_in_place(written, [None] * 4) == 0

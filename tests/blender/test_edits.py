@@ -202,9 +202,24 @@ def test_an_axis_angle_key_edited_after_a_conversion_keeps_the_animators_pose(th
     assert worst(rotation_at(ob, "rotation_axis_angle", [25.0]), keyed) < 1e-3
 
 
-def _two_keyed_bones():
-    """Bones hand.L and hand.R, XYZ Euler, keyed with different motions."""
+def _edit(arm, change):
+    """change(edit_bones) in Edit Mode."""
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    change(arm.data.edit_bones)
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def _two_keyed_bones(far=0.0):
+    """Bones hand.L and hand.R (0.3 apart, `far` from the origin), XYZ
+    Euler, keyed with different motions."""
     arm = scenes.armature("Rig", ["hand.L", "hand.R"])
+    if far:
+        def away(eb):
+            for b in eb:
+                b.head.y += far
+                b.tail.y += far
+        _edit(arm, away)
     poses = {"hand.L": ((1, (0, 0, 0)), (12, (0.6, -0.3, 1.2)), (24, (-0.4, 0.9, 0.3)), (36, (0.2, 0.2, -0.8))),
              "hand.R": ((1, (0.3, 0, 0)), (10, (-0.5, 0.4, 0.2)), (20, (0.1, -0.7, 0.9)), (30, (0.0, 0.6, 0.4)),
                         (40, (-0.2, 0.1, 0.0)))}
@@ -228,14 +243,14 @@ def _flip_names(arm):
     bpy.ops.object.mode_set(mode="OBJECT")
 
 
-@pytest.mark.parametrize("converted", ["both", "hand.L only"])
+@pytest.mark.parametrize("converted, far", [("both", 0.0), ("hand.L only", 0.0), ("both", 1e5)])
 @pytest.mark.parametrize("then", ["re-run", "restore"])
-def test_bones_that_swap_names_after_a_conversion_keep_their_own_records(then, converted):
+def test_bones_that_swap_names_after_a_conversion_keep_their_own_records(then, converted, far):
     g = grid(0, 42)
     ref = _two_keyed_bones()                             # what converting each bone's own keys plays
     api.convert(list(ref.pose.bones), density="ADAPTIVE", keep_source_keys=False)
     want = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in ref.pose.bones}
-    arm = _two_keyed_bones()
+    arm = _two_keyed_bones(far)                          # far: a head's float32 ulps are not an orientation's
     bones = [arm.pose.bones["hand.L"], arm.pose.bones["hand.R"]]
     first_name = {pb.bone.as_pointer(): pb.name for pb in bones}
     source = {pb.bone.as_pointer(): rotation_at(pb, "rotation_euler", g) for pb in bones}
@@ -281,3 +296,49 @@ def test_a_re_run_of_one_of_two_bones_that_traded_names_keeps_the_others_record(
     for pb in arm.pose.bones:
         assert worst(rotation_at(pb, "rotation_euler", g), source[pb.bone.as_pointer()]) < 1e-4, pb.name
     assert "slerp_keys" not in arm.animation_data.action
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_bones_that_trade_places_in_edit_mode_keep_their_names_curves_and_records(then):
+    """Without a rename the curves stay with the names: so do the records,
+    whichever bone now has the rest pose a record was made with."""
+    g = grid(0, 42)
+    ref = _two_keyed_bones()
+    api.convert(list(ref.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    want = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in ref.pose.bones}
+    arm = _two_keyed_bones()
+    source = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in arm.pose.bones}
+    api.convert(list(arm.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+
+    def trade(eb):
+        a, b = eb["hand.L"], eb["hand.R"]
+        was = a.head.copy(), a.tail.copy(), a.roll
+        a.head, a.tail, a.roll = b.head.copy(), b.tail.copy(), b.roll
+        b.head, b.tail, b.roll = was
+    _edit(arm, trade)
+    s = api.convert(list(arm.pose.bones), density="ADAPTIVE", keep_source_keys=False) if then == "re-run" \
+        else api.restore(list(arm.pose.bones))
+    assert s["status"] == "FINISHED" and not any("took the record" in w for w in s["warnings"]), s["warnings"]
+    for pb in arm.pose.bones:
+        played = rotation_at(pb, "rotation_euler", g)
+        if then == "restore":
+            assert worst(played, source[pb.name]) < 1e-4, pb.name
+        else:
+            assert worst(played, want[pb.name]) <= 0.1, pb.name
+    if then == "restore":
+        assert "slerp_keys" not in arm.animation_data.action
+
+
+@pytest.mark.parametrize("rest", ["a string", {"x": 1.0}, [float("nan")] * 17, [1.0, 2.0]])
+def test_a_record_whose_rest_pose_is_not_one_is_found_by_name(rest):
+    arm = _two_keyed_bones()
+    g = grid(0, 42)
+    source = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in arm.pose.bones}
+    api.convert(list(arm.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    entries = arm.animation_data.action["slerp_keys"]
+    for k in entries.keys():
+        entries[k]["rest"] = rest
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED" and len(r["restored"]) == 2, r["message"]
+    for pb in arm.pose.bones:
+        assert worst(rotation_at(pb, "rotation_euler", g), source[pb.name]) < 1e-4, pb.name

@@ -381,3 +381,49 @@ def test_bones_that_trade_names_keep_their_own_location_records(then):
         for a, fc in zip(captured[pb.bone.as_pointer()], location_curves(arm, pb.path_from_id() + ".")):
             np.testing.assert_array_equal(keys_of(fc)["co"], a, err_msg=pb.name)
     assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_bones_that_trade_places_in_edit_mode_keep_their_own_location_records():
+    """No rename: the curves and the records stay with the names, whichever
+    bone now has the rest pose a record was made with."""
+    arm = _two_captured_bones()
+    captured = {pb.name: [keys_of(fc)["co"].copy() for fc in location_curves(arm, pb.path_from_id() + ".")]
+                for pb in arm.pose.bones}
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.01)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    a, b = arm.data.edit_bones["hand.L"], arm.data.edit_bones["hand.R"]
+    was = a.head.copy(), a.tail.copy(), a.roll
+    a.head, a.tail, a.roll = b.head.copy(), b.tail.copy(), b.roll
+    b.head, b.tail, b.roll = was
+    bpy.ops.object.mode_set(mode="OBJECT")
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.01)
+    assert s["locations"] == 2 and not any("edited" in w or "took" in w for w in s["warnings"]), s["warnings"]
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED" and r["location_keys_restored"] == 2 * 3 * 60, r["warnings"]
+    for pb in arm.pose.bones:
+        for want, fc in zip(captured[pb.name], location_curves(arm, pb.path_from_id() + ".")):
+            np.testing.assert_array_equal(keys_of(fc)["co"], want, err_msg=pb.name)
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+@pytest.mark.parametrize("rest", ["recorded", "not recorded"])
+def test_a_renamed_bone_keeps_its_location_record(rest):
+    """Found by the rest pose, or (a record without one) by its curves,
+    which Blender renames with the bone."""
+    arm = _two_captured_bones()
+    pb = arm.pose.bones["hand.L"]
+    captured = [keys_of(fc)["co"].copy() for fc in location_curves(arm, pb.path_from_id() + ".")]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.01)
+    if rest == "not recorded":
+        entries = arm.animation_data.action["slerp_keys"]
+        for k in entries.keys():
+            del entries[k]["rest"]
+    arm.data.bones["hand.L"].name = "wrist.L"
+    pb = arm.pose.bones["wrist.L"]
+    r = api.restore([pb])
+    assert r["status"] == "FINISHED" and r["location_keys_restored"] == 3 * 60, r["warnings"]
+    for want, fc in zip(captured, location_curves(arm, pb.path_from_id() + ".")):
+        np.testing.assert_array_equal(keys_of(fc)["co"], want)
+    entries = arm.animation_data.action["slerp_keys"]
+    assert sorted(entries[k]["base"] for k in entries.keys()) == ['pose.bones["hand.R"].'] * 2
