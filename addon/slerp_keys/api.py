@@ -228,6 +228,11 @@ def _accept(run, r, p):
         run.gather.notes.append(f"{name}: Blender will play it {math.degrees(p.max_deviation):.3g} deg off the curve "
                                 f"({p.deviation_cause}), more than the {promise:g} deg promised: there the keys "
                                 f"cannot follow (keys closer than 0.01 frame merge); {advice}")
+    drift, step = planner.float32_drift(p)
+    if drift > promise:
+        run.gather.notes.append(f"{name}: near frame {max(abs(p.start), abs(p.end)):g} Blender holds frames to "
+                                f"{step:.2g} frame (float32): it can play up to about {drift:.2g} deg off these keys "
+                                f"there, more than the {promise:g} deg promised; keys nearer frame 0 hold more")
     if p.refined:
         run.gather.notes.append(f"{name}: {p.refined} key{'s' if p.refined > 1 else ''} added between steps where "
                                 "Blender's per-channel interpolation could not follow the curve")

@@ -126,6 +126,7 @@ class Plan:
     candidates: int = 0
     refined: int = 0
     merged: int = 0
+    max_speed: float = 0.0              # radians per frame: the truth's fastest at the candidate frames
     counts: dict = field(default_factory=dict)
     gap_errors: Optional[np.ndarray] = None   # (M-1,) radians: what _keys_for measured of these keys, if it did
     max_distance: Optional[float] = None     # DISTANCE: scene units its bone's shell moves at most, and where
@@ -437,6 +438,16 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
     return p
 
 
+def float32_drift(p):
+    """(degrees, frame step) how far Blender's float32 frames can move what
+    the plan's keys play near its far end: the truth's fastest turn over one
+    float32 step of the frame there (README "Known limits": measured 0.3-0.75
+    of it on fast and slow turns from frame 1,000 to 4,000,000; the reported
+    deviation takes frames as exact)."""
+    step = float(np.spacing(np.float32(max(abs(p.start), abs(p.end)))))
+    return math.degrees(p.max_speed) * step, step
+
+
 def _reference(src, kind, order, frame):
     """What plays at `frame` now, in the output representation."""
     value = src.sample(np.array([frame]))[0]
@@ -516,6 +527,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
     p = Plan(kind, order, frames, values, slopes_left, slopes_right, interpolation, key_at,
              np.ones(values.shape[1], bool), 0.0, 0.0, curve=truth.curve, forced=forced)
     p.refined = refined
+    p.max_speed = float(np.max(np.linalg.norm(omega, axis=1))) if len(omega) else 0.0
     if err is not None:
         # the last round measured these very keys; only the gaps whose slopes
         # were just made flat (inside holds, steps and cuts) are measured again

@@ -349,29 +349,46 @@ def _ends_of(q):
 # Step of the finite differences that measure the source's angular velocity:
 # its float32 values are good to ~1e-7 rad, so 1/256 frame keeps the noise
 # near 3e-5 rad/frame and the truncation error of fast easings below it.
+# Far from frame 0 a step is at least VELOCITY_ULPS float32 steps of the frame
+# (1/256 frame is one at frame 32768, and half of one at 65536).
 VELOCITY_STEP = 1.0 / 256.0
+VELOCITY_ULPS = 4
+
+
+def played_frames(frames):
+    """The frames Blender evaluates at for `frames`: FCurve.evaluate takes
+    a float32 frame (float64 arrays holding float32 values)."""
+    return f32(frames)
 
 
 def playback(src, frames):
-    """Orientations Blender plays at `frames`: (N, 4) unit quaternions."""
+    """Orientations Blender plays at `frames` (evaluated at their float32
+    values: played_frames): (N, 4) unit quaternions."""
     return rot.to_quats(src.kind, src.order, src.sample(np.asarray(frames, dtype=float)))
 
 
 def playback_velocity(src, frames, side=0):
     """Body angular velocity (radians per frame) of the source's playback at
-    `frames`: side 0 central, +1 from the right (inside a segment starting
-    there), -1 from the left. Second-order differences of rotation vectors."""
-    x = np.asarray(frames, dtype=float)
-    h = VELOCITY_STEP
+    played_frames(frames): side 0 central, +1 from the right (inside a
+    segment starting there), -1 from the left. Second-order differences of
+    rotation vectors over the float32 frames Blender evaluates at, whatever
+    their steps (unequal far from frame 0)."""
+    x = played_frames(frames)
+    h = np.maximum(VELOCITY_STEP, VELOCITY_ULPS * np.spacing(np.abs(x).astype(np.float32)).astype(float))
     if side == 0:
-        q = playback(src, np.concatenate([x - h, x, x + h])).reshape(3, len(x), 4)
+        a, b = played_frames(x - h), played_frames(x + h)
+        q = playback(src, np.concatenate([a, x, b])).reshape(3, len(x), 4)
         back = rot.log_between(q[1], q[0])
         fwd = rot.log_between(q[1], q[2])
-        return (fwd - back) / (2 * h)
-    q = playback(src, np.concatenate([x, x + side * h, x + side * 2 * h])).reshape(3, len(x), 4)
+        ha, hb = (x - a)[:, None], (b - x)[:, None]
+        # r(t) = w (t - x) + c (t - x)^2 / 2 through both: c eliminated
+        return (fwd * ha * ha - back * hb * hb) / (ha * hb * (ha + hb))
+    a, b = played_frames(x + side * h), played_frames(x + side * 2 * h)
+    q = playback(src, np.concatenate([x, a, b])).reshape(3, len(x), 4)
     r1 = rot.log_between(q[0], q[1])
     r2 = rot.log_between(q[0], q[2])
-    return side * (4 * r1 - r2) / (2 * h)
+    d1, d2 = np.abs(a - x)[:, None], np.abs(b - x)[:, None]
+    return side * (r1 * d2 * d2 - r2 * d1 * d1) / (d1 * d2 * (d2 - d1))
 
 
 @dataclass
@@ -405,13 +422,14 @@ def kept_samples(src, starts, ends, curves):
     if not len(starts):
         return []
     counts = np.maximum(np.ceil((ends - starts) / KEPT_SPACING * (1.0 - 1e-9)).astype(int), 1)
-    xs = [a + (b - a) * np.arange(n + 1) / n for a, b, n in zip(starts, ends, counts)]
+    # at the frames Blender evaluates at (float32), each once (far from frame 0 they are coarse)
+    xs = [np.unique(played_frames(a + (b - a) * np.arange(n + 1) / n)) for a, b, n in zip(starts, ends, counts)]
     x, owner = np.concatenate(xs), np.repeat(np.arange(len(xs)), [len(v) for v in xs])
     for _ in range(KEPT_DEPTH):
         q, wl, wr = _sampled(src, x, owner)
         inner = owner[:-1] == owner[1:]                     # sub-segments, not the gaps between segments
         c = _check_curve(curves, x, q, wl, wr, inner)
-        mids = 0.5 * (x[:-1] + x[1:])
+        mids = played_frames(0.5 * (x[:-1] + x[1:]))
         err = np.where(inner, rot.rotation_angle(c.evaluate(mids), playback(src, mids), unit=True), 0.0)
         bad = (err > KEPT_ACCURACY) & (mids > x[:-1]) & (mids < x[1:])
         if not np.any(bad):

@@ -272,3 +272,43 @@ def test_at_large_frame_numbers_a_rerun_is_stable_and_restore_exact(offset):
     assert_unchanged(first, snapshot())
     api.restore([ob])
     assert_unchanged(before, snapshot())
+
+
+FAST_SPIN = ((0, (0.0, 0.0, 0.0)), (4, (2.0, 1.0, -1.5)), (8, (-1.0, 2.5, 0.5)), (20, (0.5, 0.5, 3.0)))
+
+
+def _spin_at(offset):
+    """An XYZ Euler turning up to ~107 deg a frame (two spins), keyed from frame `offset`."""
+    scenes.empty_scene()
+    ob = scenes.add_empty("Spin", "XYZ")
+    for f, e in FAST_SPIN:
+        scenes.key(ob, "rotation_euler", offset + f, e)
+    return ob
+
+
+@pytest.mark.parametrize("offset", [1e5, 1e6])
+def test_far_from_frame_0_a_spin_plays_as_near_it_within_what_float32_frames_allow(offset):
+    """A spin follows the source's playback through dense samples with their
+    velocities. Blender evaluates a curve at a float32 frame: the velocities'
+    finite differences once stepped below its spacing there (0.0078 frame at
+    1e5), and the spin played 37.7 deg off with 264 keys where 9 do. Now the
+    samples and steps are float32 frames: what plays differs from the same
+    conversion near frame 0 by at most the fastest turn over one float32 step
+    of the frame, and the summary says so where that is more than promised."""
+    rel = np.linspace(0.0, 20.0, 2001)
+    near = _spin_at(0.0)
+    s0 = api.convert([near])
+    assert s0["kept"]["spins"] == 2 and not any("float32" in w for w in s0["warnings"]), s0["warnings"]
+    want = rotation_at(near, "rotation_euler", rel)
+    speed = float(np.max(angle_between(want[1:], want[:-1]) / np.diff(rel))) / (math.pi / 180)
+    far = _spin_at(offset)
+    s = api.convert([far])
+    assert s["kept"]["spins"] == 2
+    got = rotation_at(far, "rotation_euler", offset + rel)
+    step = float(np.spacing(np.float32(offset + 20)))
+    off = float(np.max(angle_between(got, want))) / (math.pi / 180)
+    assert off <= speed * step + s0["max_deviation_deg"] + s["max_deviation_deg"], (off, speed * step)
+    assert s["keys_written"] <= 2 * s0["keys_written"], (s["keys_written"], s0["keys_written"])
+    note = next(w for w in s["warnings"] if "float32" in w)
+    drift = float(note.split("up to about ")[1].split(" deg")[0])
+    assert off - s0["max_deviation_deg"] - s["max_deviation_deg"] <= drift <= 2 * speed * step, note
