@@ -129,7 +129,7 @@ class Gatherer:
         self.notes = []
         self.no_keys = []
         self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
-        self._owners = {}            # (armature, action pointer, record entry name) -> its target's base
+        self._owners = {}            # (armature, action pointer) -> _bone_records
 
     def close(self):
         self.scratch.close()
@@ -200,13 +200,11 @@ class Gatherer:
 
     def _records(self, spot, target):
         """Records of earlier conversions of this target, by the property
-        they wrote. Blender renames the curves' paths with a bone, not the
-        record: a pose bone's record is the bone's its path names, or the
-        bone's whose rest pose it recorded (bone_rest) when that bone's
-        curves hold more of the record's output (_claimed: a bone renamed,
-        or bones that traded names). A record of a bone that is no longer
-        there and that no rest pose claims is this target's if its curves
-        are still that record's output."""
+        they wrote. A pose bone's records are those _bone_records gives it
+        (a bone renamed, or bones that traded names, keep theirs); a record
+        no bone claims is this target's if its curves are still exactly
+        that record's output (a record without a rest pose of a bone
+        renamed)."""
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         out = {}
         if not entries or not hasattr(entries, "keys"):
@@ -245,6 +243,10 @@ class Gatherer:
                 self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed)")
                 rec.base = target.base
                 out[rec.out_prop] = rec
+            elif rec.base == target.base:
+                self.notes.append(f"{target.name}: its {rec.out_prop} curves hold none of the keys its conversion "
+                                  "wrote (all moved or keyed anew): the keys as they are now are its source; the "
+                                  "record of the source before stays in the action")
         return out
 
     def location_entry(self, spot, target):
@@ -282,37 +284,64 @@ class Gatherer:
 
     def _owner_of(self, target, spot, name, entry):
         """The data-path prefix of the target the record entry `name` belongs
-        to now (see _records), or None: a bone record whose bone is gone and
-        that no other bone claims. Found once per entry and armature in a
-        run (every target of an action asks about every entry)."""
+        to now, or None: a bone record that no bone's curves claim (its bone
+        gone, or every key it wrote gone from them: _bone_records)."""
         base = entry.get("base")
         if not isinstance(base, str) or not target.is_bone or not base.startswith('pose.bones["'):
             return base if isinstance(base, str) else target.base   # decode() names what is wrong with it
-        key = (target.owner.as_pointer(), spot.action.as_pointer(), name)
-        if key not in self._owners:
-            self._owners[key] = self._claimed(target.owner, spot, entry, base)
-        return self._owners[key]
+        return self._bone_records(target.owner, spot).get(name)
 
-    def _claimed(self, armature, spot, entry, base):
-        """The bone a bone record belongs to: the bone its path names, unless
-        the one bone with its rest pose is another and that bone's curves
-        hold more of what the record wrote. A rename (Flip Names) takes the
-        curves with the bone; bones that trade places in Edit Mode keep
-        their names and curves, and so their records."""
-        by_name = None if _bone_gone(armature, base) else base
-        by_rest = self._rest_owner(armature, entry.get("rest"))
-        if by_rest is None or by_rest == by_name:
-            return by_name
-        written, prop = record.written_co(entry)
+    def _bone_records(self, armature, spot):
+        """{entry name: the base of the pose bone it belongs to} for the bone
+        records (rotations and locations) of spot's action, as `armature`
+        plays it; found once per run. Blender renames a bone's curves with
+        it, not the record; bones moved in Edit Mode keep their names and
+        curves. So a record goes to the bone whose curves hold most of what
+        it wrote (record.keys_in_place), of the bone its path names and the
+        one with its rest pose (bone_rest); on a tie the rest pose's (a
+        rename, the common case). Each bone takes at most one record per
+        property, the best held first; a record whose candidates hold none
+        of its keys belongs to none (its bone gone, or its keys all moved:
+        they are the animator's now)."""
+        key = (armature.as_pointer(), spot.action.as_pointer())
+        if key in self._owners:
+            return self._owners[key]
+        entries = spot.action.get(record.PROPERTY)
+        slot = spot.slot.identifier if spot.slot is not None else ""
+        current = {}
 
-        def held(bone_base):
-            current = [spot.find(bone_base + prop, c) for c in range(len(written))]
-            current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in current]
-            return record.keys_in_place(written, current)
-        there = held(by_rest)
-        if there > (held(by_name) if by_name is not None else 0):
-            return by_rest
-        return by_name
+        def held(written, bone_base, prop):
+            if (bone_base, prop) not in current:
+                fcs = [spot.find(bone_base + prop, c) for c in range(len(written))]
+                current[bone_base, prop] = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None
+                                            for fc in fcs]
+            return record.keys_in_place(written, current[bone_base, prop])
+        claims = []          # (keys held, the rest pose's, the name's, entry name, bone base, property)
+        for name in entries.keys():
+            entry = entries[name]
+            if not hasattr(entry, "get") or entry.get("slot") != slot:
+                continue
+            base = entry.get("base")
+            if not isinstance(base, str) or not base.startswith('pose.bones["'):
+                continue
+            try:
+                written, prop = record.written_co(entry)
+            except (KeyError, ValueError, TypeError):
+                continue                      # decode() names what is wrong with it
+            by_name = None if _bone_gone(armature, base) else base
+            by_rest = self._rest_owner(armature, entry.get("rest"))
+            for bone_base in {by_name, by_rest} - {None}:
+                n = held(written, bone_base, prop)
+                if n:
+                    claims.append((n, bone_base == by_rest, bone_base == by_name, name, bone_base, prop))
+        claims.sort(key=lambda c: (-c[0], not c[1], not c[2]))
+        owners, taken = {}, set()
+        for _, _, _, name, bone_base, prop in claims:
+            if name not in owners and (bone_base, prop) not in taken:
+                owners[name] = bone_base
+                taken.add((bone_base, prop))
+        self._owners[key] = owners
+        return owners
 
     def _rest_owner(self, armature, rest):
         """The data-path prefix of the one pose bone of `armature` whose rest

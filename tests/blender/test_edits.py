@@ -342,3 +342,107 @@ def test_a_record_whose_rest_pose_is_not_one_is_found_by_name(rest):
     assert r["status"] == "FINISHED" and len(r["restored"]) == 2, r["message"]
     for pb in arm.pose.bones:
         assert worst(rotation_at(pb, "rotation_euler", g), source[pb.name]) < 1e-4, pb.name
+
+
+def _shift_keys(pb, prop, frames):
+    for fc in scenes.curves_of(pb, prop):
+        for k in reversed(fc.keyframe_points):           # from the last: no key passes another
+            for attr in ("co", "handle_left", "handle_right"):
+                v = getattr(k, attr)
+                setattr(k, attr, (v[0] + frames, v[1]))
+        fc.update()
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_after_flip_names_a_bone_whose_keys_all_moved_leaves_its_partner_its_own_record(then):
+    """Every key of one bone of a flipped pair moved 7 frames (G X 7): its
+    record fits none of its keys, and the record its name now points to is
+    its partner's. The partner keeps its own; the moved keys are the
+    animator's, its source from now on (it used to take the partner's record
+    too: 180 deg off on a capture)."""
+    g = grid(0, 50)
+    ref = _two_keyed_bones()
+    api.convert(list(ref.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    want = {pb.name: rotation_at(pb, "rotation_euler", g) for pb in ref.pose.bones}
+    arm = _two_keyed_bones()
+    source = {pb.bone.as_pointer(): rotation_at(pb, "rotation_euler", g) for pb in arm.pose.bones}
+    first_name = {pb.bone.as_pointer(): pb.name for pb in arm.pose.bones}
+    api.convert(list(arm.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    _flip_names(arm)
+    moved, partner = arm.pose.bones["hand.L"], arm.pose.bones["hand.R"]   # were hand.R and hand.L
+    _shift_keys(moved, "rotation_euler", 7.0)
+    moved_plays = rotation_at(moved, "rotation_euler", g)
+    bones = [moved, partner]
+    s = api.convert(bones, density="ADAPTIVE", keep_source_keys=False) if then == "re-run" else api.restore(bones)
+    assert s["status"] == "FINISHED", s["message"]
+    p = partner.bone.as_pointer()
+    if then == "re-run":
+        assert worst(rotation_at(partner, "rotation_euler", g), want[first_name[p]]) <= 0.1
+        assert worst(rotation_at(moved, "rotation_euler", g), moved_plays) <= 0.1   # its moved keys, converted
+    else:
+        assert worst(rotation_at(partner, "rotation_euler", g), source[p]) < 1e-4
+        assert worst(rotation_at(moved, "rotation_euler", g), moved_plays) < 1e-4   # as they are: its source now
+
+
+def _fingers():
+    """finger.L at rest all along, finger.R at rest up to frame 29 then
+    turning; quaternion keys at every frame (a capture's fingers)."""
+    arm = scenes.armature("Rig", ["finger.L", "finger.R"])
+    for pb in arm.pose.bones:
+        pb.rotation_mode = "QUATERNION"
+    for f in range(1, 41):
+        scenes.key(arm.pose.bones["finger.L"], "rotation_quaternion", f, (1, 0, 0, 0))
+        q = (1, 0, 0, 0) if f < 30 else (math.cos(0.02 * (f - 29)), math.sin(0.02 * (f - 29)), 0, 0)
+        scenes.key(arm.pose.bones["finger.R"], "rotation_quaternion", f, q)
+    return arm
+
+
+POSES = ((10, (0.9, 0.3, 0.2, 0.1)), (20, (0.8, -0.4, 0.3, 0.2)), (35, (0.95, 0.1, -0.2, 0.2)))
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_after_flip_names_bones_at_rest_keep_their_own_records(then):
+    """Bones at rest hold the same keys (frame, identity): which curves hold
+    more of a record cannot tell them apart, the rest pose does. The bone at
+    rest all along is posed after the flip: it plays its own edited source,
+    the other its own (compared with a twin rig edited the same way and
+    never flipped)."""
+    g = grid(1, 40)
+    options = dict(density="ADAPTIVE", keep_source_keys=False, tolerance=0.5)
+    twin = _fingers()
+    for f, q in POSES:
+        scenes.key(twin.pose.bones["finger.L"], "rotation_quaternion", f, q)
+    if then == "re-run":
+        api.convert(list(twin.pose.bones), **options)
+    want = {pb.name: rotation_at(pb, "rotation_quaternion", g) for pb in twin.pose.bones}
+    arm = _fingers()
+    first_name = {pb.bone.as_pointer(): pb.name for pb in arm.pose.bones}
+    api.convert(list(arm.pose.bones), **options)
+    _flip_names(arm)
+    for f, q in POSES:
+        scenes.key(arm.pose.bones["finger.R"], "rotation_quaternion", f, q)     # was finger.L
+    s = api.convert(list(arm.pose.bones), **options) if then == "re-run" else api.restore(list(arm.pose.bones))
+    assert s["status"] == "FINISHED", s["message"]
+    for pb in arm.pose.bones:
+        assert worst(rotation_at(pb, "rotation_quaternion", g), want[first_name[pb.bone.as_pointer()]]) < 1e-4, \
+            pb.name
+    if then == "restore":
+        assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_a_bone_renamed_to_a_deleted_bones_name_takes_its_own_record():
+    """hand.R deleted (its curves too), hand.L renamed hand.R: the record
+    named hand.R is the deleted bone's, and fits none of the curves now."""
+    arm = _two_keyed_bones()
+    g = grid(0, 42)
+    left = arm.pose.bones["hand.L"]
+    source = rotation_at(left, "rotation_euler", g)
+    api.convert(list(arm.pose.bones), density="ADAPTIVE", keep_source_keys=False)
+    for fc in scenes.curves_of(arm.pose.bones["hand.R"], "rotation_euler"):
+        scenes.fcurves_of(arm).remove(fc)
+    _edit(arm, lambda eb: eb.remove(eb["hand.R"]))
+    arm.data.bones["hand.L"].name = "hand.R"
+    pb = arm.pose.bones["hand.R"]
+    r = api.restore([pb])
+    assert r["status"] == "FINISHED" and len(r["restored"]) == 1, r["message"]
+    assert worst(rotation_at(pb, "rotation_euler", g), source) < 1e-4
