@@ -661,14 +661,18 @@ def _write_all(run):
                         tx.remove(job.spot, fc)
             if job.record is not None:
                 write.drop_record(job, tx)
+            for name in run.gather.unclaimed(job.spot, job.target):
+                write.drop_entry(job.spot, name, tx)
         for job, p, out_prop, out_kind in run.planned:
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
                               run.options.as_dict(), _rotation_summary(job, p, out_prop, run.options), tx,
                               statics[id(job)], written[id(job)])
         for job, *_ in run.planned:
             lp = run.locations.get(id(job))
-            if lp is not None and lp.source.entry is not None:
-                write.drop_location_record(job.spot, lp.source.entry, tx)
+            if lp is not None:
+                for name in [lp.source.entry] + run.gather.unclaimed(job.spot, job.target, location=True):
+                    if name is not None:
+                        write.drop_entry(job.spot, name, tx)
         for job, *_ in run.planned:
             lp = run.locations.get(id(job))
             if lp is not None:

@@ -130,6 +130,7 @@ class Gatherer:
         self.no_keys = []
         self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
         self._owners = {}            # (armature, action pointer) -> _bone_records
+        self._taken = set()          # record entries no bone claimed that a renamed bone took by its curves
 
     def close(self):
         self.scratch.close()
@@ -241,13 +242,30 @@ class Gatherer:
             current = [animdata.read_keys(fc, ("co",)) if fc is not None else None for fc in fcs]
             if record.matches(rec, current[:len(rec.written)]):
                 self.notes.append(f"{target.name}: took the record of '{rec.base[:-1]}' (the bone was renamed)")
+                self._taken.add(rec.entry)
                 rec.base = target.base
                 out[rec.out_prop] = rec
             elif rec.base == target.base:
                 self.notes.append(f"{target.name}: its {rec.out_prop} curves hold none of the keys its conversion "
-                                  "wrote (all moved or keyed anew): the keys as they are now are its source; the "
-                                  "record of the source before stays in the action")
+                                  "wrote (all moved or keyed anew): the keys as they are now are its source (a "
+                                  "conversion of it replaces the record of the source before)")
         return out
+
+    def unclaimed(self, spot, target, location=False):
+        """Entry names of this bone's rotation (location) records that no
+        bone's curves claim (_bone_records) and that no renamed bone took:
+        the records of a source its curves no longer hold (its bone deleted,
+        or every key moved). A conversion of the bone replaces them, as it
+        replaces the record it took."""
+        entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
+        if not target.is_bone or not entries or not hasattr(entries, "keys"):
+            return []
+        owners = self._bone_records(target.owner, spot)
+        slot = spot.slot.identifier if spot.slot is not None else ""
+        return [name for name in entries.keys() if name not in owners and name not in self._taken
+                and hasattr(entries[name], "get") and entries[name].get("slot") == slot
+                and (entries[name].get("kind") == record.LOCATION) == location
+                and entries[name].get("base") == target.base]
 
     def location_entry(self, spot, target):
         """The name of this target's location record entry in the action,
@@ -297,12 +315,13 @@ class Gatherer:
         plays it; found once per run. Blender renames a bone's curves with
         it, not the record; bones moved in Edit Mode keep their names and
         curves. So a record goes to the bone whose curves hold most of what
-        it wrote (record.keys_in_place), of the bone its path names and the
-        one with its rest pose (bone_rest); on a tie the rest pose's (a
-        rename, the common case). Each bone takes at most one record per
-        property, the best held first; a record whose candidates hold none
-        of its keys belongs to none (its bone gone, or its keys all moved:
-        they are the animator's now)."""
+        it wrote (record.keys_in_place: its keys, then their frames), of the
+        bone its path names and the one with its rest pose (bone_rest); on a
+        tie the rest pose's (a rename, the common case). Each bone takes at
+        most one record per property, the best held first; a record whose
+        candidates hold none of its keys as written, nor a key at each of
+        its frames, belongs to none (its bone gone, or its keys moved in
+        time or keyed anew: they are the animator's)."""
         key = (armature.as_pointer(), spot.action.as_pointer())
         if key in self._owners:
             return self._owners[key]
@@ -330,11 +349,14 @@ class Gatherer:
                 continue                      # decode() names what is wrong with it
             by_name = None if _bone_gone(armature, base) else base
             by_rest = self._rest_owner(armature, entry.get("rest"))
+            total = sum(len(w) for w in written if w is not None)
             for bone_base in {by_name, by_rest} - {None}:
                 n = held(written, bone_base, prop)
-                if n:
+                # a key still as written, or every frame still keyed (each key re-posed in place);
+                # frames alone are not enough: keys moved in time land on written frames too
+                if n[0] or (total and n[1] == total):
                     claims.append((n, bone_base == by_rest, bone_base == by_name, name, bone_base, prop))
-        claims.sort(key=lambda c: (-c[0], not c[1], not c[2]))
+        claims.sort(key=lambda c: (-c[0][0], -c[0][1], not c[1], not c[2]))
         owners, taken = {}, set()
         for _, _, _, name, bone_base, prop in claims:
             if name not in owners and (bone_base, prop) not in taken:

@@ -611,17 +611,19 @@ def written_co(entry):
 
 
 def keys_in_place(written, current):
-    """How many of the written keys (per channel (n, 2) co or None) the
-    curves `current` (per channel (k, 2) co or None) still hold, frame and
-    value equal in float32: which of two bones' curves a record's output
-    went with."""
-    n = 0
+    """(keys, frames): how many of the written keys (per channel (n, 2) co
+    or None) the curves `current` (per channel (k, 2) co or None) still
+    hold, frame and value equal in float32, and how many of their frames
+    still hold a key (a key re-posed in place keeps its frame): which of
+    two bones' curves a record's output went with."""
+    keys = frames = 0
     for w, cur in zip(written, current):
         if w is None or cur is None or not len(w) or not len(cur):
             continue
         w, cur = np.ascontiguousarray(_f32(w)), np.ascontiguousarray(_f32(cur))
-        n += int(np.count_nonzero(np.isin(w.view(np.int64).ravel(), cur.view(np.int64).ravel())))
-    return n
+        keys += int(np.count_nonzero(np.isin(w.view(np.int64).ravel(), cur.view(np.int64).ravel())))
+        frames += int(np.count_nonzero(np.isin(w[:, 0], cur[:, 0])))
+    return keys, frames
 
 
 def matches(rec, current):

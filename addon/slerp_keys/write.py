@@ -458,7 +458,7 @@ def write_location(target, spot, lp, tx):
 def save_location_record(target, spot, lp, written, summary, tx):
     """The record of a reduced location's source, in the action (the
     source of an earlier reduction stays the source; its record was dropped
-    first: drop_location_record)."""
+    first: drop_entry)."""
     action = spot.action
     tx.save_record(action)
     slot = spot.slot.identifier if spot.slot is not None else ""
@@ -470,8 +470,9 @@ def save_location_record(target, spot, lp, written, summary, tx):
                                           bone_rest(target.rna) if target.is_bone else None)
 
 
-def drop_location_record(spot, key, tx):
-    """Removes the location record entry `key` (gather.Gatherer.location_entry)."""
+def drop_entry(spot, key, tx):
+    """Removes the record entry `key` (a location's: gather.Gatherer.location_entry;
+    a rotation's no bone claims: Gatherer.unclaimed)."""
     action = spot.action
     entries = action.get(record.PROPERTY)
     if entries is not None and key in entries:

@@ -225,14 +225,17 @@ def test_a_new_record_never_takes_the_entry_of_another():
     np.testing.assert_array_equal(record.encode(info, src, written_keys(wf, wv))["rest"], np.arange(17.0))
 
 
-def test_keys_in_place_counts_the_written_keys_a_curve_still_holds():
+def test_keys_in_place_counts_the_written_keys_and_frames_a_curve_still_holds():
     src, entry, wf, wv = source_and_entry()
     written, prop = record.written_co(entry)
     assert prop == "rotation_euler" and len(written) == 4 and written[3] is None
     current = [np.array(w, np.float32).copy() if w is not None else None for w in written]
-    assert record.keys_in_place(written, current) == 3 * len(wf)
-    current[0][4, 1] += 0.25                                   # a key re-posed
+    n = len(wf)
+    assert record.keys_in_place(written, current) == (3 * n, 3 * n)
+    current[0][4, 1] += 0.25                                   # a key re-posed in place: its frame stays
     current[1] = np.delete(current[1], [0, 7], axis=0)         # two keys deleted
-    current[2][:, 1] = -current[2][:, 1] - 1.0                 # another bone's values
-    assert record.keys_in_place(written, current) == len(wf) - 1 + len(wf) - 2
-    assert record.keys_in_place(written, [None] * 4) == 0
+    current[2][:, 1] = -current[2][:, 1] - 1.0                 # every key re-posed
+    assert record.keys_in_place(written, current) == (n - 1 + n - 2, n + n - 2 + n)
+    current[2][:, 0] += 0.5                                    # ... and moved off every frame
+    assert record.keys_in_place(written, current) == (n - 1 + n - 2, n + n - 2)
+    assert record.keys_in_place(written, [None] * 4) == (0, 0)

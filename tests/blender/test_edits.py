@@ -6,6 +6,7 @@ gives the edited source back."""
 import math
 
 import bpy
+import mathutils
 import numpy as np
 import pytest
 
@@ -446,3 +447,64 @@ def test_a_bone_renamed_to_a_deleted_bones_name_takes_its_own_record():
     r = api.restore([pb])
     assert r["status"] == "FINISHED" and len(r["restored"]) == 1, r["message"]
     assert worst(rotation_at(pb, "rotation_euler", g), source) < 1e-4
+
+
+@pytest.mark.parametrize("mode", ["QUATERNION", "XYZ"])
+def test_every_key_re_posed_in_place_is_the_animators_edit(mode):
+    """Insert Keyframe over every key of a converted bone (a key every 5
+    frames; quaternion keys are written where they were): the record
+    still goes with the curves (their frames), so a re-run converts the
+    re-posed source and a restore gives it back, as for a twin bone posed
+    the same way and converted after (the frames alone once lost the
+    record: 4-9 deg off)."""
+    prop = "rotation_quaternion" if mode == "QUATERNION" else "rotation_euler"
+
+    def pose(pb, c):
+        pb.rotation_mode = mode
+        for f in range(1, 31, 5):
+            a = math.sin(0.15 * f + 1 + 1.3 * c) * 0.9
+            e = mathutils.Euler((a, 0.5 * a, -0.7 * a))
+            setattr(pb, prop, e.to_quaternion() if mode == "QUATERNION" else e)
+            pb.keyframe_insert(prop, frame=f)
+    g = grid(0, 32)
+    arm, twin = scenes.armature("A", ["b"]), scenes.armature("T", ["b"])
+    bone, other = arm.pose.bones["b"], twin.pose.bones["b"]
+    pose(bone, 0)
+    pose(other, 0)
+    api.convert([bone])
+    pose(bone, 1)                                           # every key re-posed, after the conversion
+    pose(other, 1)                                          # the twin: posed so before it is converted
+    api.convert([bone])
+    api.convert([other])
+    assert worst(rotation_at(bone, prop, g), rotation_at(other, prop, g)) < 1e-4
+    api.restore([bone])
+    api.restore([other])
+    assert worst(rotation_at(bone, prop, g), rotation_at(other, prop, g)) < 1e-4
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_a_bone_keyed_anew_after_a_conversion_replaces_the_record_its_curves_no_longer_hold():
+    """Its curves deleted and the bone keyed anew on other frames: the
+    record fits none of its keys (the summary says so), the new keys are the
+    source, and a conversion replaces the old record (records of such
+    sources used to pile up, one more per round)."""
+    arm = scenes.armature("Rig", ["b"])
+    pb = arm.pose.bones["b"]
+    pb.rotation_mode = "XYZ"
+    g = grid(0, 45)
+    for round_ in range(3):
+        for fc in (scenes.curves_of(pb, "rotation_euler") if arm.animation_data else []):
+            if fc is not None:
+                scenes.fcurves_of(arm).remove(fc)
+        for f, e in ((1 + round_, (0.0, 0.1 * round_, 0.0)), (12 + round_, (0.6, -0.3, 1.2)),
+                     (30 + round_, (-0.4, 0.9, 0.3))):
+            scenes.key(pb, "rotation_euler", f, e)
+        source = rotation_at(pb, "rotation_euler", g)
+        s = api.convert([pb], density="ADAPTIVE", keep_source_keys=False)
+        assert s["status"] == "FINISHED", s["message"]
+        assert (round_ > 0) == any("hold none of the keys" in w for w in s["warnings"]), s["warnings"]
+        assert len(arm.animation_data.action["slerp_keys"]) == 1
+    r = api.restore([pb])
+    assert r["status"] == "FINISHED", r["message"]
+    assert worst(rotation_at(pb, "rotation_euler", g), source) < 1e-4
+    assert "slerp_keys" not in arm.animation_data.action
