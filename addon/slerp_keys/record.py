@@ -439,21 +439,26 @@ def _untouched(rec, current, added_type):
                 return False
         elif np.any((easing != 0) & (easing != src["easing"][pos])):
             return False
-        for name in ("handle_left", "handle_right"):
+        for name, other in (("handle_left", "handle_right"), ("handle_right", "handle_left")):
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
-            if not np.all(_as_written(_f32(cur[name])[at][free], w[name][free], w["co"][at][free])):
+            if not np.all(_as_written(_f32(cur[name])[at][free], w[name][free], w["co"][at][free],
+                                      w[other][free])):
                 return False
     return True
 
 
-def _as_written(cur, written, key):
+_OTHER = {"handle_left": "handle_right", "handle_right": "handle_left"}
+
+
+def _as_written(cur, written, key, other=None):
     """(n,) whether handles `cur` (n, 2) are the `written` ones of keys at
     `key` (n, 2) up to what Blender's update does to an ALIGNED pair: it
     makes the two colinear again in float32, which leaves a handle's frame
     and tilts its value by rounding, a few ulps of the frame over the
-    handle's length (measured up to 0.46 of this bound at frames 0 to
-    1,000,000; 2.4e-7 at frame 0, 0.0075 at frame 1e6). An animator's drag
-    is more than that."""
+    length of the shorter handle of the pair (`other`: the written other
+    handle of each key; the longer one takes the shorter's direction)
+    (measured up to 0.46 of this bound at frames 0 to 1,000,000; 2.4e-7 at
+    frame 0, 0.0075 at frame 1e6). An animator's drag is more than that."""
     cur = np.asarray(cur, np.float32).reshape(-1, 2).astype(float)
     w32 = np.asarray(written, np.float32).reshape(-1, 2)
     k32 = np.asarray(key, np.float32).reshape(-1, 2)
@@ -461,6 +466,9 @@ def _as_written(cur, written, key):
     ux = np.maximum(np.spacing(np.abs(k32[:, 0])), np.spacing(np.abs(w32[:, 0]))).astype(float)
     uy = np.spacing(np.maximum(np.abs(w32[:, 1]), np.float32(1e-3))).astype(float)
     dx, dy = np.abs(w[:, 0] - k[:, 0]), np.abs(w[:, 1] - k[:, 1])
+    if other is not None:
+        o = np.asarray(other, np.float32).reshape(-1, 2).astype(float)
+        dx = np.minimum(dx, np.abs(o[:, 0] - k[:, 0]))
     tilt = 2.0 * (dy * ux / np.maximum(dx, ux) + uy)
     return (np.abs(cur[:, 0] - w[:, 0]) <= 2.0 * ux) & (np.abs(cur[:, 1] - w[:, 1]) <= tilt)
 
@@ -542,7 +550,7 @@ def _source_key(keys, i, frame, value, cur, w, same):
             if int(cur[name + "_type"][k]) in _AUTOMATIC:
                 continue
             off = [np.any(np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))) and
-                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d)[0]
+                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d, w[_OTHER[name]][a] + d)[0]
                    for d in (moved_by, 0.0)]
             if off[0] and off[1]:
                 row[name] = cur[name][k].copy()

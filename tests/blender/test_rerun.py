@@ -312,3 +312,25 @@ def test_far_from_frame_0_a_spin_plays_as_near_it_within_what_float32_frames_all
     note = next(w for w in s["warnings"] if "float32" in w)
     drift = float(note.split("up to about ")[1].split(" deg")[0])
     assert off - s0["max_deviation_deg"] - s["max_deviation_deg"] <= drift <= 2 * speed * step, note
+
+
+@pytest.mark.parametrize("offset", [2100.0, 4000.0, 1e5])
+def test_past_frame_2048_quaternion_keys_rerun_stable_and_restore_exact(offset):
+    """Past frame 2048 a float32 frame step is 2.4e-4. Blender aligns the
+    long handle of an uneven ALIGNED pair (a third of a frame written
+    inside, the source's span outside) with the short one, so its value
+    tilts by the frame's rounding over the short handle's length: measured
+    against its own length it was taken for the animator's drag, a re-run
+    found a shaped segment (8.1 deg off) and a restore gave a source handle
+    back ALIGNED and 4 frames short (8.3 deg off)."""
+    ob = scenes.add_empty("Far", "QUATERNION")
+    for f, q in ((1, (1.0, 0.0, 0.0, 0.0)), (25, (0.7071068, 0.0, 0.7071068, 0.0)), (50, (0.5, 0.5, 0.5, -0.5))):
+        scenes.key(ob, "rotation_quaternion", offset + f, q)
+    before = snapshot()
+    api.convert([ob])
+    first = snapshot()
+    s = api.convert([ob])
+    assert s["kept"]["shaped"] == 0, "Blender's alignment of a handle was taken for a shaped segment"
+    assert_unchanged(first, snapshot())
+    api.restore([ob])
+    assert_unchanged(before, snapshot())
