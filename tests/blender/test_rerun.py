@@ -254,6 +254,20 @@ def test_restore_gives_a_capture_back_exactly_handles_of_linear_keys_included(op
     assert_unchanged(before, snapshot())
 
 
+def _rerun_stable_and_restore_exact(ob, why_shaped):
+    """Converts `ob` twice and restores it: the re-run finds no shaped
+    segment and changes no key, and the restore gives every key back as it
+    was (key by key, every attribute)."""
+    before = snapshot()
+    api.convert([ob])
+    first = snapshot()
+    s = api.convert([ob])
+    assert s["kept"]["shaped"] == 0, why_shaped
+    assert_unchanged(first, snapshot())
+    api.restore([ob])
+    assert_unchanged(before, snapshot())
+
+
 @pytest.mark.parametrize("offset", [6e4, 1e6])
 def test_at_large_frame_numbers_a_rerun_is_stable_and_restore_exact(offset):
     """Blender makes an ALIGNED pair of handles colinear again in float32,
@@ -264,14 +278,7 @@ def test_at_large_frame_numbers_a_rerun_is_stable_and_restore_exact(offset):
     ob = scenes.add_empty("Far", "XYZ")
     for f, e in ((offset, (0.3, 0.2, 0.1)), (offset + 10, (1.3, -0.2, 2.1)), (offset + 30, (0, 1, 0))):
         scenes.key(ob, "rotation_euler", f, e)
-    before = snapshot()
-    api.convert([ob])
-    first = snapshot()
-    s = api.convert([ob])
-    assert s["kept"]["shaped"] == 0, "a handle rounded by Blender was taken for a shaped segment"
-    assert_unchanged(first, snapshot())
-    api.restore([ob])
-    assert_unchanged(before, snapshot())
+    _rerun_stable_and_restore_exact(ob, "a handle rounded by Blender was taken for a shaped segment")
 
 
 FAST_SPIN = ((0, (0.0, 0.0, 0.0)), (4, (2.0, 1.0, -1.5)), (8, (-1.0, 2.5, 0.5)), (20, (0.5, 0.5, 3.0)))
@@ -326,11 +333,4 @@ def test_past_frame_2048_quaternion_keys_rerun_stable_and_restore_exact(offset):
     ob = scenes.add_empty("Far", "QUATERNION")
     for f, q in ((1, (1.0, 0.0, 0.0, 0.0)), (25, (0.7071068, 0.0, 0.7071068, 0.0)), (50, (0.5, 0.5, 0.5, -0.5))):
         scenes.key(ob, "rotation_quaternion", offset + f, q)
-    before = snapshot()
-    api.convert([ob])
-    first = snapshot()
-    s = api.convert([ob])
-    assert s["kept"]["shaped"] == 0, "Blender's alignment of a handle was taken for a shaped segment"
-    assert_unchanged(first, snapshot())
-    api.restore([ob])
-    assert_unchanged(before, snapshot())
+    _rerun_stable_and_restore_exact(ob, "Blender's alignment of a handle was taken for a shaped segment")
