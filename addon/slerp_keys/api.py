@@ -645,6 +645,9 @@ def _write_all(run):
     total_channels = sum(p.values.shape[1] for _, p, _, _ in run.planned)
     per_channel = len(run.planned) / max(1, total_channels)
     statics = {id(job): write.static_rotations(job) for job, *_ in run.planned}
+    # records no bone's curves claim, from the curves as gathered (before any key is written)
+    stale = {id(job): (run.gather.unclaimed(job.spot, job.target),
+                       run.gather.unclaimed(job.spot, job.target, location=True)) for job, *_ in run.planned}
     written = {}
     try:
         for job, p, out_prop, out_kind in run.planned:
@@ -661,7 +664,7 @@ def _write_all(run):
                         tx.remove(job.spot, fc)
             if job.record is not None:
                 write.drop_record(job, tx)
-            for name in run.gather.unclaimed(job.spot, job.target):
+            for name in stale[id(job)][0]:
                 write.drop_entry(job.spot, name, tx)
         for job, p, out_prop, out_kind in run.planned:
             write.save_record(job, p, out_prop, "QUATERNION" if out_kind == "QUATERNION" else job.mode,
@@ -670,7 +673,7 @@ def _write_all(run):
         for job, *_ in run.planned:
             lp = run.locations.get(id(job))
             if lp is not None:
-                for name in [lp.source.entry] + run.gather.unclaimed(job.spot, job.target, location=True):
+                for name in [lp.source.entry] + stale[id(job)][1]:
                     if name is not None:
                         write.drop_entry(job.spot, name, tx)
         for job, *_ in run.planned:
