@@ -131,6 +131,7 @@ class Gatherer:
         self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
         self._owners = {}            # (armature, action pointer) -> _bone_records
         self._taken = set()          # record entries no bone claimed that a renamed bone took by its curves
+        self._co = {}                # (owner, data path, channels) -> keys_co
 
     def close(self):
         self.scratch.close()
@@ -289,8 +290,7 @@ class Gatherer:
         found = next((name for name in names if owner(name) == target.base), None)
         if found is not None or not target.is_bone:
             return found
-        fcs = [spot.find(target.base + "location", c) for c in range(3)]
-        current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
+        current = self.keys_co(spot, target.base + "location", 3)
         for name in names:
             if owner(name) is None:
                 try:
@@ -327,14 +327,9 @@ class Gatherer:
             return self._owners[key]
         entries = spot.action.get(record.PROPERTY)
         slot = spot.slot.identifier if spot.slot is not None else ""
-        current = {}
 
         def held(written, bone_base, prop):
-            if (bone_base, prop) not in current:
-                fcs = [spot.find(bone_base + prop, c) for c in range(len(written))]
-                current[bone_base, prop] = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None
-                                            for fc in fcs]
-            return record.keys_in_place(written, current[bone_base, prop])
+            return record.keys_in_place(written, self.keys_co(spot, bone_base + prop, len(written)))
         claims = []          # (keys held, the rest pose's, the name's, entry name, bone base, property)
         for name in entries.keys():
             entry = entries[name]
@@ -364,6 +359,16 @@ class Gatherer:
                 taken.add((bone_base, prop))
         self._owners[key] = owners
         return owners
+
+    def keys_co(self, spot, path, width):
+        """Per channel of `path` the (k, 2) frames and values of its keys
+        (None: no curve), read once per run: the gather phase reads curves
+        no write has touched yet."""
+        key = (spot.id.as_pointer(), path, width)
+        if key not in self._co:
+            self._co[key] = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None
+                             for fc in (spot.find(path, c) for c in range(width))]
+        return self._co[key]
 
     def _rest_owner(self, armature, rest):
         """The data-path prefix of the one pose bone of `armature` whose rest
@@ -597,7 +602,7 @@ def read_location(gatherer, target, start, end, scale=None):
             raise LocationRefused(f"{what}: it extrapolates {fc.extrapolation} past its keys, and new end keys "
                                   "would change its slope there")
     entry = gatherer.location_entry(spot, target)
-    rec = _location_record(gatherer, spot, target, fcs, entry)
+    rec = _location_record(gatherer, spot, target, entry)
     if rec is not None:
         channels = rec["channels"]
         curves = [gatherer.scratch.curve(k, s["extrapolation"], False, s["auto_smoothing"])
@@ -629,7 +634,7 @@ def read_location(gatherer, target, start, end, scale=None):
                                   scale, settings, start, end, rec, entry)
 
 
-def _location_record(gatherer, spot, target, fcs, key):
+def _location_record(gatherer, spot, target, key):
     """The decoded location record (entry `key`, or None) of this target
     whose written keys are still in its curves; None: none, or the animator
     has edited the keys since (then they are the source)."""
@@ -639,8 +644,7 @@ def _location_record(gatherer, spot, target, fcs, key):
         rec = record.decode_location(spot.action[record.PROPERTY][key])
     except (KeyError, ValueError, TypeError):
         return None
-    current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
-    if record.location_matches(rec, current):
+    if record.location_matches(rec, gatherer.keys_co(spot, target.base + "location", 3)):
         return rec
     gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
                           "are its source")
