@@ -126,19 +126,35 @@ class PlayedAction:
         return self.adt.drivers.find(data_path, index=index) if self.adt is not None else None
 
     def users_besides(self, id_data):
-        """Other IDs that play the same action (and slot): they change too."""
+        """Other objects that play the same action (and slot), as their
+        action or through an NLA strip: they change too. [(object name, the
+        NLA strip's name, or None where the object plays it as its action)]."""
         if self.action is None or self.action.users <= 1:
             return []
         out = []
         for ob in bpy.data.objects:
             adt = ob.animation_data
             # == compares the Blender data; RNA wrappers are new objects on each access
-            if ob == id_data or adt is None or adt.action != self.action:
+            if ob == id_data or adt is None:
                 continue
-            if SLOTTED and adt.action_slot != self.slot:
+            if adt.action == self.action and (not SLOTTED or adt.action_slot == self.slot):
+                out.append((ob.name, None))
                 continue
-            out.append(ob.name)
+            strip = next(self._strips_playing(adt), None)
+            if strip is not None:
+                out.append((ob.name, strip.name))
         return out
+
+    def _strips_playing(self, adt):
+        """The NLA strips of adt (meta strips' inner ones too) that play this
+        action and slot; muted ones too (unmuted, they would play it)."""
+        stack = [s for track in adt.nla_tracks for s in track.strips]
+        while stack:
+            s = stack.pop()
+            if s.type == "META":
+                stack.extend(s.strips)
+            elif s.action == self.action and (not SLOTTED or s.action_slot == self.slot):
+                yield s
 
     def scene_to_action(self, frame):
         """Scene frame -> action frame through the tweaked NLA strip, if any
@@ -152,6 +168,11 @@ class PlayedAction:
     def scale(self):
         s = self.tweak_strip
         return s.scale if (s is not None and s.scale) else 1.0
+
+
+def players(users):
+    """Names of users_besides for a message: "B, C (NLA strip 'Walk')"."""
+    return ", ".join(name if strip is None else f"{name} (NLA strip '{strip}')" for name, strip in users)
 
 
 def _channelbag(action, slot):

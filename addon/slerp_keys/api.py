@@ -22,7 +22,8 @@ from typing import Optional
 import bpy
 import numpy as np
 
-from . import distance as dist, location as loc_mod, native, options as opts_mod, plan as planner, rotations as rot, write
+from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
+               rotations as rot, write)
 from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, location_scale, mode_label,
                      parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
@@ -292,7 +293,6 @@ def _why_no_keys(targets, context, run):
 
 
 def _curves_of(owner):
-    from . import animdata
     fcs = animdata.PlayedAction(owner).fcurves
     return list(fcs) if fcs is not None else []
 
@@ -340,11 +340,14 @@ def _refusal_before_planning(run, job, out_prop, start, end):
                     f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
                     f"delete those curves first, or keep the rotation mode (output KEEP)")
         along = {t.owner.name for t in job.sharers}
-        left = [name for name in spot.users_besides(job.target.owner) if name not in along]
+        left = [(name, strip) for name, strip in spot.users_besides(job.target.owner) if name not in along]
         if left:
-            return (f"{spot.describe()} is also played by {', '.join(left)}, which output QUATERNION would leave "
-                    f"without {job.prop} curves: convert {'them' if len(left) > 1 else 'it'} with it, or keep the "
-                    "rotation mode (output KEEP)")
+            # a strip's player has no action of its own to convert along: only KEEP, or a copy, keeps it playing
+            how = ("keep the rotation mode (output KEEP), or give the strip a copy of the action"
+                   if any(strip is not None for _, strip in left) else
+                   f"convert {'them' if len(left) > 1 else 'it'} with it, or keep the rotation mode (output KEEP)")
+            return (f"{spot.describe()} is also played by {animdata.players(left)}, which output QUATERNION would "
+                    f"leave without {job.prop} curves: {how}")
         if start is not None and (f[0] < start - write.RANGE_SLACK or f[-1] > end + write.RANGE_SLACK):
             return (f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
                     f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
@@ -632,7 +635,7 @@ def _notes_after_planning(run):
             g.notes.append(f"{target.name}: converted {spot.describe()}, the action of the NLA strip being tweaked")
         others = spot.users_besides(target.owner)
         if others:
-            g.notes.append(f"{target.name}: {spot.describe()} is also played by {', '.join(others)}, which "
+            g.notes.append(f"{target.name}: {spot.describe()} is also played by {animdata.players(others)}, which "
                            "changes too")
     if g.no_keys:
         g.notes.append(f"{len(g.no_keys)} target{'s' if len(g.no_keys) > 1 else ''} without rotation keys: "
@@ -774,7 +777,7 @@ def _refusal_of_restore(job):
                     f"would replace them with the recorded source: delete those curves (or move those keys to "
                     "another action) first")
         along = {t.owner.name for t in job.sharers}
-        left = [name for name in spot.users_besides(job.target.owner) if name not in along and
+        left = [name for name, _ in spot.users_besides(job.target.owner) if name not in along and
                 getattr(bpy.data.objects[name].path_resolve(base[:-1], False) if base else bpy.data.objects[name],
                         "rotation_mode", None) == job.record.out_mode]
         if left:

@@ -235,6 +235,63 @@ def test_output_quaternion_of_a_shared_action_refuses_to_freeze_an_unselected_pl
     assert_unchanged(before, snapshot())
 
 
+def nla_player(a, name="B"):
+    """An object that plays a's action (and slot) only through an NLA strip,
+    with no action of its own."""
+    b = scenes.add_empty(name, a.rotation_mode)
+    strip = b.animation_data_create().nla_tracks.new().strips.new("Walk", 1, a.animation_data.action)
+    strip.name = "Walk"               # 3.4 names a new strip after its action
+    if animdata.SLOTTED:
+        strip.action_slot = a.animation_data.action_slot
+    return b
+
+
+def played_rotation(ob, frames):
+    """What ob plays (its own action and its NLA strips), as quaternions."""
+    out = []
+    for f in frames:
+        bpy.context.scene.frame_set(int(f), subframe=float(f) - int(f))
+        out.append(ob.matrix_world.to_quaternion())
+    return np.array([tuple(q) for q in out])
+
+
+def test_output_quaternion_refuses_to_freeze_an_object_playing_the_action_through_an_nla_strip():
+    """An object that plays the action only in an NLA strip cannot be
+    converted along (it has no action of its own): output QUATERNION would
+    remove the Euler curves its strip plays and freeze it (89 deg off here
+    before the fix); refused, whether it is selected too or not."""
+    a = scenes.spinner("A")
+    b = nla_player(a)
+    t = np.arange(1, 80.0001, 0.5)
+    played = played_rotation(b, t)
+    before = snapshot()
+    for selection in ([a], [a, b]):
+        summary = api.convert(selection, output="QUATERNION")
+        assert summary["status"] == "CANCELLED", summary["message"]
+        reason = dict(summary["skipped"])["A rotation_euler"]
+        assert ("is also played by B (NLA strip 'Walk'), which output QUATERNION would leave without "
+                "rotation_euler curves: keep the rotation mode (output KEEP), or give the strip a copy of the "
+                "action") in reason, reason
+        assert_unchanged(before, snapshot())
+    assert np.degrees(angle_between(played_rotation(b, t), played).max()) < 1e-4
+    # output KEEP converts it, and says that the strip's player changes too
+    summary = api.convert([a], density="EVERY_STEP")
+    assert summary["status"] == "FINISHED", summary["message"]
+    assert any("is also played by B (NLA strip 'Walk'), which changes too" in w for w in summary["warnings"]), \
+        summary["warnings"]
+    assert np.degrees(angle_between(played_rotation(b, t), played).max()) <= 0.01
+
+
+def test_a_strip_of_another_slot_or_action_is_not_a_player():
+    a = scenes.spinner("A")
+    other = scenes.spinner("C")
+    b = nla_player(other)          # plays C's action: converting A leaves it alone
+    summary = api.convert([a], output="QUATERNION")
+    assert summary["status"] == "FINISHED", summary["message"]
+    assert not any("also played by" in w for w in summary["warnings"]), summary["warnings"]
+    assert b.animation_data.action is None
+
+
 def test_a_lock_is_kept_with_output_quaternion_too():
     arm = scenes.armature("Rig", ["B"])
     pb = arm.pose.bones["B"]
