@@ -38,6 +38,8 @@ _FLOATS = ("back", "amplitude", "period")
 _WRITTEN_INTS = ("interpolation", "handle_left_type", "handle_right_type")
 KEY_TYPE_KEYFRAME = 0
 _AUTOMATIC = (1, 2, 4)        # HD_AUTO, HD_VECT, HD_AUTO_ANIM (AUTO_CLAMPED): DNA_curve_types.h
+_WRITTEN_HANDLES = (0, 3)     # HD_FREE, HD_ALIGN: the types the conversion writes
+_NEW_KEY_HANDLES = 4          # AUTO_CLAMPED: what Blender gives a new key (its default preference)
 
 
 def entry_key(slot, base, out_prop):
@@ -380,7 +382,7 @@ def reconstruct(rec, current, added_type, shortcut=True):
     for j in new:
         k = int(np.clip(np.searchsorted(rec_f, now[j]) - 1, 0, max(len(rec_f) - 1, 0)))
         ref = rec.values[k] if len(rec.values) else rec.static
-        values[now[j]] = _values_now(rec, current, now[j], ref, out_kind, edited=True)
+        values[now[j]] = _values_now(rec, current, now[j], ref, out_kind, edited=True, new=True)
 
     channels = []
     for c, keys in enumerate(rec.channels):
@@ -392,7 +394,7 @@ def reconstruct(rec, current, added_type, shortcut=True):
         w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
         cpairs, cnew = _match(keys["co"][:, 0].astype(float), mine)
         rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same) for i, j in cpairs]
-        rows += [_animators_key(keys, mine[j], values[mine[j]][c], cur, added_type) for j in cnew]
+        rows += [_animators_key(keys, mine[j], values[mine[j]][c], cur, added_type, w) for j in cnew]
         rows.sort(key=lambda r: float(r["co"][0]))
         channels.append(_stack(rows, keys))
     return channels
@@ -484,10 +486,13 @@ def _key_value(keys, frame):
     return float(keys["co"][hit[0], 1]) if len(hit) else np.nan
 
 
-def _values_now(rec, current, frame, original, out_kind, edited):
+def _values_now(rec, current, frame, original, out_kind, edited, new=False):
     """The source channel values at one key frame now: the recorded ones
     where the output there is still what the conversion wrote (to float32),
-    else the output as it is now, in the source's representation."""
+    else the output as it is now, in the source's representation. new: a key
+    that is not a source key (the animator's): a quaternion keeps the sign it
+    was keyed with (a re-posed source key takes the sign its source had;
+    the representation is the source's, so is the key)."""
     now = np.array([_key_value(keys, frame) for keys in current])
     original = np.asarray(original, float)
     written = np.array([_key_value(w, frame) if w is not None else np.nan for w in rec.written])
@@ -499,7 +504,7 @@ def _values_now(rec, current, frame, original, out_kind, edited):
         return np.where(unedited, original, now)
     filled = np.where(np.isnan(now), np.nan_to_num(written, nan=0.0), now)
     if out_kind == rec.kind == "QUATERNION":                 # keep the original's sign
-        return filled if np.dot(filled, original) >= 0 else -filled
+        return filled if new or np.dot(filled, original) >= 0 else -filled
     if out_kind == rec.kind:                                  # axis-angle: (-angle, -axis) on the original's side
         return filled if np.dot(filled[1:], original[1:]) >= 0 else -filled
     q = rot.to_quats(out_kind, None, filled[None])
@@ -558,9 +563,12 @@ def _source_key(keys, i, frame, value, cur, w, same):
     return row
 
 
-def _animators_key(keys, frame, value, cur, added_type):
+def _animators_key(keys, frame, value, cur, added_type, w=None):
     """A key the animator made (or keyed over an added one): its own
-    attributes where its channel has it, else Blender's defaults."""
+    attributes where its channel has it, else Blender's defaults. An added
+    key keyed over (or dragged, or given another type) whose handles are
+    still the conversion's takes a new key's automatic handles: they reached
+    a third of the way to the keys written around it, which are gone."""
     row = {name: (keys[name][0].copy() if np.ndim(keys[name][0]) else keys[name][0]) for name in keys}
     row["co"] = np.array([frame, value], np.float32)
     k = _current_key(cur, frame)
@@ -573,11 +581,34 @@ def _animators_key(keys, frame, value, cur, added_type):
         row["handle_right"] = np.array([cur["handle_right"][k, 0], cur["handle_right"][k, 1] + shift], np.float32)
         if int(row["type"]) == added_type:
             row["type"] = KEY_TYPE_KEYFRAME
+        if _handles_as_written(cur, k, w):
+            row["handle_left_type"] = row["handle_right_type"] = _NEW_KEY_HANDLES
         return row
     row["handle_left"] = np.array([frame - 1.0, value], np.float32)
     row["handle_right"] = np.array([frame + 1.0, value], np.float32)
     row.update(interpolation=2, easing=0, handle_left_type=4, handle_right_type=4, type=KEY_TYPE_KEYFRAME)
     return row
+
+
+def _handles_as_written(cur, k, w):
+    """Whether key k of a current curve sits where the conversion added a
+    key (not a source key), with the handle types it wrote there (FREE or
+    ALIGNED) and both handles still a third of the way to the keys written
+    before and after it (plan.Plan.channel_arrays): carried along with its
+    value (keying over a key moves its handles with it), never dragged."""
+    if w is None or cur is None:
+        return False
+    m = _written_at(w, float(cur["co"][k, 0]))
+    if m is None or np.any(np.asarray(w["at"]) == m):
+        return False
+    if not all(int(cur[name][k]) in _WRITTEN_HANDLES for name in ("handle_left_type", "handle_right_type")):
+        return False
+    wf = w["co"][:, 0].astype(float)
+    f = wf[m]
+    thirds = [(cur["handle_left"][k, 0], f - (f - wf[m - 1]) / 3.0)] if m > 0 else []
+    thirds += [(cur["handle_right"][k, 0], f + (wf[m + 1] - f) / 3.0)] if m + 1 < len(wf) else []
+    # float32 storage, and Blender's re-aligning of an ALIGNED pair, move them by far less
+    return bool(thirds) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in thirds)
 
 
 def _stack(rows, like):

@@ -43,6 +43,49 @@ def test_a_pose_keyed_over_a_filled_in_frame_is_a_source_key(then):
         assert frames == [1, 25, 50, 80, 120, 140]
 
 
+def euler_poses(name="E"):
+    ob = scenes.add_empty(name, "XYZ")
+    for f, e in ((1, (0, 0, 0)), (10, (0.6, -0.3, 1.2)), (20, (-0.4, 0.9, 0.3)), (30, (0.2, 0.2, -0.8)),
+                 (40, (1.0, 0.1, 0.4))):
+        scenes.key(ob, "rotation_euler", f, e)
+    return ob
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("mode", ["QUATERNION", "XYZ"])
+def test_a_pose_keyed_over_a_filled_in_frame_plays_as_if_keyed_into_the_source(mode, then):
+    """The key the conversion added there had handles a third of the way to
+    its written neighbours, which a restore removes (and a re-run replaces):
+    keyed over, it takes the automatic handles a new key gets, not those,
+    and the value keyed (before: 11 deg off the edited source around it,
+    Euler; a quaternion key's sign flipped, 180 deg off)."""
+    make, prop, after = ((scenes.tumbler, "rotation_quaternion", 50) if mode == "QUATERNION" else
+                         (euler_poses, "rotation_euler", 10))
+    pose = (0.0, 1.0, 0.0, 0.0) if mode == "QUATERNION" else (0.9, 0.3, 0.8)
+    t = grid(1, 140 if mode == "QUATERNION" else 40, 0.25)
+
+    def key_pose(ob, frame):
+        setattr(ob, prop, pose)
+        ob.keyframe_insert(prop, frame=frame)
+
+    ob = make()
+    api.convert([ob])
+    frame = next(k.co[0] for k in scenes.curves_of(ob, prop)[0].keyframe_points
+                 if k.co[0] > after and k.type != "KEYFRAME")            # a frame the conversion filled in
+    source = make("Edited")
+    key_pose(source, frame)                       # the same pose keyed into the unconverted source
+    edited = rotation_at(source, prop, t)
+    assert api.convert([source])["status"] == "FINISHED"
+    converted = rotation_at(source, prop, t)
+    key_pose(ob, frame)
+    s = api.convert([ob]) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, prop, t), converted if then == "re-run" else edited) < 1e-3
+    if then == "restore":
+        k = key_at(scenes.curves_of(ob, prop)[1], frame)
+        assert (k.handle_left_type, k.handle_right_type, k.type) == ("AUTO_CLAMPED", "AUTO_CLAMPED", "KEYFRAME")
+
+
 def test_a_key_inserted_inside_a_step_stays_a_step():
     ob = scenes.stepped()                                   # CONSTANT keys 1, 12, 24, 36
     api.convert([ob])
