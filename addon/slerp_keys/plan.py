@@ -24,8 +24,8 @@ from typing import Optional
 import numpy as np
 
 from . import rotations as rot
-from .source import (CURVE, CUT, HOLD, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, STEP, SourceError, classify, f32,
-                     kept_samples, member_sorted, one_of, playback, playback_velocity, union_sorted)
+from .source import (CURVE, CUT, HOLD, IPO_LINEAR, KEPT_ACCURACY, SAME_FRAME, SHAPED, SPIN, STEP, SourceError,
+                     classify, f32, kept_samples, member_sorted, one_of, playback, playback_velocity, union_sorted)
 
 # Sub-frame spacing at which deviations are measured (every 0.05 frame).
 SUBFRAME = 0.05
@@ -129,6 +129,8 @@ class Plan:
     max_speed: float = 0.0              # radians per frame: the truth's fastest at the candidate frames
     counts: dict = field(default_factory=dict)
     gap_errors: Optional[np.ndarray] = None   # (M-1,) radians: what _keys_for measured of these keys, if it did
+    end_handles: tuple = (None, None)   # (C, 2) (dx, dy) of the first key's left / last key's right handle
+                                        # (None: a third of the way, as every other): see _end_lines
     max_distance: Optional[float] = None     # DISTANCE: scene units its bone's shell moves at most, and where
     distance_frame: Optional[float] = None
 
@@ -165,6 +167,12 @@ class Plan:
         out[1, :, :, 1] = (v - self.slopes_left * left_gap[:, None]).T
         out[2, :, :, 0] = f + right_gap
         out[2, :, :, 1] = (v + self.slopes_right * right_gap[:, None]).T
+        for side, end, sign in ((1, 0, -1.0), (2, -1, 1.0)):
+            offsets = self.end_handles[side - 1]
+            if offsets is not None and (prev_frame if side == 1 else next_frame) is None:
+                c = np.flatnonzero(np.isfinite(offsets[:, 0]))
+                out[side, c, end, 0] = f[end] + sign * offsets[c, 0]
+                out[side, c, end, 1] = v[end, c] + sign * offsets[c, 1]
         return out[0], out[1], out[2]
 
 
@@ -420,6 +428,8 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
             break
         seg = _follow_where_branches_differ(src, truth, frames, out_kind, out_order, reference, seg)
     p = result
+    if seg.moving_ends:
+        _end_lines(src, p, out_kind)
     p.start, p.end, p.merged, p.candidates = lo, hi, merged, len(p.frames)
     k = np.flatnonzero(seg.copied())
     inside = (src.frames[k] >= lo - 1e-6) & (src.frames[k + 1] <= hi + 1e-6)
@@ -536,6 +546,62 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         err[flat] = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve, flat)
         p.gap_errors = err
     return p
+
+
+def _end_lines(src, p, kind):
+    """Linear extrapolation plays as before: Blender extends each channel
+    past its end key along a line, the neighbouring key's for a LINEAR end
+    key, its outer handle's otherwise, and holds a CONSTANT one (fcurve.cc,
+    fcurve_eval_keyframes_extrapolate). Where the written keys start at the
+    first source key (end at the last) on its values, or a quaternion's or
+    axis-angle's negated (the same rotations), the written end key's outer
+    handle is the source's line, the source's own handle where it has one:
+    the same lines play, to the float32 bit where the key is the source's."""
+    if kind != src.kind or not len(p.frames):
+        return
+    f = f32(src.frames)
+    handles = [None, None]
+    for side, end in ((0, 0), (1, -1)):
+        if p.frames[end] != f[end]:
+            continue
+        sign = 1.0
+        if kind != "EULER" and np.dot(p.values[end], src.values[end]) < 0:
+            sign = -1.0
+        if np.max(np.abs(p.values[end] - sign * src.values[end])) > ANCHOR:
+            continue                               # another branch (Euler): its lines are not the source's
+        offsets = np.full((len(src.channels), 2), np.nan)
+        for c, ch in enumerate(src.channels):
+            if ch is None or not len(ch) or ch.extrapolation != "LINEAR" or ch.cyclic:
+                continue                           # held, or cycled by its modifier
+            offsets[c] = _outer_offset(ch, side)
+        offsets[:, 1] *= sign
+        done = np.isfinite(offsets[:, 0])
+        slopes = p.slopes_left if side == 0 else p.slopes_right
+        slopes[end, done] = offsets[done, 1] / offsets[done, 0]
+        handles[side] = offsets
+    p.end_handles = tuple(handles)
+
+
+def _outer_offset(ch, side):
+    """(dx > 0, dy): the line along which Blender extrapolates one channel
+    before its first key (side 0) or after its last (1), forward in time
+    (slope dy / dx). Its handle where it has one, so that a copy is exact."""
+    keys = ch.keys
+    co = keys["co"].astype(float)
+    end, inner = (0, 1) if side == 0 else (-1, -2)
+    ipo = int(keys["interpolation"][end])
+    if ipo == IPO_CONSTANT:
+        return 1.0, 0.0
+    if ipo == IPO_LINEAR:
+        if len(co) < 2:
+            return 1.0, 0.0
+        d = co[inner] - co[end] if side == 0 else co[end] - co[inner]
+    else:
+        h = keys["handle_left" if side == 0 else "handle_right"][end].astype(float)
+        d = co[end] - h if side == 0 else h - co[end]
+    if d[0] == 0:
+        return 1.0, 0.0                            # Blender holds (its division by zero)
+    return abs(d[0]), d[1] * np.sign(d[0])
 
 
 def _source_keys_at(frames, f):

@@ -141,15 +141,41 @@ def test_a_custom_range_ending_at_an_eased_key_keeps_the_easing_after_it():
     assert_plays_as_before(ob, copy, prop, frames_over(10, 52), 1e-4, "the segments after the range")
 
 
-@pytest.mark.parametrize("build", ["spinner", "tumbler"])
-def test_linear_extrapolation_before_the_first_key_plays_as_before(build):
-    ob = getattr(scenes, build)()
+def _linear_extrapolation_scene(build):
+    """Scenes whose curves extrapolate linearly, each end its own way."""
+    if build in ("spinner", "tumbler"):
+        return getattr(scenes, build)()
+    q1 = np.array([0.8, 0.2, 0.5, 0.26]) / np.linalg.norm([0.8, 0.2, 0.5, 0.26])
+    if build == "quaternion":           # per-channel slopes off the sphere's tangent at both ends
+        ob = scenes.add_empty("Q", "QUATERNION")
+        for f, q in ((1, (1, 0, 0, 0)), (20, q1), (40, (0.7071, 0.7071, 0, 0))):
+            scenes.key(ob, "rotation_quaternion", f, q)
+        return ob
+    ob = scenes.add_empty("E", "XYZ")   # LINEAR end keys: the line to the next key; a CONSTANT one holds
+    for f, e in ((1, (0, 0, 0)), (20, (0.5, 0.2, 1)), (40, (1, 0.5, 0.2))):
+        scenes.key(ob, "rotation_euler", f, e)
+    scenes.set_interpolation(ob, "rotation_euler", "LINEAR", frames=[1, 20])
+    scenes.set_interpolation(ob, "rotation_euler", "CONSTANT" if build == "euler held" else "LINEAR", frames=[40])
+    return ob
+
+
+@pytest.mark.parametrize("density", ["EVERY_STEP", "ADAPTIVE"])
+@pytest.mark.parametrize("build", ["spinner", "tumbler", "quaternion", "euler", "euler held"])
+def test_linear_extrapolation_plays_as_before_on_both_sides(build, density):
+    """Blender extrapolates each channel along its end key's outer handle
+    (the line to its neighbour for a LINEAR key; a CONSTANT key holds): the
+    written end keys take the source's lines, so what plays before the first
+    key and after the last is the same, however far (before: up to 18.8 deg
+    10 frames out, 154 deg 500 frames out)."""
+    ob = _linear_extrapolation_scene(build)
     for fc in scenes.fcurves_of(ob):
         fc.extrapolation = "LINEAR"
-    f0 = key_frames(ob, prop_of(ob))[0]
-    summary, copy, prop = converted(ob)
+    frames = key_frames(ob, prop_of(ob))
+    summary, copy, prop = converted(ob, density=density)
     assert all(fc.extrapolation == "LINEAR" for fc in scenes.fcurves_of(ob))
-    assert_plays_as_before(ob, copy, prop, frames_over(f0 - 10, f0), 0.01, "before the first key")
+    for a, b, what in ((frames[0] - 500, frames[0], "before the first key"),
+                       (frames[-1], frames[-1] + 500, "after the last key")):
+        assert_plays_as_before(ob, copy, prop, frames_over(a, b), 1e-3, f"{build}, {density}: {what}")
 
 
 @pytest.mark.parametrize("easing", ["ELASTIC", "BACK"])
