@@ -23,7 +23,7 @@ conversion's output, maybe edited by the animator since):
 """
 import json
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -335,6 +335,81 @@ def _edited_added(keys, w):
     return out
 
 
+def time_map(written, current):
+    """(a, b) with every written key now at frame a * f + b (a > 0; not the
+    identity): the keys retimed together, in the Dope Sheet or the Graph
+    Editor (scaled, moved), channel by channel in the same order, three
+    keys at least; else None. written, current: per channel None or (n, 2)
+    co, as float32."""
+    pairs = [(np.asarray(w, np.float32)[:, 0].astype(float), np.asarray(c, np.float32)[:, 0].astype(float))
+             for w, c in zip(written, current) if w is not None and c is not None and len(w)]
+    if not pairs or any(len(w) != len(c) for w, c in pairs):
+        return None
+    w, c = max(pairs, key=lambda wc: (len(wc[0]), wc[0][-1] - wc[0][0]))
+    if len(w) < 3 or w[-1] - w[0] <= 0:
+        return None                            # two keys fit any map: one of them moved is an edit
+    a = (c[-1] - c[0]) / (w[-1] - w[0])
+    b = c[0] - a * w[0]
+    if a <= 0:
+        return None
+    for w, c in pairs:
+        # Blender transforms frames in float32: a few ulps of the frame
+        if np.any(np.abs(a * w + b - c) > 8 * np.spacing(np.abs(c).astype(np.float32)).astype(float) + 1e-9):
+            return None
+    if all(np.array_equal(w, c) for w, c in pairs):
+        return None
+    return a, b
+
+
+def _retimed(rec, current):
+    """The record moved in time with its keys (time_map of the written keys
+    to the current ones, same values or not): the source keys at their new
+    frames, their handles carried along (the Dope Sheet) or scaled with
+    them (the Graph Editor), as the written handles at source keys were.
+    The record itself where the keys were not retimed."""
+    found = time_map([w["co"] if w is not None else None for w in rec.written],
+                     [k["co"] if k is not None else None for k in current])
+    if found is None:
+        return rec
+    a, b = found
+    now = {}                                   # written frame -> its frame now, as Blender stored it
+    ratios = []
+    for w, cur in zip(rec.written, current):
+        if w is None or cur is None:
+            continue
+        now.update(zip(w["co"][:, 0].astype(float).tolist(), cur["co"][:, 0].astype(float).tolist()))
+        at = w["at"]
+        for name, sign in (("handle_left", -1), ("handle_right", 1)):
+            free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
+            was = sign * (w[name][:, 0].astype(float) - w["co"][at, 0])
+            is_ = sign * (cur[name][at, 0].astype(float) - cur["co"][at, 0])
+            ok = free & (was > 0)
+            ratios += (is_[ok] / was[ok]).tolist()
+    scaled = bool(ratios) and np.median(np.abs(np.array(ratios) - a)) < np.median(np.abs(np.array(ratios) - 1.0))
+
+    def frame(x):
+        x = np.asarray(x, float)
+        return np.array([now.get(v, float(np.float32(a * v + b))) for v in x.tolist()]).reshape(x.shape)
+
+    def moved(keys, where=None):
+        """Keys (co; handles at `where` of them, or all) at their new frames."""
+        out = dict(keys)
+        x = keys["co"][:, 0].astype(float)
+        nx = frame(x)
+        out["co"] = np.column_stack([nx, keys["co"][:, 1]]).astype(np.float32)
+        kx, nkx = (x, nx) if where is None else (x[where], nx[where])
+        for name in ("handle_left", "handle_right"):
+            if name in keys:
+                h = keys[name][:, 0].astype(float)
+                hx = nkx + (a * (h - kx) if scaled else h - kx)
+                out[name] = np.column_stack([hx, keys[name][:, 1]]).astype(np.float32)
+        return out
+
+    return replace(rec, frames=frame(rec.frames), start=a * rec.start + b, end=a * rec.end + b,
+                   channels=[moved(k) if k is not None else None for k in rec.channels],
+                   written=[moved(w, w["at"]) if w is not None else None for w in rec.written])
+
+
 def reconstruct(rec, current, added_type, shortcut=True):
     """The source channels' keys as they are now: per source channel None or
     key arrays with every attribute (sorted by frame).
@@ -345,6 +420,7 @@ def reconstruct(rec, current, added_type, shortcut=True):
     walk below gives then, in a fraction of the time)."""
     out_kind = "QUATERNION" if rec.out_prop.endswith("quaternion") else rec.kind
     same = out_kind == rec.kind
+    rec = _retimed(rec, current)
     if shortcut and same and _untouched(rec, current, added_type):
         return [{name: v.copy() for name, v in k.items()} if k is not None else None for k in rec.channels]
     rec_f = np.asarray(rec.frames, np.float32).astype(float)
@@ -654,8 +730,12 @@ def keys_in_place(written, current):
     or None) the curves `current` (per channel (k, 2) co or None) still
     hold, frame and value equal in float32, and how many of their frames
     still hold a key (a key re-posed in place keeps its frame): which of
-    two bones' curves a record's output went with."""
+    two bones' curves a record's output went with. Keys retimed together
+    (time_map) count at their new frames."""
     keys = frames = 0
+    if time_map(written, current) is not None:  # retimed together: in place, at their new frames
+        written = [np.column_stack([np.asarray(c, np.float32)[:, 0], np.asarray(w, np.float32)[:, 1]])
+                   if w is not None and c is not None else w for w, c in zip(written, current)]
     for w, cur in zip(written, current):
         if w is None or cur is None or not len(w) or not len(cur):
             continue

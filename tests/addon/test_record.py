@@ -239,3 +239,29 @@ def test_keys_in_place_counts_the_written_keys_and_frames_a_curve_still_holds():
     current[2][:, 0] += 0.5                                    # ... and moved off every frame
     assert record.keys_in_place(written, current) == (n - 1 + n - 2, n + n - 2)
     assert record.keys_in_place(written, [None] * 4) == (0, 0)
+
+
+def _cos(frames, values):
+    return np.column_stack([frames, values]).astype(np.float32)
+
+
+def test_time_map_finds_keys_retimed_together_and_nothing_else():
+    f = np.array([1.0, 4.0, 10.0, 17.5, 40.0])
+    v = np.linspace(0.0, 1.0, len(f))
+    written = [_cos(f, v), None, _cos(f[[0, 2, 4]], v[[0, 2, 4]])]
+    for a, b in ((2.0, -1.0), (0.5, 0.0), (1.0, 5.0), (1.0 / 3.0, 1000.0)):
+        # as Blender stores them: float32 frames
+        current = [_cos(np.float32(a * w[:, 0] + b), w[:, 1]) if w is not None else None for w in written]
+        found = record.time_map(written, current)
+        assert found is not None and np.allclose(found, (a, b), rtol=1e-6, atol=1e-4), (a, b, found)
+        assert record.keys_in_place(written, current) == (8, 8)
+    assert record.time_map(written, written) is None                       # not moved: no map
+    moved_one = [w.copy() for w in written if w is not None]
+    moved_one[0][2, 0] += 1.0                                               # one key moved: an edit
+    assert record.time_map([moved_one[0], None, moved_one[1]], written) is None
+    two = [_cos(f[[0, 4]], v[[0, 4]])]
+    assert record.time_map(two, [_cos(f[[0, 4]] + [0.0, 3.0], v[[0, 4]])]) is None   # two keys fit any map
+    fewer = [written[0][:-1], None, written[2]]
+    assert record.time_map(written, fewer) is None                          # a key deleted
+    other = [_cos(2.0 * f, v), None, _cos(f[[0, 2, 4]] + 1.0, v[[0, 2, 4]])]
+    assert record.time_map(written, other) is None                          # channels moved differently

@@ -86,6 +86,61 @@ def test_a_pose_keyed_over_a_filled_in_frame_plays_as_if_keyed_into_the_source(m
         assert (k.handle_left_type, k.handle_right_type, k.type) == ("AUTO_CLAMPED", "AUTO_CLAMPED", "KEYFRAME")
 
 
+def retime(curves, scale, pivot, offset=0.0, handles="carried"):
+    """Every key moved to pivot + scale * (frame - pivot) + offset, as the
+    Dope Sheet does (handles carried along) or the Graph Editor's scale
+    (handles scaled about the pivot too)."""
+    for fc in curves:
+        for k in fc.keyframe_points:
+            x = k.co[0]
+            new = pivot + scale * (x - pivot) + offset
+            for name in ("handle_left", "handle_right"):
+                h = getattr(k, name)
+                setattr(k, name, (new + (scale * (h[0] - x) if handles == "scaled" else h[0] - x), h[1]))
+            k.co = (new, k.co[1])
+        fc.update()
+
+
+def euler_bone(name):
+    arm = scenes.armature(name, ["B"])
+    pb = arm.pose.bones["B"]
+    pb.rotation_mode = "XYZ"
+    for f, e in ((1, (0, 0, 0)), (10, (0.6, -0.3, 1.2)), (20, (-0.4, 0.9, 0.3)), (30, (0.2, 0.2, -0.8)),
+                 (40, (1.0, 0.1, 0.4))):
+        scenes.key(pb, "rotation_euler", f, e)
+    return pb
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("how", [(2.0, 1.0, 0.0, "carried"), (0.5, 0.0, 0.0, "scaled"), (1.0, 0.0, 5.0, "carried")])
+@pytest.mark.parametrize("target", ["object", "bone"])
+def test_keys_retimed_together_after_a_conversion_are_the_source_retimed(target, how, then):
+    """Scaling or moving every key in time (S or G over all of them) retimes
+    the source: the record moves with the keys. A restore gives the source
+    keys back at their new frames (before: every key the conversion wrote,
+    16 for 5, and the record gone: 18.7 deg off), and a re-run converts the
+    retimed source."""
+    make = euler_poses if target == "object" else euler_bone
+    prop = "rotation_euler"
+    src = make("Retimed")
+    retime(scenes.curves_of(src, prop), *how)
+    frames = [k.co[0] for k in scenes.curves_of(src, prop)[0].keyframe_points]
+    t = grid(min(frames) - 2, max(frames) + 2, 0.25)
+    edited = rotation_at(src, prop, t)
+    assert api.convert([src])["status"] == "FINISHED"
+    converted = rotation_at(src, prop, t)
+
+    ob = make("E")
+    api.convert([ob])
+    assert len(scenes.curves_of(ob, prop)[0].keyframe_points) > 5
+    retime(scenes.curves_of(ob, prop), *how)
+    s = api.convert([ob]) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    if then == "restore":
+        assert [k.co[0] for k in scenes.curves_of(ob, prop)[0].keyframe_points] == frames
+    assert worst(rotation_at(ob, prop, t), converted if then == "re-run" else edited) < 1e-3
+
+
 def test_a_key_inserted_inside_a_step_stays_a_step():
     ob = scenes.stepped()                                   # CONSTANT keys 1, 12, 24, 36
     api.convert([ob])
@@ -399,11 +454,11 @@ def _shift_keys(pb, prop, frames):
 
 @pytest.mark.parametrize("then", ["re-run", "restore"])
 def test_after_flip_names_a_bone_whose_keys_all_moved_leaves_its_partner_its_own_record(then):
-    """Every key of one bone of a flipped pair moved 7 frames (G X 7): its
-    record fits none of its keys, and the record its name now points to is
-    its partner's. The partner keeps its own; the moved keys are the
-    animator's, its source from now on (it used to take the partner's record
-    too: 180 deg off on a capture)."""
+    """Every key of one bone of a flipped pair moved 7 frames (G X 7), and
+    the record its name now points to is its partner's. The partner keeps
+    its own (it used to take the partner's record too: 180 deg off on a
+    capture); the moved bone's keys are its own record's retimed, its
+    source moved 7 frames."""
     g = grid(0, 50)
     ref = _two_keyed_bones()
     api.convert(list(ref.pose.bones), density="ADAPTIVE", keep_source_keys=False)
@@ -425,7 +480,9 @@ def test_after_flip_names_a_bone_whose_keys_all_moved_leaves_its_partner_its_own
         assert worst(rotation_at(moved, "rotation_euler", g), moved_plays) <= 0.1   # its moved keys, converted
     else:
         assert worst(rotation_at(partner, "rotation_euler", g), source[p]) < 1e-4
-        assert worst(rotation_at(moved, "rotation_euler", g), moved_plays) < 1e-4   # as they are: its source now
+        shifted = _two_keyed_bones().pose.bones[first_name[moved.bone.as_pointer()]]
+        _shift_keys(shifted, "rotation_euler", 7.0)
+        assert worst(rotation_at(moved, "rotation_euler", g), rotation_at(shifted, "rotation_euler", g)) < 1e-4
 
 
 def _fingers():
