@@ -256,6 +256,12 @@ def _one_job_per_curve_set(run, jobs):
     out = []
     for members in groups.values():
         first = members[0]
+        other_order = _other_euler_orders(first, members)
+        if other_order:
+            for j in members:
+                run.skip(j, f"{first.spot.describe()} is also played by {other_order}, in another Euler order: one "
+                            f"set of {first.prop} curves cannot be converted for both; give each its own action")
+            continue
         if len(members) == 1:
             out.append(first)
             continue
@@ -269,6 +275,30 @@ def _one_job_per_curve_set(run, jobs):
         first.sharers = [j.target for j in members[1:]]
         out.append(first)
     return out
+
+
+def _other_euler_orders(first, members):
+    """Objects outside the run that play the same Euler curves (the action
+    as theirs or through an NLA strip) in another Euler order, as a message
+    ("B (ZXY Euler)"); "" if none. Converted for one order, the curves play
+    another path in the other (24 deg off on five keys, and not B's own)."""
+    if first.kind != "EULER":
+        return ""
+    base = first.target.base
+    along = {j.target.owner.name for j in members}
+    found = []
+    for name, strip in first.spot.users_besides(first.target.owner):
+        if name in along:
+            continue
+        ob = bpy.data.objects[name]
+        try:
+            rna = ob.path_resolve(base[:-1], False) if base else ob
+        except ValueError:                       # an armature without that bone: it plays nothing of these
+            continue
+        mode = getattr(rna, "rotation_mode", None)
+        if mode in rot.EULER_ORDERS and mode != first.mode:
+            found.append((f"{name} ({mode_label(mode)})", strip))
+    return animdata.players(found)
 
 
 def _why_no_keys(targets, context, run):

@@ -292,6 +292,32 @@ def test_a_strip_of_another_slot_or_action_is_not_a_player():
     assert b.animation_data.action is None
 
 
+@pytest.mark.parametrize("through", ["action", "NLA strip"])
+def test_an_unselected_player_in_another_euler_order_refuses_the_conversion(through):
+    """One set of Euler curves played in XYZ by A and in ZXY by B (not
+    selected): converted for A, B would play another path, neither its own
+    nor A's (24 deg off on these keys); refused as for two selected players."""
+    a = scenes.spinner("A")
+    if through == "action":
+        b = scenes.add_empty("B", "ZXY")
+        b.animation_data_create().action = a.animation_data.action
+        if animdata.SLOTTED:
+            b.animation_data.action_slot = a.animation_data.action_slot
+    else:
+        b = nla_player(a)
+        b.rotation_mode = "ZXY"
+    before = snapshot()
+    summary = api.convert([a])
+    assert summary["status"] == "CANCELLED", summary["message"]
+    reason = dict(summary["skipped"])["A rotation_euler"]
+    who = "B (ZXY Euler)" + (" (NLA strip 'Walk')" if through == "NLA strip" else "")
+    assert f"is also played by {who}, in another Euler order: one set of rotation_euler curves cannot be " \
+           "converted for both; give each its own action" in reason, reason
+    assert_unchanged(before, snapshot())
+    b.rotation_mode = "QUATERNION"                 # plays other curves: A's convert alone
+    assert api.convert([a])["status"] == "FINISHED"
+
+
 def test_a_lock_is_kept_with_output_quaternion_too():
     arm = scenes.armature("Rig", ["B"])
     pb = arm.pose.bones["B"]
