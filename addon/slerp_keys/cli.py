@@ -189,11 +189,15 @@ def parser():
 
 
 def _argv(argv):
+    """The script's arguments: after Blender's "--" in the Blender binary;
+    the command line's in the bpy module, a leading "--" dropped (a later
+    one is argparse's: names after it may start with "-")."""
     if argv is not None:
         return list(argv)
-    if "--" in sys.argv:
-        return sys.argv[sys.argv.index("--") + 1:]
-    return [] if bpy.app.binary_path and "blender" in os.path.basename(sys.argv[0] or "") else sys.argv[1:]
+    if bpy.app.binary_path and "blender" in os.path.basename(sys.argv[0] or ""):
+        return sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    args = sys.argv[1:]
+    return args[1:] if args[:1] == ["--"] else args
 
 
 def _armature_in(spec, objects):
@@ -214,6 +218,11 @@ def _writable(path, what):
     path = os.path.abspath(path)
     if os.path.isdir(path):
         raise PathError(f"{what} {path!r} is a folder, not a file")
+    if os.path.exists(path) and not os.path.isfile(path):
+        # Blender's save and open() would replace (or block on) a pipe or a device
+        raise PathError(f"{what} {path!r} is not a regular file (a pipe or a device): give a file path")
+    if os.path.isfile(path) and not os.access(path, os.W_OK):
+        raise PathError(f"{what} {path!r} cannot be written: the file is read-only")
     folder = os.path.dirname(path)
     probe = folder
     while not os.path.exists(probe):
@@ -222,6 +231,17 @@ def _writable(path, what):
         raise PathError(f"{what} {path!r} cannot be written: {probe!r} is a file, not a folder")
     if not os.access(probe, os.W_OK):
         raise PathError(f"{what} {path!r} cannot be written: no permission to write in {probe!r}")
+    return path
+
+
+def _apart(path, what, others):
+    """Raises PathError if `path` is one of `others` ((name, path) pairs, an
+    input or output of the run): a summary or job list is never written over
+    a scene file, nor one file over another."""
+    for name, other in others:
+        if other and (os.path.realpath(path) == os.path.realpath(other) or
+                      (os.path.exists(path) and os.path.exists(other) and os.path.samefile(path, other))):
+            raise PathError(f"{what} {path!r} is {name}: give it a path of its own")
     return path
 
 
@@ -344,7 +364,7 @@ def _option_args(args):
         out += ["--bone", arm, bone]
     if args.all:
         out.append("--all")
-    return out + list(args.names)
+    return out + (["--", *args.names] if args.names else [])     # names may start with "-"
 
 
 # --- one file ---------------------------------------------------------------------------
@@ -479,6 +499,8 @@ def _run(args):
     if not args.dry_run:
         path = _writable(args.output, "--output") if args.output else _writable(source, "--overwrite")
     summary_path = _writable(args.summary_json, "--summary-json") if args.summary_json else None
+    if summary_path is not None:
+        _apart(summary_path, "--summary-json", [("the input file", source), ("the --output file", path)])
     scene = bpy.context.scene
     values = requested_options(args)
     for name, scene_frame in (("frame_start", scene.frame_start), ("frame_end", scene.frame_end)):
@@ -550,13 +572,15 @@ def _run_batch(args):
         if not args.force and batch.up_to_date(job, wanted):
             job.state = "UP_TO_DATE"
     todo = [j for j in jobs if j.state != "UP_TO_DATE"]
+    files = [(f"{name} of {j.name}", f) for j in jobs for name, f in
+             (("the input", j.input), ("the output", j.output), ("the summary", j.summary), ("the log", j.log))]
     if args.list_jobs:
         lines = "".join(shlex.join(j.command) + "\n" for j in todo)
         if args.list_jobs == "-":
             sys.stdout.write(lines)
             sys.stdout.flush()
         else:
-            target = _writable(args.list_jobs, "--list-jobs")
+            target = _apart(_writable(args.list_jobs, "--list-jobs"), "--list-jobs", files)
             os.makedirs(os.path.dirname(target), exist_ok=True)
             with open(target, "w") as fh:
                 fh.write(lines)
@@ -564,7 +588,8 @@ def _run_batch(args):
                   + (f" ({len(jobs) - len(todo)} up to date, not listed)" if len(todo) < len(jobs) else ""))
         return 0
     out_dir = os.path.abspath(args.output_dir)
-    summary_path = _writable(args.summary_json or os.path.join(out_dir, batch.BATCH_JSON), "--summary-json")
+    summary_path = _apart(_writable(args.summary_json or os.path.join(out_dir, batch.BATCH_JSON), "--summary-json"),
+                          "--summary-json", files)
     for job in jobs:
         _writable(job.output, "--output-dir")
     os.makedirs(out_dir, exist_ok=True)

@@ -2,8 +2,8 @@
 armature with two keyed bones, and one named like an FBX namespace
 ("Char:Rig") with a bone whose name has a comma.
 
-    blender -b --factory-startup --python make_scene.py -- OUT.blend
-    python make_scene.py OUT.blend        (bpy module)
+    blender -b --factory-startup --python make_scene.py -- OUT.blend [--dash]
+    python make_scene.py OUT.blend [--dash]       (bpy module; --dash: an object "-Neg" too)
 """
 import pathlib
 import sys
@@ -13,10 +13,13 @@ import bpy
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "demo"))
 import scenes  # noqa: E402
 
-out = (sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:])[0]
+args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+out = args[0]
 scenes.empty_scene()
 scenes.tumbler()
 scenes.spinner()
+if "--dash" in args[1:]:          # an object whose name starts with "-", as a command line takes it badly
+    scenes.spinner("-Neg")
 arm = bpy.data.objects.new("Rig", bpy.data.armatures.new("Rig"))
 bpy.context.scene.collection.objects.link(arm)
 bpy.context.view_layer.objects.active = arm

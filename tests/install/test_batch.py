@@ -211,6 +211,38 @@ def test_batch_usage_errors_exit_2(any_blender, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_a_batch_writes_no_list_or_summary_over_its_files(any_blender, tmp_path):
+    kind, exe = any_blender
+    folder = mocap_folder(tmp_path, broken=())
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    for args, message in (
+            (["--list-jobs", str(folder / "mocapbank.bvh")], "--list-jobs"),
+            (["--summary-json", str(folder / "freebvh.bvh")], "--summary-json")):
+        res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(tmp_path / "o"), *args], tmp_path)
+        assert res.returncode == 1, res.stdout[-2000:] + res.stderr[-2000:]
+        assert len(errors(res)) == 1 and errors(res)[0].startswith(f"slerp_keys: error: {message} "), errors(res)
+        assert "is the input of" in errors(res)[0] and "give it a path of its own" in errors(res)[0]
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
+def test_a_batch_passes_names_that_start_with_a_dash(any_blender, tmp_path):
+    """The names go to each file's process after "--" (argparse took
+    "-Neg" for an option: every file failed, exit 11)."""
+    kind, exe = any_blender
+    folder = tmp_path / "in"
+    folder.mkdir()
+    res, _ = run_in(kind, exe, HERE / "make_scene.py", [str(folder / "a.blend"), "--dash"], tmp_path)
+    assert (folder / "a.blend").is_file(), res.stdout[-2000:] + res.stderr[-2000:]
+    args = ["--input", str(folder), "--output-dir", str(tmp_path / "o"), "--", "-Neg"]
+    res = run_cli(kind, exe, args, tmp_path)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    summary = read(tmp_path / "o" / "a.blend.json")
+    assert [c["target"] for c in summary["converted"]] == ["-Neg"], summary["converted"]
+    listed = tmp_path / "jobs.sh"
+    res = run_cli(kind, exe, [*args[:4], "--force", "--list-jobs", str(listed), "--", "-Neg"], tmp_path)
+    assert res.returncode == 0 and shlex.split(listed.read_text())[-2:] == ["--", "-Neg"], listed.read_text()
+
+
 def table_of(stdout):
     """The per-rotation table: from its header to its 'all N rotations' line."""
     lines = stdout.splitlines()

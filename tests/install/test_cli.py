@@ -188,6 +188,27 @@ def test_paths_that_cannot_be_written_exit_1_before_any_work(blender, tmp_path):
     assert out.stat().st_mtime_ns <= js.stat().st_mtime_ns
 
 
+def test_a_summary_never_goes_over_a_scene_file_nor_an_output_over_a_pipe(blender, tmp_path):
+    """--summary-json naming the input or the output was written over it
+    (exit 0, the .blend turned into JSON); --output naming a pipe replaced
+    it. Refused before any work, exit 1."""
+    import os
+    kind, exe, blend = blender
+    before = digest(blend)
+    out = tmp_path / "o.blend"
+    fifo = tmp_path / "pipe.blend"
+    os.mkfifo(fifo)
+    for args, message in (
+            (["--dry-run", "--summary-json", str(blend)], f"--summary-json {str(blend)!r} is the input file"),
+            (["--output", str(out), "--summary-json", str(out)], f"--summary-json {str(out)!r} is the --output file"),
+            (["--output", str(fifo)], f"--output {str(fifo)!r} is not a regular file (a pipe or a device)")):
+        res = cli(kind, exe, blend, ["--all", *args], tmp_path)
+        assert res.returncode == 1, res.stdout[-2000:] + res.stderr[-2000:]
+        assert len(errors(res)) == 1 and message in errors(res)[0], errors(res)
+        assert "Slerp Keys (" not in res.stdout, "work was done first"
+    assert digest(blend) == before and not out.exists() and fifo.is_fifo()
+
+
 def test_bones_with_commas_and_armatures_in_namespaces(blender, tmp_path):
     kind, exe, blend = blender
     out = tmp_path / "o.blend"
