@@ -5,6 +5,7 @@ build_info.json (written by build_addon.py next to the modules) records the
 Python versions, ABI tags and platform the modules were built for, the
 compiler and the source revision. No bpy here.
 """
+import hashlib
 import importlib
 import json
 import time
@@ -31,14 +32,29 @@ def running():
             sysconfig.get_config_var("EXT_SUFFIX") or "", f"{platform.system().lower()}-{platform.machine()}")
 
 
+def _damaged(info, path):
+    """Why the module file at `path` must not be loaded (None: it may): its
+    SHA-256 is not the one build_info.json records for it. A copy cut short
+    (an interrupted unzip onto a share) crashes the process that maps it
+    (SIGBUS), which no ImportError would catch."""
+    want = next((m.get("sha256") for m in info.get("modules", []) if m.get("file") == path.name), None)
+    if not want or not path.is_file():
+        return None
+    if hashlib.sha256(path.read_bytes()).hexdigest() != want:
+        return f"{path.name} is damaged: its SHA-256 is not the build's, a copy cut short?"
+    return None
+
+
 def _load():
     info = build_info()
     version, suffix, plat = running()
-    try:
-        module = importlib.import_module(".quatbezier", __package__)
-        return module, True, None
-    except ImportError as e:
-        error = e
+    error = _damaged(info, _HERE / f"quatbezier{suffix}")
+    if error is None:
+        try:
+            module = importlib.import_module(".quatbezier", __package__)
+            return module, True, None
+        except ImportError as e:
+            error = e
     from . import curves_numpy
     builds = info.get("modules", [])
     if builds:

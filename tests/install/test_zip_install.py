@@ -124,6 +124,27 @@ def test_a_zip_without_a_module_for_this_python_falls_back_to_numpy(kind, exe, b
     shutil.rmtree(tmp_path / "native")
 
 
+@pytest.mark.parametrize("kind, exe", blenders(), ids=[k for k, _ in blenders()])
+def test_a_module_cut_short_falls_back_to_numpy_instead_of_crashing(kind, exe, built_zip, tmp_path):
+    """Half of the module for this Python (an unzip interrupted on a farm
+    share): Blender died of SIGBUS loading it; its checksum is checked
+    first, and the fallback says why."""
+    exe = require(exe, kind)
+    (tmp_path / "native").mkdir()
+    _, native = run_in(kind, exe, PROBE, [str(built_zip), "legacy"], tmp_path / "native")
+    name = "quatbezier" + native["ext_suffix"]
+    cut = tmp_path / "slerp_keys-cut.zip"
+    with zipfile.ZipFile(built_zip) as zin, zipfile.ZipFile(cut, "w", zipfile.ZIP_DEFLATED) as zout:
+        for entry in zin.namelist():
+            data = zin.read(entry)
+            zout.writestr(entry, data[:len(data) // 2] if entry.endswith("/" + name) else data)
+    (tmp_path / "cut").mkdir()
+    res, report = run_in(kind, exe, PROBE, [str(cut), "legacy"], tmp_path / "cut")
+    assert res.returncode == 0 and report is not None, res.stdout[-2000:] + res.stderr[-2000:]
+    assert report["backend"] == "NumPy fallback" and not report["native"]
+    assert f"{name} is damaged: its SHA-256 is not the build's" in res.stdout, res.stdout[-2000:]
+
+
 @pytest.mark.parametrize("kind, exe", [b for b in blenders() if b[0] != "binary"],
                          ids=[k for k, _ in blenders() if k != "binary"])
 def test_blenders_own_validator_accepts_the_manifest(kind, exe, built_zip, tmp_path):
