@@ -278,7 +278,7 @@ def decode(entry):
             written[-1].update(type=kinds[:, 0], easing=kinds[:, 1],
                                **{n: params[:, i] for i, n in enumerate(_FLOATS)})
     frames = _array(entry["frames"], np.float32).astype(float)
-    return Record(
+    rec = Record(
         slot=str(entry["slot"]), base=str(entry["base"]), prop=str(entry["prop"]), mode=str(entry["mode"]),
         out_prop=str(entry["out_prop"]), out_mode=str(entry["out_mode"]), start=float(entry["start"]),
         end=float(entry["end"]), options=json.loads(entry["options"]), summary=json.loads(entry["summary"]),
@@ -286,6 +286,56 @@ def decode(entry):
         statics={name: _array(v) for name, v in entry.get("statics", {}).items()},
         frames=frames, values=_array(entry["values"], np.float32).astype(float).reshape(len(frames), width),
         written=written)
+    _check(rec)
+    return rec
+
+
+# What a record may hold (DNA ranges: DNA_curve_types.h, DNA_anim_types.h): anything else
+# is a damaged or hand-edited entry, refused by decode() rather than written into curves.
+_PROPS = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle", "delta_rotation_quaternion",
+          "delta_rotation_euler")
+_MODES = ("QUATERNION", "AXIS_ANGLE") + rot.EULER_ORDERS
+_INT_RANGES = {"interpolation": 12, "easing": 3, "handle_left_type": 4, "handle_right_type": 4, "type": 5}
+_SETTINGS = {"extrapolation": ("CONSTANT", "LINEAR"), "auto_smoothing": ("NONE", "CONT_ACCEL")}
+
+
+def _check(rec):
+    """Raises ValueError naming what a decoded record holds that no
+    conversion writes: a property or mode that is not a rotation's, an
+    enum value out of range, a written key index past the keys, values that
+    are not finite, static values of another width."""
+    for name, value, allowed in (("prop", rec.prop, _PROPS), ("out_prop", rec.out_prop, _PROPS),
+                                 ("mode", rec.mode, _MODES), ("out_mode", rec.out_mode, _MODES)):
+        if value not in allowed:
+            raise ValueError(f"its {name} is {value!r}, not a rotation's")
+    width = len(rec.static)
+    if width not in (3, 4) or len(rec.written) not in (3, 4) or len(rec.channels) != width:
+        raise ValueError(f"it holds {width} source and {len(rec.written)} written channels")
+    for name, values in rec.statics.items():
+        if name not in _PROPS or not np.all(np.isfinite(values)):
+            raise ValueError(f"its static value {name!r} is not a rotation's")
+    if not (np.all(np.isfinite(rec.frames)) and np.all(np.isfinite(rec.values)) and np.all(np.isfinite(rec.static))):
+        raise ValueError("its source frames or values are not finite")
+    for c, (keys, settings) in enumerate(zip(rec.channels, rec.settings)):
+        if keys is None:
+            continue
+        for name, top in _INT_RANGES.items():
+            if np.any((keys[name] < 0) | (keys[name] > top)):
+                raise ValueError(f"channel {c}: a key's {name} is {int(keys[name].max())}, past {top}")
+        for name in ("co", "handle_left", "handle_right"):
+            if not np.all(np.isfinite(keys[name])):
+                raise ValueError(f"channel {c}: a key's {name} is not finite")
+        for name, allowed in _SETTINGS.items():
+            if settings[name] not in allowed:
+                raise ValueError(f"channel {c}: its {name} is {settings[name]!r}")
+    for c, w in enumerate(rec.written):
+        if w is None:
+            continue
+        if np.any((w["at"] < 0) | (w["at"] >= len(w["co"]))) or not np.all(np.isfinite(w["co"])):
+            raise ValueError(f"written channel {c}: a key index is past its {len(w['co'])} keys")
+        for name in _WRITTEN_INTS:
+            if np.any((w[name] < 0) | (w[name] > _INT_RANGES[name])):
+                raise ValueError(f"written channel {c}: a key's {name} is out of range")
 
 
 # --- the source as it is now -----------------------------------------------------------

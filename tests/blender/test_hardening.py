@@ -345,6 +345,46 @@ def test_a_nan_handle_is_named_and_nothing_is_written():
     assert_unchanged(before, snapshot())
 
 
+def _corrupt(entry, how):
+    if how == "enum":
+        entry["ch0"]["ints"] = [99] * len(entry["ch0"]["ints"])
+    elif how == "index":
+        entry["w0"]["at"] = [1000000] * len(entry["w0"]["at"])
+    elif how == "width":
+        entry["width"] = 9
+    elif how == "setting":
+        entry["ch0"]["extrapolation"] = "BOGUS"
+    elif how == "prop":
+        entry["prop"] = "rotation_bogus"
+    elif how == "statics":
+        entry["statics"] = {"scale": [0.0, 0.0, 0.0]}
+
+
+@pytest.mark.parametrize("how", ["enum", "index", "width", "setting", "prop", "statics"])
+def test_a_damaged_record_is_named_and_ignored(how):
+    """A record whose values decode but that no conversion writes (an enum
+    out of range, a key index past the keys, a property that is not a
+    rotation's, static values of another property): it raised KeyError or
+    IndexError out of the run, wrote curves 'rotation_bogus', or a restore
+    set the object's scale from it. Now it is an unreadable record: named,
+    ignored, and nothing but the rotation's curves changes."""
+    ob = scenes.tumbler()
+    assert api.convert([ob])["status"] == "FINISHED"
+    entries = ob.animation_data.action["slerp_keys"]
+    _corrupt(entries[next(iter(entries.keys()))], how)
+    scale = tuple(ob.scale)
+    before = snapshot()
+    s = api.restore([ob])
+    assert s["status"] == "CANCELLED", s["message"]
+    assert any("an unreadable Slerp Keys record (" in w for w in s["warnings"]), s["warnings"]
+    assert_unchanged(before, snapshot())
+    s = api.convert([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert any("an unreadable Slerp Keys record (" in w and "was ignored" in w for w in s["warnings"]), s["warnings"]
+    paths = {fc.data_path for fc in scenes.fcurves_of(ob)}
+    assert paths == {"rotation_quaternion"} and tuple(ob.scale) == scale, (paths, tuple(ob.scale))
+
+
 @pytest.mark.parametrize("bad", [5, "junk"])
 def test_a_foreign_slerp_keys_property_is_never_overwritten(bad):
     ob = scenes.tumbler()
