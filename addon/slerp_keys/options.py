@@ -188,13 +188,14 @@ def _real(v):
 
 def build(options=None, **overrides):
     """ConvertOptions from a record (or None: the defaults) and keyword
-    overrides, checked. Real numbers of any type (NumPy's too) are taken as
-    floats."""
+    overrides, checked. NumPy scalars are taken as Python's (np.int64 a
+    max_keys, np.bool_ a switch); real numbers of any type as floats."""
     base = options if options is not None else ConvertOptions()
     if not isinstance(base, ConvertOptions):
         raise ValueError(f"options must be a ConvertOptions, got {type(base).__name__}")
-    for name in ("frame_step", "tolerance", "frame_start", "frame_end"):
-        v = overrides.get(name)
-        if _real(v):
+    for name, v in overrides.items():
+        if type(v).__module__ == "numpy" and hasattr(v, "item"):
+            overrides[name] = v = v.item()        # NumPy scalars (np.int64, np.bool_, np.str_): Python's own
+        if name in ("frame_step", "tolerance", "distance", "frame_start", "frame_end") and _real(v):
             overrides[name] = float(v)
     return base.with_(**overrides) if overrides else base.checked()

@@ -1,0 +1,30 @@
+"""The one options record every entry point builds: NumPy scalars (what a
+pipeline script reads from a table or an array) are taken as Python's, and
+bad values are refused naming the option."""
+import numpy as np
+import pytest
+
+from slerp_keys import options
+
+
+def test_numpy_scalars_are_taken_as_pythons_own():
+    """np.int64 max_keys passed the check and failed the run at its very end
+    (the summary's JSON: 'Object of type int64 is not JSON serializable'),
+    np.bool_ was refused as not True or False."""
+    o = options.build(None, max_keys=np.int64(10 ** 6), distance=np.float32(0.02), tolerance=np.float64(0.5),
+                      keep_source_keys=np.bool_(False), frame_step=np.int32(2), interpolation=np.str_("BEZIER"))
+    assert (o.max_keys, o.keep_source_keys, o.interpolation) == (10 ** 6, False, "BEZIER")
+    for name in ("max_keys", "distance", "tolerance", "frame_step", "keep_source_keys", "interpolation"):
+        assert type(getattr(o, name)).__module__ == "builtins", name
+    assert o.distance == pytest.approx(0.02) and o.frame_step == 2.0
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("max_keys", np.float64(1.5), "max_keys must be a positive whole number of keys, got 1.5"),
+    ("keep_source_keys", np.int64(1), "keep_source_keys must be True or False, got 1"),
+    ("tolerance", np.float32(-1), "tolerance must be a positive angle in degrees, got -1.0"),
+])
+def test_bad_numpy_scalars_are_refused_by_name(name, value, message):
+    with pytest.raises(ValueError) as e:
+        options.build(None, **{name: value})
+    assert str(e.value) == message
