@@ -31,15 +31,17 @@ except ImportError:   # imported outside Blender (plain pytest): the array logic
     bpy = None
 
 if bpy is not None:
-    if "api" in locals():  # add-on reload (F3 > Reload Scripts): reload the submodules too
+    if "api" in locals():  # add-on reload (F3 > Reload Scripts, an upgrade): every submodule, imports first
         import importlib
-        for _mod in (quaternion, rotations, curves_numpy, native, options, source, reduce_numpy, plan,  # noqa: F821
-                     record, animdata, gather, write, api, speed, status, overlay, operators, panel,  # noqa: F821
-                     ui):  # noqa: F821
-            importlib.reload(_mod)
+        for _name in ("quaternion", "rotations", "reduce_numpy", "curves_numpy", "native", "options", "source",
+                      "distance", "location", "plan", "record", "animdata", "gather", "write", "api", "speed",
+                      "status", "overlay", "operators", "panel", "ui", "batch", "cli"):
+            if _name in locals():     # batch and cli only once the command line ran in this session
+                importlib.reload(locals()[_name])
 
-    from . import (animdata, api, curves_numpy, gather, native, operators, options, overlay, panel,  # noqa: F401
-                   plan, quaternion, record, reduce_numpy, rotations, source, speed, status, ui, write)
+    from . import (animdata, api, curves_numpy, distance, gather, location, native, operators,  # noqa: F401
+                   options, overlay, panel, plan, quaternion, record, reduce_numpy, rotations, source, speed,
+                   status, ui, write)
 
     class SLERPKEYS_preferences(bpy.types.AddonPreferences):
         bl_idname = __package__

@@ -155,3 +155,23 @@ def test_blenders_own_validator_accepts_the_manifest(kind, exe, built_zip, tmp_p
     tool = next(site.glob("lib/python3*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
     res = subprocess.run([exe, str(tool), "validate", str(built_zip)], capture_output=True, text=True)
     assert res.returncode == 0 and "Success" in res.stdout, res.stdout + res.stderr
+
+
+@pytest.mark.parametrize("kind, exe", blenders(), ids=[k for k, _ in blenders()])
+def test_an_upgrade_in_one_session_runs_the_new_code_in_every_module(kind, exe, built_zip, tmp_path):
+    """Install, enable, install a newer zip, disable, enable: every module
+    the add-on has loaded runs the new code (location and distance kept the
+    old one: they were missing from the reload list)."""
+    exe = require(exe, kind)
+    v2 = tmp_path / "slerp_keys-v2.zip"
+    with zipfile.ZipFile(built_zip) as zin, zipfile.ZipFile(v2, "w", zipfile.ZIP_DEFLATED) as zout:
+        for entry in zin.namelist():
+            data = zin.read(entry)
+            is_module = entry.endswith(".py") and not entry.endswith("__init__.py")
+            zout.writestr(entry, data + b"\nMARK = 'v2'\n" if is_module else data)
+    res, report = run_in(kind, exe, ROOT / "tests" / "install" / "upgrade_probe.py", [str(built_zip), str(v2)],
+                         tmp_path)
+    assert report is not None, res.stdout[-3000:] + res.stderr[-3000:]
+    marks = report["marks"]
+    assert {"api", "location", "distance", "gather", "plan", "write"} <= set(marks), marks
+    assert {name for name, mark in marks.items() if mark != "v2" and name != "quatbezier"} == set(), marks
