@@ -154,13 +154,15 @@ def _run_one(job, settings, env, say):
         os.remove(job.summary)
     t0 = time.monotonic()
     try:
-        res = subprocess.run(job.command, capture_output=True, text=True, env=env, stdin=subprocess.DEVNULL)
+        # a file name that is not UTF-8 comes back in the child's output: never a reason to stop the batch
+        res = subprocess.run(job.command, capture_output=True, text=True, encoding="utf-8", errors="replace",
+                             env=env, stdin=subprocess.DEVNULL)
         stdout, stderr, code = res.stdout, res.stderr, res.returncode
     except OSError as e:
         stdout, stderr, code = "", f"slerp_keys: error: could not start {job.command[0]!r}: {e}", 1
     job.seconds = time.monotonic() - t0
     os.makedirs(os.path.dirname(job.log), exist_ok=True)
-    with open(job.log, "w") as fh:
+    with open(job.log, "w", encoding="utf-8", errors="surrogateescape") as fh:
         fh.write("$ " + shlex.join(job.command) + "\n" + stdout + ("\n--- stderr ---\n" + stderr if stderr else ""))
     data = _load(job.summary)
     job.exit_status = code
@@ -180,6 +182,12 @@ def _run_one(job, settings, env, say):
     say(f"[{job.number}/{job.total}] FAILED {job.name}: {job.error} (exit {code}; log {job.log})")
 
 
+def printable(text):
+    """`text` as any terminal takes it: a file name's bytes that are not
+    UTF-8 (os.fsdecode's surrogates) written as escapes."""
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def run(jobs, settings, n_parallel, env=None, out=None):
     """Runs the jobs that are not up to date, n_parallel at a time; returns
     the jobs (each with its state)."""
@@ -188,7 +196,7 @@ def run(jobs, settings, n_parallel, env=None, out=None):
 
     def say(line):
         with lock:
-            out.write(line + "\n")
+            out.write(printable(line) + "\n")
             out.flush()
 
     todo = [j for j in jobs if j.state != "UP_TO_DATE"]

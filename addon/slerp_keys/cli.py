@@ -576,13 +576,14 @@ def _run_batch(args):
              (("the input", j.input), ("the output", j.output), ("the summary", j.summary), ("the log", j.log))]
     if args.list_jobs:
         lines = "".join(shlex.join(j.command) + "\n" for j in todo)
-        if args.list_jobs == "-":
-            sys.stdout.write(lines)
+        if args.list_jobs == "-":       # the names' own bytes, UTF-8 or not: the shell runs them as they are
             sys.stdout.flush()
+            sys.stdout.buffer.write(lines.encode("utf-8", "surrogateescape"))
+            sys.stdout.buffer.flush()
         else:
             target = _apart(_writable(args.list_jobs, "--list-jobs"), "--list-jobs", files)
             os.makedirs(os.path.dirname(target), exist_ok=True)
-            with open(target, "w") as fh:
+            with open(target, "w", encoding="utf-8", errors="surrogateescape") as fh:
                 fh.write(lines)
             print(f"Listed {len(todo)} job{'s' if len(todo) != 1 else ''} in {target}"
                   + (f" ({len(jobs) - len(todo)} up to date, not listed)" if len(todo) < len(jobs) else ""))
@@ -595,25 +596,26 @@ def _run_batch(args):
     os.makedirs(out_dir, exist_ok=True)
     n = args.jobs or 1
     runner = "blender" if bpy.app.binary_path else "bpy"
-    print(f"Batch: {len(jobs)} file{'s' if len(jobs) != 1 else ''}, {len(todo)} to convert, "
-          f"{len(jobs) - len(todo)} up to date, {min(n, max(1, len(todo)))} at a time ({runner} "
-          f"{bpy.app.version_string}), into {out_dir}")
+    print(batch.printable(f"Batch: {len(jobs)} file{'s' if len(jobs) != 1 else ''}, {len(todo)} to convert, "
+                          f"{len(jobs) - len(todo)} up to date, {min(n, max(1, len(todo)))} at a time ({runner} "
+                          f"{bpy.app.version_string}), into {out_dir}"))
     for job in jobs:
         if job.state == "UP_TO_DATE":
-            print(f"[{job.number}/{job.total}] up to date {job.name} -> {job.output}")
+            print(batch.printable(f"[{job.number}/{job.total}] up to date {job.name} -> {job.output}"))
     sys.stdout.flush()
     batch.run(jobs, wanted, n)
     summary = batch.batch_summary(jobs, wanted, n, time.monotonic() - t0, summary_path)
     os.makedirs(os.path.dirname(summary_path), exist_ok=True)
     with open(summary_path, "w") as fh:
         json.dump(summary, fh, indent=2, default=str)
-    print(batch.files_table(jobs))
-    print(f"Batch: {summary['converted']} converted, {summary['up_to_date']} up to date, {summary['failed']} "
-          f"failed; summary {summary_path}")
+    print(batch.printable(batch.files_table(jobs)))
+    print(batch.printable(f"Batch: {summary['converted']} converted, {summary['up_to_date']} up to date, "
+                          f"{summary['failed']} failed; summary {summary_path}"))
     if summary["failed"]:
         names = ", ".join(j.name for j in jobs if j.state == "FAILED")
-        sys.stderr.write(f"slerp_keys: error: {summary['failed']} of {len(jobs)} files failed ({names}): exit status "
-                         f"{summary['exit_status']}; each one's log and JSON are next to its output\n")
+        sys.stderr.write(batch.printable(f"slerp_keys: error: {summary['failed']} of {len(jobs)} files failed "
+                                         f"({names}): exit status {summary['exit_status']}; each one's log and "
+                                         "JSON are next to its output") + "\n")
     return summary["exit_status"]
 
 

@@ -243,6 +243,28 @@ def test_a_batch_passes_names_that_start_with_a_dash(any_blender, tmp_path):
     assert res.returncode == 0 and shlex.split(listed.read_text())[-2:] == ["--", "-Neg"], listed.read_text()
 
 
+def test_a_file_name_that_is_not_utf8_does_not_stop_the_batch(any_blender, tmp_path):
+    """Its bytes came back in the child's output, which the batch read as
+    UTF-8: exit 2 after every file ran, and no batch summary."""
+    kind, exe = any_blender
+    folder = tmp_path / "in"
+    folder.mkdir()
+    res, _ = run_in(kind, exe, HERE / "make_scene.py", [str(folder / "ok.blend")], tmp_path)
+    assert (folder / "ok.blend").is_file(), res.stdout[-2000:] + res.stderr[-2000:]
+    odd = os.fsdecode(b"take\xff.blend")
+    shutil.copy(folder / "ok.blend", os.path.join(os.fsdecode(bytes(folder)), odd))
+    out = tmp_path / "o"
+    res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(out)], tmp_path)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    summary = read(out / "slerp_keys_batch.json")
+    assert (summary["converted"], summary["failed"]) == (2, 0), summary
+    assert os.path.isfile(os.path.join(os.fsdecode(bytes(out)), odd))
+    listed = tmp_path / "jobs.sh"
+    res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(tmp_path / "o2"), "--list-jobs",
+                              str(listed)], tmp_path)
+    assert res.returncode == 0 and b"take\xff.blend" in listed.read_bytes(), res.stderr[-2000:]
+
+
 def table_of(stdout):
     """The per-rotation table: from its header to its 'all N rotations' line."""
     lines = stdout.splitlines()
