@@ -58,7 +58,19 @@ if bpy is not None:
     _classes = (operators.ANIM_OT_slerp_keys, operators.ANIM_OT_slerp_keys_restore, SLERPKEYS_preferences)
     _register_classes, _unregister_classes = bpy.utils.register_classes_factory(_classes)
 
+    def _other_copy():
+        """The package of another enabled copy of Slerp Keys (the legacy
+        add-on and the extension of one zip register the same operators and
+        scene settings: disabling one would break the other), or None."""
+        cls = getattr(bpy.types, "ANIM_OT_slerp_keys", None)
+        module = getattr(cls, "__module__", "") if cls is not None else ""
+        return module.rsplit(".", 1)[0] if module and not module.startswith(__package__ + ".") else None
+
     def register():
+        other = _other_copy()
+        if other:
+            raise RuntimeError(f"Slerp Keys is already enabled as '{other}': disable that copy first (one copy "
+                               "at a time: the add-on and the extension of one zip register the same operators)")
         _register_classes()
         panel.register()
         ui.register()

@@ -175,3 +175,19 @@ def test_an_upgrade_in_one_session_runs_the_new_code_in_every_module(kind, exe, 
     marks = report["marks"]
     assert {"api", "location", "distance", "gather", "plan", "write"} <= set(marks), marks
     assert {name for name, mark in marks.items() if mark != "v2" and name != "quatbezier"} == set(), marks
+
+
+@pytest.mark.parametrize("kind, exe", [b for b in blenders() if b[0] != "binary"],
+                         ids=[k for k, _ in blenders() if k != "binary"])
+def test_the_add_on_and_the_extension_of_one_zip_are_never_both_enabled(kind, exe, built_zip, tmp_path):
+    """Both enabled, every menu had two entries, and disabling the add-on
+    removed the scene settings the extension still used (its own disable
+    then raised). The second copy refuses to register, naming the first."""
+    exe = require(exe, kind)
+    res, report = run_in(kind, exe, ROOT / "tests" / "install" / "two_copies_probe.py", [str(built_zip)], tmp_path)
+    assert report is not None, res.stdout[-3000:] + res.stderr[-3000:]
+    assert report["enabled"] == ["slerp_keys"], report
+    assert any("Slerp Keys is already enabled as 'slerp_keys': disable that copy first" in e
+               for e in report["enable_errors"]), report["enable_errors"]
+    assert report["operator_module"] == "slerp_keys.operators" and report["operator"] == ["FINISHED"], report
+    assert report["disable_errors"] == [] and not report["left_registered"], report
