@@ -98,15 +98,24 @@ class Transaction:
             for attr in animdata.FCURVE_SETTINGS:
                 setattr(fc, attr, getattr(old, attr))
             animdata.copy_modifiers(old, fc)
-            animdata.write_keys(fc, animdata.read_keys(old))
+            _put_back(fc, old)
         for spot, path, index in reversed(self.touched):
-            old = self.backups[spot.action.as_pointer()].find(path, index)
-            animdata.write_keys(spot.find(path, index), animdata.read_keys(old))
+            _put_back(spot.find(path, index), self.backups[spot.action.as_pointer()].find(path, index))
 
     def close(self):
         for backup in self.backups.values():
             backup.discard()
         self.backups.clear()
+
+
+def _put_back(fc, old):
+    """The keys of the backed-up curve `old` into `fc`, to the bit: Blender's
+    update re-aligns ALIGNED handles by a float32 ulp or so, so every handle
+    goes back where the backup has it."""
+    keys = animdata.read_keys(old)
+    animdata.write_keys(fc, keys)
+    if len(fc.keyframe_points) == len(keys["co"]):
+        animdata.set_handles(fc, np.ones(len(keys["co"]), bool), keys["handle_left"], keys["handle_right"])
 
 
 def merge(kept, block, start, end):

@@ -5,12 +5,13 @@ import os
 import tempfile
 
 import bpy
+import mathutils
 import numpy as np
 import pytest
 
 from conftest import (Oracle, api, assert_rotations_close, assert_unchanged, find, key_frames, reference_curve,
                       rotation_at, scenes, snapshot)
-from slerp_keys import animdata
+from slerp_keys import animdata, write
 
 QKEYS = [(1, (1, 0, 0, 0)), (10, (0.8, 0.2, -0.5, 0.1)), (20, (0.1, -0.3, 0.2, 0.9))]
 
@@ -215,6 +216,34 @@ def test_a_failure_while_writing_restores_everything(monkeypatch):
     assert_unchanged(before, snapshot())
     assert b.rotation_mode == "ZXY" and c.rotation_mode == "YXZ"
     assert all(find(b, "rotation_quaternion", i) is None for i in range(4))
+
+
+def test_a_failed_re_run_puts_every_handle_back_to_the_bit(monkeypatch):
+    """The curves a failed re-run rewrote come back from the backup, and
+    Blender's update re-aligned one ALIGNED pair by a float32 ulp (1.5e-8 in
+    a value): every handle is put back where the backup has it."""
+    poses = ((1, (0, 0, 0)), (10, (0.6, -0.3, 1.2)), (20, (-0.4, 0.9, 0.3)), (30, (0.2, 0.2, -0.8)),
+             (40, (1.0, 0.1, 0.4)))
+    a = scenes.add_empty("A", "XYZ")
+    c = quat_object("C", [(f, tuple(mathutils.Euler(e).to_quaternion())) for f, e in poses])
+    for f, e in poses:
+        scenes.key(a, "rotation_euler", f, e)
+    assert api.convert([a, c], output="QUATERNION")["status"] == "FINISHED"
+    before = snapshot()
+    real = write.save_record
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("disk on fire")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(write, "save_record", failing)
+    with pytest.raises(api.ConvertError, match=r"every curve was restored"):
+        api.convert([a, c], output="QUATERNION", interpolation="SQUAD")
+    monkeypatch.setattr(write, "save_record", real)
+    assert_unchanged(before, snapshot())
 
 
 def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
