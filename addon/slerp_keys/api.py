@@ -114,7 +114,7 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
     (after restoring the scene) if writing fails."""
     t0 = time.perf_counter()
     opts = opts_mod.build(options, **overrides)
-    context = context or bpy.context
+    context = _context(context)
     things = _things(targets, context)
     run = _Run(opts, context.scene, native.Timed(native.curves()), context, progress)
     try:
@@ -722,6 +722,16 @@ def _write_all(run):
         tx.close()
 
 
+def _context(context):
+    """bpy.context, or the one given if it is a Blender context (ValueError otherwise)."""
+    if context is None:
+        return bpy.context
+    if not (hasattr(context, "scene") and hasattr(context, "view_layer")):
+        raise ValueError(f"context must be a Blender context (bpy.context, or a copy of it), got "
+                         f"{type(context).__name__}")
+    return context
+
+
 def restore(targets=None, *, context=None):
     """Give converted rotations of `targets` (None: the selection) their
     source keys back: the keys as they are now (frames and values, the
@@ -729,7 +739,7 @@ def restore(targets=None, *, context=None):
     handles, in the rotation mode they had; the keys the conversion added
     go. Returns a summary dict like convert's."""
     t0 = time.perf_counter()
-    context = context or bpy.context
+    context = _context(context)
     run = _Run(ConvertOptions(), context.scene, native.Timed(native.curves()), context, False)
     restored, located_keys = [], 0
     try:

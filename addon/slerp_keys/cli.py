@@ -33,8 +33,9 @@ if __package__ in (None, ""):
     api = importlib.import_module(_pkg.__name__ + ".api")
     options = importlib.import_module(_pkg.__name__ + ".options")
     batch = importlib.import_module(_pkg.__name__ + ".batch")
+    native = importlib.import_module(_pkg.__name__ + ".native")
 else:
-    from . import api, batch, options
+    from . import api, batch, native, options
     _pkg = sys.modules[__package__]
 
 import bpy  # noqa: E402
@@ -74,14 +75,26 @@ def _preset_names():
     return [name.lower().replace("_", "-") for name in options.PRESETS]
 
 
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not at least 1")
-    return value
+def _whole(least):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"{text!r} is not at least {least}")
+        return value
+    return parse
+
+
+_positive_int = _whole(1)
+
+
+def _path(text):
+    """A path argument: an empty one is a mistake, not the current folder."""
+    if not text:
+        raise argparse.ArgumentTypeError("'' is an empty path")
+    return text
 
 
 #: The conversion options' flags: argparse dest -> ConvertOptions field. Their
@@ -117,7 +130,7 @@ def parser():
                         "armature whose name has a ':' is found too)")
     p.add_argument("--bone", action="append", default=[], nargs=2, metavar=("ARMATURE", "BONE"),
                    help="one pose bone, named exactly (repeatable): for names with ',' or ':'")
-    p.add_argument("--input", action="append", default=[], metavar="FILE|FOLDER",
+    p.add_argument("--input", action="append", default=[], metavar="FILE|FOLDER", type=_path,
                    help="open (.blend) or import (.bvh, .fbx) this file first; repeatable, and a folder "
                         "means its .blend, .bvh and .fbx files (searched recursively): more than one file is a "
                         "batch (with the blender binary a single .blend can also be given before --python)")
@@ -169,7 +182,7 @@ def parser():
     p.add_argument("--max-keys", type=int, metavar="N",
                    help=f"refuse a rotation that would take more keys than this, channels counted "
                         f"(default {d.max_keys:,})")
-    p.add_argument("--table-rows", type=int, metavar="N",
+    p.add_argument("--table-rows", type=_whole(0), metavar="N",
                    help="print at most N rows of the per-rotation table (default: all; 0: no table)")
     g = p.add_argument_group("batches", "several --input files or folders, or any of these, make a batch: each "
                              "file is converted by a Blender process of its own, writing OUTPUT_DIR/NAME.FORMAT "
@@ -486,6 +499,8 @@ def _run(args):
         raise UsageError("nothing would be saved: give --output FILE.blend, --overwrite or --dry-run")
     if args.output and args.overwrite:
         raise UsageError("give --output or --overwrite, not both")
+    if args.dry_run and (args.output or args.overwrite):
+        raise UsageError(f"--dry-run saves nothing: give it without {'--output' if args.output else '--overwrite'}")
     if args.overwrite and imported:
         raise UsageError(f"--overwrite: {source!r} was imported, not opened: give --output FILE")
     if args.overwrite and not source:
@@ -510,7 +525,8 @@ def _run(args):
     opts = options.build(None, **values)
     summary = api.convert(targets, opts, progress=False)
     for line in summary["warnings"]:
-        print(f"Warning: {line}")
+        if line != native.notice():             # printed already, once, when the fallback was taken
+            print(f"Warning: {line}")
     print(summary["message"])
     status = 0 if summary["status"] == "FINISHED" else 1
     if status == 0:

@@ -100,11 +100,20 @@ def targets_from_context(context=None):
 def unique_targets(things):
     """Targets of objects and pose bones, each once; ValueError for anything else."""
     targets, seen = [], set()
+    alive = {ob.as_pointer() for ob in bpy.data.objects}
     for thing in things:
         try:
             t = Target.of(thing)
+            owner = t.owner.name
+            gone = t.owner.as_pointer() not in alive
         except TypeError as e:
             raise ValueError(str(e)) from None
+        except (ReferenceError, UnicodeDecodeError):     # removed; a bone of a removed armature reads freed memory
+            raise ValueError("a target was deleted before the run (its Python object is "
+                             "stale): pass the objects and bones as they are now") from None
+        if gone:
+            raise ValueError(f"{t.name}: its object {owner!r} was deleted (the pose bone is stale): pass the "
+                             "bones of an object in the file")
         key = (getattr(t.owner, "name_full", t.owner.name), t.base)
         if key not in seen:
             seen.add(key)

@@ -192,6 +192,20 @@ def test_linked_data_is_skipped():
         assert_unchanged(before, snapshot())
 
 
+def test_stale_targets_and_a_wrong_context_are_named():
+    """A deleted object raised a raw ReferenceError; a context that is not
+    one raised AttributeError. (A pose bone of a deleted armature is freed
+    memory to Blender's Python: what reading it gives is not defined.)"""
+    ob = quat_object("Gone")
+    bpy.data.objects.remove(ob)
+    with pytest.raises(ValueError, match=r"a target was deleted before the run \(its Python object is stale\)"):
+        api.convert([ob])
+    for call in (api.convert, api.restore):
+        with pytest.raises(ValueError, match=r"context must be a Blender context \(bpy.context, or a copy of it\), "
+                                             r"got str"):
+            call(None, context="x")
+
+
 def test_a_failure_while_writing_restores_everything(monkeypatch):
     a, b, c = quat_object("A"), euler_object("B", "ZXY"), euler_object("C", "YXZ")
     scenes.key(b, "delta_rotation_euler", 3, (0.1, 0.2, 0.3))

@@ -96,6 +96,13 @@ def test_help(blender, tmp_path):
      "slerp_keys: error: frame_step must be a number of frames of at least 0.01, got 0.0"),
     (["--all", "--bogus"], "slerp_keys: error: unrecognized arguments: --bogus (see --help)"),
     (["--output", "o.blend"], "slerp_keys: error: nothing to convert: name objects, give --bones ARMATURE, or --all"),
+    (["--all", "--dry-run", "--overwrite"], "slerp_keys: error: --dry-run saves nothing: give it without --overwrite"),
+    (["--all", "--dry-run", "--output", "o.blend"],
+     "slerp_keys: error: --dry-run saves nothing: give it without --output"),
+    (["--all", "--table-rows", "-2", "--output", "o.blend"],
+     "slerp_keys: error: argument --table-rows: '-2' is not at least 0 (see --help)"),
+    (["--all", "--input", "", "--output", "o.blend"],
+     "slerp_keys: error: argument --input: '' is an empty path (see --help)"),
 ])
 def test_bad_arguments_exit_2_with_one_line(blender, tmp_path, args, message):
     kind, exe, blend = blender
