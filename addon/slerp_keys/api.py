@@ -726,7 +726,7 @@ def _context(context):
     """bpy.context, or the one given if it is a Blender context (ValueError otherwise)."""
     if context is None:
         return bpy.context
-    if not (hasattr(context, "scene") and hasattr(context, "view_layer")):
+    if not hasattr(context, "scene"):
         raise ValueError(f"context must be a Blender context (bpy.context, or a copy of it), got "
                          f"{type(context).__name__}")
     return context
