@@ -369,6 +369,13 @@ def _refusal_before_planning(run, job, out_prop, start, end):
             return (f"output QUATERNION would write into its {out_prop} curves, which do not play now (the "
                     f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
                     f"delete those curves first, or keep the rotation mode (output KEEP)")
+        linear = [job.source.channel_names[c] for c, ch in enumerate(job.source.channels)
+                  if ch is not None and len(ch) and ch.extrapolation == "LINEAR" and not ch.cyclic]
+        if linear:
+            # each channel keeps moving along its own line outside the keys: no quaternion curve plays that
+            return (f"{', '.join(linear)} extrapolate{'s' if len(linear) == 1 else ''} linearly (the rotation keeps "
+                    f"moving before the first key and after the last), which quaternion curves cannot play: "
+                    "convert with output KEEP, or set the extrapolation to Constant")
         along = {t.owner.name for t in job.sharers}
         left = [(name, strip) for name, strip in spot.users_besides(job.target.owner) if name not in along]
         if left:

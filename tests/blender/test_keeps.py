@@ -9,8 +9,8 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import (Oracle, angle_between, api, assert_rotations_close, find, key_frames, rotation_at,
-                      rotation_from_copy, scenes, source_copy)
+from conftest import (Oracle, angle_between, api, assert_rotations_close, assert_unchanged, find, key_frames,
+                      rotation_at, rotation_from_copy, scenes, snapshot, source_copy)
 
 MODES = ("FROM_KEYS", "SLERP", "BEZIER", "SQUAD")
 DEG = math.pi / 180
@@ -176,6 +176,25 @@ def test_linear_extrapolation_plays_as_before_on_both_sides(build, density):
     for a, b, what in ((frames[0] - 500, frames[0], "before the first key"),
                        (frames[-1], frames[-1] + 500, "after the last key")):
         assert_plays_as_before(ob, copy, prop, frames_over(a, b), 1e-3, f"{build}, {density}: {what}")
+
+
+def test_output_quaternion_of_curves_that_extrapolate_linearly_is_refused():
+    """Euler channels moving along their lines outside the keys: quaternion
+    curves (fresh, constant extrapolation) played up to 118 deg off there.
+    Refused, naming the channels; KEEP converts them."""
+    ob = _linear_extrapolation_scene("euler")
+    fcs = scenes.fcurves_of(ob)
+    for fc in fcs[:2]:
+        fc.extrapolation = "LINEAR"
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "CANCELLED", summary["message"]
+    assert dict(summary["skipped"])["E rotation_euler"] == (
+        "rotation_euler[0] (X), rotation_euler[1] (Y) extrapolate linearly (the rotation keeps moving before the "
+        "first key and after the last), which quaternion curves cannot play: convert with output KEEP, or set "
+        "the extrapolation to Constant")
+    assert_unchanged(before, snapshot())
+    assert api.convert([ob])["status"] == "FINISHED"
 
 
 @pytest.mark.parametrize("easing", ["ELASTIC", "BACK"])
