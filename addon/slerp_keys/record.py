@@ -149,6 +149,8 @@ def encode(info, src, written):
             "at": np.flatnonzero(at).astype(np.int32),
             "ints": np.stack([np.asarray(w[n], np.int32)[at] for n in _WRITTEN_INTS], axis=1).ravel(),
             "hl": _f32(w["handle_left"][at]).ravel(), "hr": _f32(w["handle_right"][at]).ravel(),
+            # every written key's handle values: an added key keyed over keeps them only if nobody dragged them
+            "hy": np.stack([_f32(w["handle_left"][:, 1]), _f32(w["handle_right"][:, 1])], axis=1).ravel(),
         }
         if all(n in w for n in ("type", "easing") + _FLOATS):     # so that an edit of them shows too
             out[f"w{c}"]["kinds"] = np.stack([np.asarray(w[n], np.int32)[at] for n in ("type", "easing")],
@@ -272,6 +274,8 @@ def decode(entry):
         written.append({"co": co, "at": at, **{n: ints[:, i] for i, n in enumerate(_WRITTEN_INTS)},
                         "handle_left": _array(w["hl"], np.float32).reshape(len(at), 2),
                         "handle_right": _array(w["hr"], np.float32).reshape(len(at), 2)})
+        if w.get("hy") is not None:           # recorded since added keys' handle values are
+            written[-1]["handle_values"] = _array(w["hy"], np.float32).reshape(len(co), 2)
         if w.get("kinds") is not None:        # recorded since key types, easings and their parameters are
             kinds = _array(w["kinds"], np.int32).reshape(len(at), 2)
             params = _array(w["params"], np.float32).reshape(len(at), len(_FLOATS))
@@ -720,8 +724,9 @@ def _handles_as_written(cur, k, w):
     """Whether key k of a current curve sits where the conversion added a
     key (not a source key), with the handle types it wrote there (FREE or
     ALIGNED) and both handles still a third of the way to the keys written
-    before and after it (plan.Plan.channel_arrays): carried along with its
-    value (keying over a key moves its handles with it), never dragged."""
+    before and after it (plan.Plan.channel_arrays), at the values written
+    (where the record has them), carried along with its value
+    (keying over a key moves its handles with it): never dragged."""
     if w is None or cur is None:
         return False
     m = _written_at(w, float(cur["co"][k, 0]))
@@ -731,10 +736,14 @@ def _handles_as_written(cur, k, w):
         return False
     wf = w["co"][:, 0].astype(float)
     f = wf[m]
-    thirds = [(cur["handle_left"][k, 0], f - (f - wf[m - 1]) / 3.0)] if m > 0 else []
-    thirds += [(cur["handle_right"][k, 0], f + (wf[m + 1] - f) / 3.0)] if m + 1 < len(wf) else []
+    at = [(cur["handle_left"][k, 0], f - (f - wf[m - 1]) / 3.0)] if m > 0 else []
+    at += [(cur["handle_right"][k, 0], f + (wf[m + 1] - f) / 3.0)] if m + 1 < len(wf) else []
+    if "handle_values" in w:           # and their values, carried by as much as the key's (keying over moves them so)
+        shift = float(cur["co"][k, 1]) - float(w["co"][m, 1])
+        at += [(cur[name][k, 1], float(w["handle_values"][m, i]) + shift)
+               for i, name in enumerate(("handle_left", "handle_right"))]
     # float32 storage, and Blender's re-aligning of an ALIGNED pair, move them by far less
-    return bool(thirds) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in thirds)
+    return bool(at) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in at)
 
 
 def _stack(rows, like):

@@ -86,6 +86,33 @@ def test_a_pose_keyed_over_a_filled_in_frame_plays_as_if_keyed_into_the_source(m
         assert (k.handle_left_type, k.handle_right_type, k.type) == ("AUTO_CLAMPED", "AUTO_CLAMPED", "KEYFRAME")
 
 
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_handles_dragged_on_a_keyed_over_frame_are_the_animators(then):
+    """Keyed over a filled-in frame, then its handles turned without moving
+    their frames (a drag along the value axis, the sidebar's fields): they
+    are the animator's, kept as set (they were taken for the conversion's
+    and made automatic: 9 deg off the same edit in the source)."""
+    ob = euler_poses()
+    api.convert([ob])
+    fc = scenes.curves_of(ob, "rotation_euler")[1]
+    frame = next(k.co[0] for k in fc.keyframe_points if k.co[0] > 10 and k.type != "KEYFRAME")
+    ob.rotation_euler = (0.9, 0.3, 0.8)
+    ob.keyframe_insert("rotation_euler", frame=frame)
+    k = key_at(fc, frame)
+    left, right = tuple(k.handle_left), tuple(k.handle_right)
+    k.handle_left = (left[0], k.co[1] - 0.6 * (k.co[0] - left[0]))      # slope 0.6, same frames
+    k.handle_right = (right[0], k.co[1] + 0.6 * (right[0] - k.co[0]))
+    dragged = (tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type)
+    s = api.convert([ob]) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    if then == "restore":
+        k = key_at(fc, frame)
+        assert k.handle_left_type == dragged[2] != "AUTO_CLAMPED"
+        np.testing.assert_allclose([tuple(k.handle_left), tuple(k.handle_right)], dragged[:2], atol=1e-6)
+    else:
+        assert s["kept"]["shaped"] >= 1, s["kept"]        # the dragged key's segments play as the animator set
+
+
 def retime(curves, scale, pivot, offset=0.0, handles="carried"):
     """Every key moved to pivot + scale * (frame - pivot) + offset, as the
     Dope Sheet does (handles carried along) or the Graph Editor's scale
