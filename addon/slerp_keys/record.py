@@ -415,23 +415,38 @@ def time_map(written, current):
     return a, b
 
 
+def _with_kept_keys(rec, c, w):
+    """(n, 2) co of every key output channel c held after the conversion:
+    the written ones, and the source keys a CUSTOM range kept outside it
+    (same representation: output QUATERNION keeps none)."""
+    if w is None:
+        return None
+    same = rec.out_prop == rec.prop
+    keys = rec.channels[c] if same and c < len(rec.channels) else None
+    if keys is None or not len(keys["co"]):
+        return w["co"]
+    f = keys["co"][:, 0].astype(float)
+    before, after = f < rec.start - 1e-6, f > rec.end + 1e-6
+    return np.concatenate([keys["co"][before], w["co"], keys["co"][after]]).astype(np.float32)
+
+
 def _retimed(rec, current):
     """The record moved in time with its keys (time_map of the written keys
     to the current ones, same values or not): the source keys at their new
     frames, their handles carried along (the Dope Sheet) or scaled with
     them (the Graph Editor), as the written handles at source keys were.
     The record itself where the keys were not retimed."""
-    found = time_map([w["co"] if w is not None else None for w in rec.written],
-                     [k["co"] if k is not None else None for k in current])
+    full = [_with_kept_keys(rec, c, w) for c, w in enumerate(rec.written)]
+    found = time_map(full, [k["co"] if k is not None else None for k in current])
     if found is None:
         return rec
     a, b = found
-    now = {}                                   # written frame -> its frame now, as Blender stored it
+    now = {}                                   # a frame keyed then -> its frame now, as Blender stored it
     ratios = []
-    for w, cur in zip(rec.written, current):
+    for co, w, cur in zip(full, rec.written, current):
         if w is None or cur is None:
             continue
-        now.update(zip(w["co"][:, 0].astype(float).tolist(), cur["co"][:, 0].astype(float).tolist()))
+        now.update(zip(co[:, 0].astype(float).tolist(), cur["co"][:, 0].astype(float).tolist()))
         at = w["at"]
         for name, sign in (("handle_left", -1), ("handle_right", 1)):
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)

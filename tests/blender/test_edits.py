@@ -168,6 +168,29 @@ def test_keys_retimed_together_after_a_conversion_are_the_source_retimed(target,
     assert worst(rotation_at(ob, prop, t), converted if then == "re-run" else edited) < 1e-3
 
 
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_keys_retimed_together_after_a_custom_range_conversion_are_the_source_retimed(then):
+    """The source keys a CUSTOM range kept outside it move with the rest:
+    the record follows (restore kept all 11 keys of each channel, 19 deg
+    off the retimed source; a re-run 8.5 deg)."""
+    src = euler_poses("Retimed")
+    retime(scenes.curves_of(src, "rotation_euler"), 2.0, 1.0)
+    frames = [k.co[0] for k in scenes.curves_of(src, "rotation_euler")[0].keyframe_points]
+    t = grid(-1, 81, 0.25)
+    edited = rotation_at(src, "rotation_euler", t)
+    assert api.convert([src], frame_range="CUSTOM", frame_start=19, frame_end=59)["status"] == "FINISHED"
+    converted = rotation_at(src, "rotation_euler", t)
+    ob = euler_poses()
+    assert api.convert([ob], frame_range="CUSTOM", frame_start=10, frame_end=30)["status"] == "FINISHED"
+    retime(scenes.curves_of(ob, "rotation_euler"), 2.0, 1.0)
+    s = (api.convert([ob], frame_range="CUSTOM", frame_start=19, frame_end=59) if then == "re-run" else
+         api.restore([ob]))
+    assert s["status"] == "FINISHED", s["message"]
+    if then == "restore":
+        assert [k.co[0] for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == frames
+    assert worst(rotation_at(ob, "rotation_euler", t), converted if then == "re-run" else edited) < 1e-3
+
+
 def test_a_key_inserted_inside_a_step_stays_a_step():
     ob = scenes.stepped()                                   # CONSTANT keys 1, 12, 24, 36
     api.convert([ob])
