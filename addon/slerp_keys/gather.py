@@ -653,8 +653,9 @@ def _location_record(gatherer, spot, target, key):
         rec = record.decode_location(spot.action[record.PROPERTY][key])
     except (KeyError, ValueError, TypeError):
         return None
-    if record.location_matches(rec, gatherer.keys_co(spot, target.base + "location", 3)):
-        return rec
+    current = gatherer.keys_co(spot, target.base + "location", 3)
+    if record.location_matches(rec, current):
+        return record.location_retimed(rec, current)
     gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
                           "are its source")
     return None

@@ -234,13 +234,43 @@ def decode_location(entry):
 
 def location_matches(rec, current):
     """Whether the curves' keys (per channel co or None) are what the
-    reduction wrote: the same count and frames and values to float32."""
+    reduction wrote: the same count and frames and values to float32, or
+    all of them retimed together (location_retimed gives the record moved
+    with them)."""
+    rec = location_retimed(rec, current)
     for w, cur in zip(rec["written"], current):
         if (w is None) != (cur is None):
             return False
         if w is not None and (w.shape != cur.shape or not np.array_equal(_f32(w), _f32(cur))):
             return False
     return True
+
+
+def location_retimed(rec, current):
+    """A location record moved in time with its keys (time_map of the keys
+    the reduction wrote to the current ones), or the record as it is: the
+    capture's keys at their new frames, handles carried along."""
+    found = time_map(rec["written"], current)
+    if found is None:
+        return rec
+    a, b = found
+    now = {}
+    for w, cur in zip(rec["written"], current):
+        if w is not None and cur is not None:
+            now.update(zip(w[:, 0].astype(float).tolist(), np.asarray(cur)[:, 0].astype(float).tolist()))
+
+    def moved(keys):
+        out = dict(keys)
+        x = keys["co"][:, 0].astype(float)
+        nx = np.array([now.get(v, float(np.float32(a * v + b))) for v in x.tolist()])
+        out["co"] = np.column_stack([nx, keys["co"][:, 1]]).astype(np.float32)
+        for name in ("handle_left", "handle_right"):
+            out[name] = np.column_stack([keys[name][:, 0] + (nx - x), keys[name][:, 1]]).astype(np.float32)
+        return out
+
+    return dict(rec, channels=[moved(k) if k is not None else None for k in rec["channels"]],
+                written=[np.asarray(c, np.float32) if w is not None and c is not None else w
+                         for w, c in zip(rec["written"], current)])
 
 
 def decode(entry):

@@ -505,6 +505,7 @@ def restore_location(target, spot, key, tx):
     current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
     if not record.location_matches(rec, current):
         return None
+    rec = record.location_retimed(rec, current)
     restored = 0
     for fc, keys in zip(fcs, rec["channels"]):
         if keys is None:

@@ -131,6 +131,44 @@ def test_restore_gives_the_capture_back_and_a_rerun_reduces_the_capture():
     assert "slerp_keys" not in arm.animation_data.action
 
 
+def _retime_all(owner, scale, pivot):
+    """Every key of the owner's action (rotation and location) at pivot +
+    scale * (frame - pivot), handles carried: the Dope Sheet's S over all."""
+    for fc in scenes.fcurves_of(owner):
+        for k in fc.keyframe_points:
+            x = k.co[0]
+            new = pivot + scale * (x - pivot)
+            k.handle_left = (k.handle_left[0] + new - x, k.handle_left[1])
+            k.handle_right = (k.handle_right[0] + new - x, k.handle_right[1])
+            k.co = (new, k.co[1])
+        fc.update()
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+def test_a_reduced_location_retimed_with_its_rotation_keeps_its_record(then):
+    """Every key scaled x2 after REDUCE_MOCAP: the rotation's record moved
+    with its keys, the location's did not (restore left the 8 reduced keys,
+    3.4 x the distance off the retimed capture; a re-run reduced its own
+    reduction). Now both records follow."""
+    arm, root, base = mocap()
+    original = [keys_of(fc) for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    _retime_all(arm, 2.0, 1.0)
+    s = (api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5) if then == "re-run" else
+         api.restore(list(arm.pose.bones)))
+    assert s["status"] == "FINISHED", s["message"]
+    assert not any("location was edited since it was reduced" in w for w in s["warnings"]), s["warnings"]
+    if then == "restore":
+        assert s["location_keys_restored"] == sum(len(k["co"]) for k in original)
+        for b, fc in zip(original, location_curves(arm, base)):
+            co = keys_of(fc)["co"]
+            np.testing.assert_array_equal(co[:, 1], b["co"][:, 1])
+            np.testing.assert_allclose(co[:, 0], 1.0 + 2.0 * (b["co"][:, 0] - 1.0), rtol=0, atol=1e-3)
+    else:
+        loc = s["converted"][0]["location"]
+        assert loc["keys_read"] == sum(len(k["co"]) for k in original) and loc["max_distance"] <= 0.5 * 1.0001
+
+
 def test_an_edited_reduction_is_the_animators():
     """A key of the reduced location moved by hand: restore keeps it (and
     says so); a re-run reduces the edited curves."""
