@@ -532,6 +532,12 @@ class Gatherer:
         rec = job.record
         current = [animdata.read_keys(fc) if fc is not None else None for fc in job.current]
         keys = record.reconstruct(rec, current, animdata.KEY_TYPE_ADDED)
+        stray = record.added_off_their_frames(rec, current, animdata.KEY_TYPE_ADDED)
+        if stray:
+            self.notes.append(f"{job.name}: {stray} key{'s' if stray > 1 else ''} the conversion added "
+                              f"{'are' if stray > 1 else 'is'} no longer where it wrote {'them' if stray > 1 else 'it'}"
+                              " (moved in time, and not every key together): taken as the animator's, so a restore "
+                              "keeps them; undo the move first to have them removed")
         moved = record.moved_of(rec, keys)
         channels, curves = [], []
         for c, k in enumerate(keys):

@@ -403,6 +403,22 @@ def _written_at(w, frame):
     return int(hit[0]) if len(hit) else None
 
 
+def added_off_their_frames(rec, current, added_type):
+    """How many keys of the added type the curves hold where the conversion
+    wrote none (after a retime of all of them, at their new frames): keys it
+    added that were moved one by one, which reconstruct takes for the
+    animator's (a run says so)."""
+    rec = _retimed(rec, current)
+    count = 0
+    for w, cur in zip(rec.written, current):
+        if w is None or cur is None or not len(cur["co"]):
+            continue
+        added = np.asarray(cur["type"]) == added_type
+        count += int(np.count_nonzero(added & ~member_sorted(_f32(cur["co"][:, 0]).astype(float),
+                                                             _f32(w["co"][:, 0]).astype(float))))
+    return count
+
+
 def _edited_added(keys, w):
     """(n,) keys of the added type whose value is not what was written there
     (the animator keyed over them), or that sit where nothing was written."""

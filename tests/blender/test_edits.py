@@ -4,6 +4,7 @@ interpolation, easing or handle type changed, a bone renamed. A re-run
 converts the source as edited (as if it had been keyed so), and a restore
 gives the edited source back."""
 import math
+import re
 
 import bpy
 import mathutils
@@ -163,6 +164,7 @@ def test_keys_retimed_together_after_a_conversion_are_the_source_retimed(target,
     retime(scenes.curves_of(ob, prop), *how)
     s = api.convert([ob]) if then == "re-run" else api.restore([ob])
     assert s["status"] == "FINISHED", s["message"]
+    assert not any("no longer where it wrote" in w for w in s["warnings"]), s["warnings"]
     if then == "restore":
         assert [k.co[0] for k in scenes.curves_of(ob, prop)[0].keyframe_points] == frames
     assert worst(rotation_at(ob, prop, t), converted if then == "re-run" else edited) < 1e-3
@@ -189,6 +191,29 @@ def test_keys_retimed_together_after_a_custom_range_conversion_are_the_source_re
     if then == "restore":
         assert [k.co[0] for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == frames
     assert worst(rotation_at(ob, "rotation_euler", t), converted if then == "re-run" else edited) < 1e-3
+
+
+@pytest.mark.parametrize("how", ["one added key", "reversed", "one channel"])
+def test_added_keys_moved_not_all_together_are_named(how):
+    """Keys the conversion added, moved in time one by one (or reversed, or
+    one channel alone): taken for the animator's, as before, and now the
+    summary says how many and what a restore does with them."""
+    ob = euler_poses()
+    api.convert([ob])
+    curves = scenes.curves_of(ob, "rotation_euler")
+    if how == "one added key":
+        k = next(k for k in curves[0].keyframe_points if k.type != "KEYFRAME")
+        k.co = (k.co[0] + 0.5, k.co[1])
+        curves[0].update()
+        n = 1
+    else:
+        retime(curves if how == "reversed" else curves[:1], -1.0 if how == "reversed" else 2.0, 20.0)
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    said = [re.search(r"(\d+) keys? the conversion added (is|are) no longer where it wrote", w) for w in s["warnings"]]
+    counts = [int(m.group(1)) for m in said if m]
+    assert len(counts) == 1 and "a restore keeps them" in s["warnings"][said.index(next(m for m in said if m))]
+    assert counts[0] == 1 if how == "one added key" else counts[0] >= 5, counts
 
 
 def test_a_key_inserted_inside_a_step_stays_a_step():
