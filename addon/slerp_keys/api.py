@@ -277,6 +277,24 @@ def _one_job_per_curve_set(run, jobs):
     return out
 
 
+def _player_mode(name, base):
+    """The rotation mode with which object `name` plays the curves at `base`
+    (its bone of that name for a pose bone's), or None: it has no such bone."""
+    ob = bpy.data.objects[name]
+    try:
+        rna = ob.path_resolve(base[:-1], False) if base else ob
+    except ValueError:
+        return None
+    return getattr(rna, "rotation_mode", None)
+
+
+def _plays(mode, prop):
+    """Whether a rotation mode plays the curves of `prop` (delta_ ones too)."""
+    family = prop.replace("delta_", "")
+    return mode is not None and {"QUATERNION": "rotation_quaternion",
+                                 "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler") == family
+
+
 def _other_euler_orders(first, members):
     """Objects outside the run that play the same Euler curves (the action
     as theirs or through an NLA strip) in another Euler order, as a message
@@ -290,12 +308,7 @@ def _other_euler_orders(first, members):
     for name, strip in first.spot.users_besides(first.target.owner):
         if name in along:
             continue
-        ob = bpy.data.objects[name]
-        try:
-            rna = ob.path_resolve(base[:-1], False) if base else ob
-        except ValueError:                       # an armature without that bone: it plays nothing of these
-            continue
-        mode = getattr(rna, "rotation_mode", None)
+        mode = _player_mode(name, base)
         if mode in rot.EULER_ORDERS and mode != first.mode:
             found.append((f"{name} ({mode_label(mode)})", strip))
     return animdata.players(found)
@@ -377,14 +390,18 @@ def _refusal_before_planning(run, job, out_prop, start, end):
                     f"moving before the first key and after the last), which quaternion curves cannot play: "
                     "convert with output KEEP, or set the extrapolation to Constant")
         along = {t.owner.name for t in job.sharers}
-        left = [(name, strip) for name, strip in spot.users_besides(job.target.owner) if name not in along]
-        if left:
+        others = [(n, s, _player_mode(n, base)) for n, s in spot.users_besides(job.target.owner) if n not in along]
+        left = [(n, s) for n, s, mode in others if _plays(mode, job.prop)]
+        revived = [(n, s) for n, s, mode in others if _plays(mode, out_prop)]
+        if left or revived:
             # a strip's player has no action of its own to convert along: only KEEP, or a copy, keeps it playing
             how = ("keep the rotation mode (output KEEP), or give the strip a copy of the action"
-                   if any(strip is not None for _, strip in left) else
+                   if any(strip is not None for _, strip in left + revived) else
                    f"convert {'them' if len(left) > 1 else 'it'} with it, or keep the rotation mode (output KEEP)")
-            return (f"{spot.describe()} is also played by {animdata.players(left)}, which output QUATERNION would "
-                    f"leave without {job.prop} curves: {how}")
+            what = (f"which output QUATERNION would leave without {job.prop} curves" if left else
+                    f"in {mode_label('QUATERNION')}, which the {out_prop} curves output QUATERNION writes would "
+                    "animate")
+            return f"{spot.describe()} is also played by {animdata.players(left or revived)}, {what}: {how}"
         if start is not None and (f[0] < start - write.RANGE_SLACK or f[-1] > end + write.RANGE_SLACK):
             return (f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
                     f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
@@ -670,7 +687,7 @@ def _notes_after_planning(run):
         seen.add(key)
         if spot.tweak:
             g.notes.append(f"{target.name}: converted {spot.describe()}, the action of the NLA strip being tweaked")
-        others = spot.users_besides(target.owner)
+        others = [(n, s) for n, s in spot.users_besides(target.owner) if _plays(_player_mode(n, target.base), job.prop)]
         if others:
             g.notes.append(f"{target.name}: {spot.describe()} is also played by {animdata.players(others)}, which "
                            "changes too")
@@ -825,8 +842,7 @@ def _refusal_of_restore(job):
                     "another action) first")
         along = {t.owner.name for t in job.sharers}
         left = [name for name, _ in spot.users_besides(job.target.owner) if name not in along and
-                getattr(bpy.data.objects[name].path_resolve(base[:-1], False) if base else bpy.data.objects[name],
-                        "rotation_mode", None) == job.record.out_mode]
+                _player_mode(name, base) == job.record.out_mode]
         if left:
             return (f"{spot.describe()} is also played by {', '.join(left)}, which would keep the rotation mode "
                     f"{mode_label(job.record.out_mode)} over restored {job.prop} curves: restore "

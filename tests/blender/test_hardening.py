@@ -318,6 +318,31 @@ def test_an_unselected_player_in_another_euler_order_refuses_the_conversion(thro
     assert api.convert([a])["status"] == "FINISHED"
 
 
+@pytest.mark.parametrize("mode", ["QUATERNION", "AXIS_ANGLE"])
+def test_a_player_in_another_rotation_mode_is_judged_by_the_curves_it_plays(mode):
+    """B plays A's action in another mode: in quaternions, the curves output
+    QUATERNION writes would animate it (the refusal said it would lose its
+    Euler curves); in axis-angle it plays neither, so nothing is refused and
+    no note says it changes (one did)."""
+    a = scenes.spinner("A")
+    b = scenes.add_empty("B", mode)
+    b.animation_data_create().action = a.animation_data.action
+    if animdata.SLOTTED:
+        b.animation_data.action_slot = a.animation_data.action_slot
+    s = api.convert([a], density="EVERY_STEP")
+    assert s["status"] == "FINISHED" and not any("also played by" in w for w in s["warnings"]), s["warnings"]
+    before = snapshot()
+    s = api.convert([a], output="QUATERNION")
+    if mode == "QUATERNION":
+        assert s["status"] == "CANCELLED", s["message"]
+        assert ("is also played by B, in Quaternion (WXYZ), which the rotation_quaternion curves output QUATERNION "
+                "writes would animate: convert it with it, or keep the rotation mode (output KEEP)"
+                in dict(s["skipped"])["A rotation_euler"]), s["skipped"]
+        assert_unchanged(before, snapshot())
+    else:
+        assert s["status"] == "FINISHED", s["message"]
+
+
 def test_a_lock_is_kept_with_output_quaternion_too():
     arm = scenes.armature("Rig", ["B"])
     pb = arm.pose.bones["B"]
