@@ -125,6 +125,16 @@ class PlayedAction:
     def driver(self, data_path, index):
         return self.adt.drivers.find(data_path, index=index) if self.adt is not None else None
 
+    def record_slots(self):
+        """The slot names a Slerp Keys record of this action and slot may
+        hold: the slot's identifier, and "" (records written before slotted
+        actions: Blender 3.x, 4.0-4.3) where this is the slot Blender 4.4+
+        gives a legacy action it opens ("Legacy Slot"), or the only one."""
+        if self.slot is None:
+            return ("",)
+        legacy = self.slot.name_display == "Legacy Slot" or len(self.action.slots) == 1
+        return (self.slot.identifier, "") if legacy else (self.slot.identifier,)
+
     def users_besides(self, id_data):
         """Other objects that play the same action (and slot), as their
         action or through an NLA strip: they change too. [(object name, the

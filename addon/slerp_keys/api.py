@@ -383,7 +383,8 @@ def _refusal_before_planning(run, job, out_prop, start, end):
                     f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
                     f"delete those curves first, or keep the rotation mode (output KEEP)")
         linear = [job.source.channel_names[c] for c, ch in enumerate(job.source.channels)
-                  if ch is not None and len(ch) and ch.extrapolation == "LINEAR" and not ch.cyclic]
+                  if ch is not None and len(ch) and ch.extrapolation == "LINEAR" and not ch.cyclic
+                  and any(planner.outer_line(ch, side)[1] != 0 for side in (0, 1))]   # flat lines hold
         if linear:
             # each channel keeps moving along its own line outside the keys: no quaternion curve plays that
             return (f"{', '.join(linear)} extrapolate{'s' if len(linear) == 1 else ''} linearly (the rotation keeps "

@@ -91,6 +91,12 @@ def expand(inputs, output_dir, usage_error):
     return found
 
 
+def same_file(a, b):
+    """Whether paths a and b name one file (links followed), existing or not."""
+    return os.path.realpath(a) == os.path.realpath(b) or (
+        os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b))
+
+
 def plan(inputs, output_dir, fmt, usage_error):
     """The jobs of a batch, numbered; raises usage_error where two inputs
     would write one output, or an output would be an input."""
@@ -103,9 +109,9 @@ def plan(inputs, output_dir, fmt, usage_error):
             raise usage_error(f"{by_output[out]!r} and {full!r} would both be written to {out!r}: "
                               "give them separately, from different folders")
         by_output[out] = full
-    inputs_ = {full for full, _ in found}
+    inputs_ = {os.path.realpath(full) for full, _ in found}
     for out, full in by_output.items():
-        if out in inputs_:
+        if os.path.realpath(out) in inputs_:     # through links too: an output folder linked to the input's
             raise usage_error(f"the output of {full!r} would be the input {out!r}: pick another --output-dir "
                               "or --format")
     return [Job(i + 1, len(by_output), full, out) for i, (out, full) in enumerate(by_output.items())]

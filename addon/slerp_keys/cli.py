@@ -252,8 +252,7 @@ def _apart(path, what, others):
     input or output of the run): a summary or job list is never written over
     a scene file, nor one file over another."""
     for name, other in others:
-        if other and (os.path.realpath(path) == os.path.realpath(other) or
-                      (os.path.exists(path) and os.path.exists(other) and os.path.samefile(path, other))):
+        if other and batch.same_file(path, other):
             raise PathError(f"{what} {path!r} is {name}: give it a path of its own")
     return path
 
@@ -505,7 +504,7 @@ def _run(args):
         raise UsageError(f"--overwrite: {source!r} was imported, not opened: give --output FILE")
     if args.overwrite and not source:
         raise UsageError("--overwrite: this session has no input file to save over")
-    if args.output and source and os.path.abspath(args.output) == os.path.abspath(source):
+    if args.output and source and batch.same_file(args.output, source):       # a link to it too
         raise UsageError(f"--output {args.output!r} is the input file: pass --overwrite to save over it")
     if imported and not _selection_given(args):
         args.all = True          # an imported file: everything it brought

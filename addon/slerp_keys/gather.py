@@ -223,11 +223,11 @@ class Gatherer:
                 self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({type(entries).__name__}) "
                                   "was ignored")
             return out
-        slot = spot.slot.identifier if spot.slot is not None else ""
+        slots = spot.record_slots()
         orphans = []
         for name in entries.keys():
             entry = entries[name]
-            if not hasattr(entry, "get") or entry.get("slot") != slot or entry.get("kind") == record.LOCATION:
+            if not hasattr(entry, "get") or entry.get("slot") not in slots or entry.get("kind") == record.LOCATION:
                 continue
             owner = self._owner_of(target, spot, name, entry)
             if owner is not None and owner != target.base:
@@ -271,9 +271,9 @@ class Gatherer:
         if not target.is_bone or not entries or not hasattr(entries, "keys"):
             return []
         owners = self._bone_records(target.owner, spot)
-        slot = spot.slot.identifier if spot.slot is not None else ""
+        slots = spot.record_slots()
         return [name for name in entries.keys() if name not in owners and name not in self._taken
-                and hasattr(entries[name], "get") and entries[name].get("slot") == slot
+                and hasattr(entries[name], "get") and entries[name].get("slot") in slots
                 and (entries[name].get("kind") == record.LOCATION) == location
                 and entries[name].get("base") == target.base]
 
@@ -285,14 +285,14 @@ class Gatherer:
         entries = spot.action.get(record.PROPERTY) if spot.action is not None else None
         if not entries or not hasattr(entries, "keys"):
             return None
-        slot = spot.slot.identifier if spot.slot is not None else ""
+        slots = spot.record_slots()
 
         def owner(name):
             entry = entries.get(name)
-            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or entry.get("slot") != slot:
+            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or entry.get("slot") not in slots:
                 return False
             return self._owner_of(target, spot, name, entry)
-        key = record.location_key(slot, target.base)
+        key = record.location_key(slots[0], target.base)
         if owner(key) == target.base:
             return key
         names = [name for name in entries.keys() if name != key]
@@ -335,14 +335,14 @@ class Gatherer:
         if key in self._owners:
             return self._owners[key]
         entries = spot.action.get(record.PROPERTY)
-        slot = spot.slot.identifier if spot.slot is not None else ""
+        slots = spot.record_slots()
 
         def held(written, bone_base, prop):
             return record.keys_in_place(written, self.keys_co(spot, bone_base + prop, len(written)))
         claims = []          # (keys held, the rest pose's, the name's, entry name, bone base, property)
         for name in entries.keys():
             entry = entries[name]
-            if not hasattr(entry, "get") or entry.get("slot") != slot:
+            if not hasattr(entry, "get") or entry.get("slot") not in slots:
                 continue
             base = entry.get("base")
             if not isinstance(base, str) or not base.startswith('pose.bones["'):
@@ -531,8 +531,9 @@ class Gatherer:
         (and recomputes automatic handles in) as it did the original ones."""
         rec = job.record
         current = [animdata.read_keys(fc) if fc is not None else None for fc in job.current]
-        keys = record.reconstruct(rec, current, animdata.KEY_TYPE_ADDED)
-        stray = record.added_off_their_frames(rec, current, animdata.KEY_TYPE_ADDED)
+        added = record.added_type_of(rec, current, animdata.KEY_TYPE_ADDED)
+        keys = record.reconstruct(rec, current, added)
+        stray = record.added_off_their_frames(rec, current, added)
         if stray:
             self.notes.append(f"{job.name}: {stray} key{'s' if stray > 1 else ''} the conversion added "
                               f"{'are' if stray > 1 else 'is'} no longer where it wrote {'them' if stray > 1 else 'it'}"

@@ -573,7 +573,7 @@ def _end_lines(src, p, kind):
         for c, ch in enumerate(src.channels):
             if ch is None or not len(ch) or ch.extrapolation != "LINEAR" or ch.cyclic:
                 continue                           # held, or cycled by its modifier
-            offsets[c] = _outer_offset(ch, side)
+            offsets[c] = outer_line(ch, side)
         offsets[:, 1] *= sign
         done = np.isfinite(offsets[:, 0])
         slopes = p.slopes_left if side == 0 else p.slopes_right
@@ -582,7 +582,7 @@ def _end_lines(src, p, kind):
     p.end_handles = tuple(handles)
 
 
-def _outer_offset(ch, side):
+def outer_line(ch, side):
     """(dx > 0, dy): the line along which Blender extrapolates one channel
     before its first key (side 0) or after its last (1), forward in time
     (slope dy / dx). Its handle where it has one, so that a copy is exact."""

@@ -24,6 +24,7 @@ conversion's output, maybe edited by the animator since):
 import json
 import zlib
 from dataclasses import dataclass, replace
+from typing import Optional
 
 import numpy as np
 
@@ -90,6 +91,7 @@ class Record:
     values: np.ndarray         # (K, C)
     written: list              # per output channel: None or dict of arrays
     entry: str = ""            # the name of its entry in the action (set by whoever read it)
+    added_type: Optional[int] = None   # the key type it gave added keys (None: a record from before it said)
 
     @property
     def kind(self):
@@ -126,6 +128,8 @@ def encode(info, src, written):
         "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
         "frames": _f32(src.frames), "values": _f32(src.values).ravel(), "width": len(written),
     }
+    if info.get("added_type") is not None:
+        out["added"] = int(info["added_type"])     # GENERATED, BREAKDOWN before 4.2: a file moves between them
     if info.get("rest") is not None:
         out["rest"] = np.asarray(info["rest"], float)      # a bone's rest pose: which bone it is (gather._records)
     source_frames = _f32(src.frames)
@@ -251,8 +255,9 @@ def location_retimed(rec, current):
     the reduction wrote to the current ones), or the record as it is: the
     capture's keys at their new frames, handles carried along."""
     found = time_map(rec["written"], current)
-    if found is None:
-        return rec
+    if found is None or not all(np.array_equal(_f32(w)[:, 1], _f32(c)[:, 1])
+                                for w, c in zip(rec["written"], current) if w is not None and c is not None):
+        return rec                             # not retimed, or edited too: the animator's (location_matches)
     a, b = found
     now = {}
     for w, cur in zip(rec["written"], current):
@@ -319,7 +324,7 @@ def decode(entry):
         static=static, group=str(entry["group"]), channels=channels, settings=settings, moved=moved,
         statics={name: _array(v) for name, v in entry.get("statics", {}).items()},
         frames=frames, values=_array(entry["values"], np.float32).astype(float).reshape(len(frames), width),
-        written=written)
+        written=written, added_type=int(entry["added"]) if entry.get("added") is not None else None)
     _check(rec)
     return rec
 
@@ -342,6 +347,8 @@ def _check(rec):
                                  ("mode", rec.mode, _MODES), ("out_mode", rec.out_mode, _MODES)):
         if value not in allowed:
             raise ValueError(f"its {name} is {value!r}, not a rotation's")
+    if rec.added_type not in (None, 2, 5):
+        raise ValueError(f"its added key type is {rec.added_type}, not BREAKDOWN or GENERATED")
     width = len(rec.static)
     if width not in (3, 4) or len(rec.written) not in (3, 4) or len(rec.channels) != width:
         raise ValueError(f"it holds {width} source and {len(rec.written)} written channels")
@@ -403,6 +410,27 @@ def _written_at(w, frame):
     return int(hit[0]) if len(hit) else None
 
 
+def added_type_of(rec, current, default):
+    """The key type rec's conversion gave the keys it added: the record's
+    own word, else (records from before it said) the type most of them
+    still have where it wrote them (GENERATED, or BREAKDOWN for a file
+    converted in Blender 3.x-4.1 and opened in 4.2+), else `default`."""
+    if rec.added_type is not None:
+        return rec.added_type
+    types = []
+    for w, cur in zip(rec.written, current):
+        if w is None or cur is None or not len(cur["co"]) or not len(w["co"]):
+            continue
+        added_at = np.ones(len(w["co"]), bool)
+        added_at[w["at"]] = False
+        frames = _f32(w["co"][added_at, 0]).astype(float)
+        here = member_sorted(_f32(cur["co"][:, 0]).astype(float), frames)
+        types += np.asarray(cur["type"])[here].tolist()
+    counts = {t: types.count(t) for t in (5, 2)}        # GENERATED, BREAKDOWN (DNA_curve_types.h)
+    best = max(counts, key=counts.get)
+    return best if counts[best] > 0 else default
+
+
 def added_off_their_frames(rec, current, added_type):
     """How many keys of the added type the curves hold where the conversion
     wrote none (after a retime of all of them, at their new frames): keys it
@@ -410,12 +438,12 @@ def added_off_their_frames(rec, current, added_type):
     animator's (a run says so)."""
     rec = _retimed(rec, current)
     count = 0
-    for w, cur in zip(rec.written, current):
+    for c, (w, cur) in enumerate(zip(rec.written, current)):
         if w is None or cur is None or not len(cur["co"]):
             continue
-        added = np.asarray(cur["type"]) == added_type
-        count += int(np.count_nonzero(added & ~member_sorted(_f32(cur["co"][:, 0]).astype(float),
-                                                             _f32(w["co"][:, 0]).astype(float))))
+        keyed = _f32(_with_kept_keys(rec, c, w)[:, 0]).astype(float)   # a source key of that type kept outside a
+        added = np.asarray(cur["type"]) == added_type                    # range is not one the conversion added
+        count += int(np.count_nonzero(added & ~member_sorted(_f32(cur["co"][:, 0]).astype(float), keyed)))
     return count
 
 
@@ -476,6 +504,11 @@ def _with_kept_keys(rec, c, w):
     return np.concatenate([keys["co"][before], w["co"], keys["co"][after]]).astype(np.float32)
 
 
+def _kept_before(rec, full, w):
+    """How many of _with_kept_keys' keys come before the written ones."""
+    return int(np.count_nonzero(full[:, 0].astype(float) < float(w["co"][0, 0]))) if len(w["co"]) else 0
+
+
 def _retimed(rec, current):
     """The record moved in time with its keys (time_map of the written keys
     to the current ones, same values or not): the source keys at their new
@@ -494,10 +527,11 @@ def _retimed(rec, current):
             continue
         now.update(zip(co[:, 0].astype(float).tolist(), cur["co"][:, 0].astype(float).tolist()))
         at = w["at"]
+        now_at = at + _kept_before(rec, co, w)      # the same keys among the curve's, kept ones first
         for name, sign in (("handle_left", -1), ("handle_right", 1)):
-            free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
+            free = ~one_of(np.asarray(cur[name + "_type"])[now_at], _AUTOMATIC)
             was = sign * (w[name][:, 0].astype(float) - w["co"][at, 0])
-            is_ = sign * (cur[name][at, 0].astype(float) - cur["co"][at, 0])
+            is_ = sign * (cur[name][now_at, 0].astype(float) - cur["co"][now_at, 0])
             ok = free & (was > 0)
             ratios += (is_[ok] / was[ok]).tolist()
     scaled = bool(ratios) and np.median(np.abs(np.array(ratios) - a)) < np.median(np.abs(np.array(ratios) - 1.0))

@@ -91,6 +91,8 @@ def _entry(spot, base, prop):
     entries = action.get(record.PROPERTY) if action is not None else None
     if entries is None or not hasattr(entries, "get"):
         return None
-    slot = spot.slot.identifier if spot.slot is not None else ""
-    entry = entries.get(record.entry_key(slot, base, prop))
-    return entry if hasattr(entry, "get") and entry.get("version") == record.VERSION else None
+    for slot in spot.record_slots():
+        entry = entries.get(record.entry_key(slot, base, prop))
+        if hasattr(entry, "get") and entry.get("version") == record.VERSION:
+            return entry
+    return None

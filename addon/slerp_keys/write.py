@@ -367,6 +367,7 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, writt
     info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
             "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
+            "added_type": animdata.KEY_TYPE_ADDED,
             "statics": job.record.statics if job.record is not None else statics,
             "rest": bone_rest(job.target.rna) if job.target.is_bone else None}
     key = record.free_key(entries, record.entry_key(slot, job.target.base, out_prop))

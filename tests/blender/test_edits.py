@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import angle_between, api, rotation_at, scenes
+from slerp_keys import animdata
 
 DEG = math.pi / 180
 
@@ -170,13 +171,14 @@ def test_keys_retimed_together_after_a_conversion_are_the_source_retimed(target,
     assert worst(rotation_at(ob, prop, t), converted if then == "re-run" else edited) < 1e-3
 
 
+@pytest.mark.parametrize("handles", ["carried", "scaled"])
 @pytest.mark.parametrize("then", ["re-run", "restore"])
-def test_keys_retimed_together_after_a_custom_range_conversion_are_the_source_retimed(then):
+def test_keys_retimed_together_after_a_custom_range_conversion_are_the_source_retimed(then, handles):
     """The source keys a CUSTOM range kept outside it move with the rest:
     the record follows (restore kept all 11 keys of each channel, 19 deg
     off the retimed source; a re-run 8.5 deg)."""
     src = euler_poses("Retimed")
-    retime(scenes.curves_of(src, "rotation_euler"), 2.0, 1.0)
+    retime(scenes.curves_of(src, "rotation_euler"), 2.0, 1.0, handles=handles)
     frames = [k.co[0] for k in scenes.curves_of(src, "rotation_euler")[0].keyframe_points]
     t = grid(-1, 81, 0.25)
     edited = rotation_at(src, "rotation_euler", t)
@@ -184,7 +186,7 @@ def test_keys_retimed_together_after_a_custom_range_conversion_are_the_source_re
     converted = rotation_at(src, "rotation_euler", t)
     ob = euler_poses()
     assert api.convert([ob], frame_range="CUSTOM", frame_start=10, frame_end=30)["status"] == "FINISHED"
-    retime(scenes.curves_of(ob, "rotation_euler"), 2.0, 1.0)
+    retime(scenes.curves_of(ob, "rotation_euler"), 2.0, 1.0, handles=handles)
     s = (api.convert([ob], frame_range="CUSTOM", frame_start=19, frame_end=59) if then == "re-run" else
          api.restore([ob]))
     assert s["status"] == "FINISHED", s["message"]
@@ -214,6 +216,19 @@ def test_added_keys_moved_not_all_together_are_named(how):
     counts = [int(m.group(1)) for m in said if m]
     assert len(counts) == 1 and "a restore keeps them" in s["warnings"][said.index(next(m for m in said if m))]
     assert counts[0] == 1 if how == "one added key" else counts[0] >= 5, counts
+
+
+def test_source_keys_of_the_added_type_kept_outside_a_range_are_not_taken_for_moved_ones():
+    """BREAKDOWN (3.4) or GENERATED source keys a CUSTOM range keeps outside
+    it: nothing moved, and no note may say otherwise (one said 6 keys had)."""
+    ob = euler_poses()
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        for k in fc.keyframe_points:
+            k.type = "GENERATED" if animdata.HAS_GENERATED_KEY_TYPE else "BREAKDOWN"
+    assert api.convert([ob], frame_range="CUSTOM", frame_start=10, frame_end=30)["status"] == "FINISHED"
+    for s in (api.convert([ob], frame_range="CUSTOM", frame_start=10, frame_end=30), api.restore([ob])):
+        assert s["status"] == "FINISHED", s["message"]
+        assert not any("no longer where it wrote" in w for w in s["warnings"]), s["warnings"]
 
 
 def test_a_key_inserted_inside_a_step_stays_a_step():

@@ -343,6 +343,29 @@ def test_a_player_in_another_rotation_mode_is_judged_by_the_curves_it_plays(mode
         assert s["status"] == "FINISHED", s["message"]
 
 
+@pytest.mark.skipif(not animdata.SLOTTED, reason="slotted actions (Blender 4.4+) only")
+def test_a_record_written_before_slotted_actions_is_found_in_the_legacy_slot():
+    """A file converted in Blender 3.4 and opened in 4.4+: its action gets
+    one slot ("Legacy Slot"), and its records say slot "". They were not
+    found: restore said nothing was converted, a re-run read the converted
+    keys as the source. (The entry as 3.4 writes it, renamed to match.)"""
+    from slerp_keys import record
+    ob = euler_object()
+    t = np.arange(1, 60.0001, 0.25)
+    source = rotation_at(ob, "rotation_euler", t)
+    assert api.convert([ob])["status"] == "FINISHED"
+    entries = ob.animation_data.action["slerp_keys"]
+    (name, entry), = [(n, entries[n].to_dict()) for n in entries.keys()]
+    entry["slot"] = ""
+    del entries[name]
+    entries[record.entry_key("", "", "rotation_euler")] = entry
+    assert len(ob.animation_data.action.slots) == 1
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert list(key_frames(ob, "rotation_euler")) == [1.0, 20.0, 40.0, 60.0]
+    assert np.degrees(angle_between(rotation_at(ob, "rotation_euler", t), source).max()) < 1e-4
+
+
 def test_a_lock_is_kept_with_output_quaternion_too():
     arm = scenes.armature("Rig", ["B"])
     pb = arm.pose.bones["B"]

@@ -197,6 +197,21 @@ def test_output_quaternion_of_curves_that_extrapolate_linearly_is_refused():
     assert api.convert([ob])["status"] == "FINISHED"
 
 
+def test_output_quaternion_of_linear_extrapolation_that_holds_converts():
+    """CONSTANT end keys extrapolate flat whatever the setting says: nothing
+    moves outside the keys, so output QUATERNION is not refused (it was)."""
+    ob = _linear_extrapolation_scene("euler held")
+    scenes.set_interpolation(ob, "rotation_euler", "CONSTANT", frames=[1, 40])
+    for fc in scenes.fcurves_of(ob):
+        fc.extrapolation = "LINEAR"
+    summary, copy, prop = converted(ob, output="QUATERNION")
+    assert ob.rotation_mode == "QUATERNION"
+    for a, b in ((-30, 1), (40, 80)):
+        t = frames_over(a, b)
+        assert_rotations_close(rotation_at(ob, "rotation_quaternion", t), rotation_from_copy(copy, ob, prop, t, "XYZ"),
+                               1e-3 * DEG, t, "outside the keys")
+
+
 @pytest.mark.parametrize("easing", ["ELASTIC", "BACK"])
 def test_eased_segments_under_adaptive_stay_within_the_tolerance(easing):
     ob = scenes.eased(interpolation=easing)

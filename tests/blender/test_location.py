@@ -169,6 +169,23 @@ def test_a_reduced_location_retimed_with_its_rotation_keeps_its_record(then):
         assert loc["keys_read"] == sum(len(k["co"]) for k in original) and loc["max_distance"] <= 0.5 * 1.0001
 
 
+def test_a_reduced_location_retimed_and_edited_is_the_animators():
+    """Retimed, then one location key moved up: the edit is the animator's
+    (restore gave the retimed capture back, the edit lost without a word)."""
+    arm, root, base = mocap()
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    _retime_all(arm, 2.0, 1.0)
+    fc = location_curves(arm, base)[0]
+    k = fc.keyframe_points[len(fc.keyframe_points) // 2]
+    k.co = (k.co[0], k.co[1] + 0.5)
+    fc.update()
+    edited = keys_of(fc)["co"].copy()
+    s = api.restore(list(arm.pose.bones))
+    assert s["status"] == "FINISHED", s["message"]
+    assert any("its location was edited since it was reduced" in w for w in s["warnings"]), s["warnings"]
+    np.testing.assert_array_equal(keys_of(location_curves(arm, base)[0])["co"], edited)
+
+
 def test_an_edited_reduction_is_the_animators():
     """A key of the reduced location moved by hand: restore keeps it (and
     says so); a re-run reduces the edited curves."""

@@ -225,6 +225,19 @@ def test_a_batch_writes_no_list_or_summary_over_its_files(any_blender, tmp_path)
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
+def test_an_output_folder_that_links_to_the_input_folder_is_refused(any_blender, tmp_path):
+    kind, exe = any_blender
+    folder = mocap_folder(tmp_path, broken=())
+    (folder / "a.blend").write_bytes(b"")          # what an output of the same name would be written over
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    os.symlink(folder, tmp_path / "link")
+    res = run_cli(kind, exe, ["--input", str(folder / "a.blend"), "--input", str(folder / "freebvh.bvh"),
+                              "--output-dir", str(tmp_path / "link")], tmp_path)
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "would be the input" in errors(res)[0], errors(res)
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+
+
 def test_a_batch_passes_names_that_start_with_a_dash(any_blender, tmp_path):
     """The names go to each file's process after "--" (argparse took
     "-Neg" for an option: every file failed, exit 11)."""

@@ -216,6 +216,20 @@ def test_a_summary_never_goes_over_a_scene_file_nor_an_output_over_a_pipe(blende
     assert digest(blend) == before and not out.exists() and fifo.is_fifo()
 
 
+def test_an_output_that_links_to_the_input_is_the_input(blender, tmp_path):
+    """--output naming a symbolic link to the input replaced the input, exit 0."""
+    import os
+    kind, exe, blend = blender
+    before = digest(blend)
+    link = tmp_path / "link.blend"
+    os.symlink(blend, link)
+    res = cli(kind, exe, blend, ["--all", "--output", str(link)], tmp_path)
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    assert errors(res) == [f"slerp_keys: error: --output {str(link)!r} is the input file: pass --overwrite to "
+                           "save over it"]
+    assert digest(blend) == before and link.is_symlink()
+
+
 def test_bones_with_commas_and_armatures_in_namespaces(blender, tmp_path):
     kind, exe, blend = blender
     out = tmp_path / "o.blend"

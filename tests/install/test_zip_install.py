@@ -191,3 +191,23 @@ def test_the_add_on_and_the_extension_of_one_zip_are_never_both_enabled(kind, ex
                for e in report["enable_errors"]), report["enable_errors"]
     assert report["operator_module"] == "slerp_keys.operators" and report["operator"] == ["FINISHED"], report
     assert report["disable_errors"] == [] and not report["left_registered"], report
+
+
+@pytest.mark.parametrize("kind, exe", [b for b in blenders() if b[0] != "binary"],
+                         ids=[k for k, _ in blenders() if k != "binary"])
+def test_a_conversion_saved_in_debians_blender_restores_in_this_one(kind, exe, tmp_path):
+    """Blender 3.4's file opened here: the action now has a "Legacy Slot",
+    and the keys 3.4 added are BREAKDOWN, not GENERATED. The record was not
+    found (restore: nothing converted), and then its added keys were taken
+    for source keys (16 restored for 4)."""
+    exe = require(exe, kind)
+    binary = require(dict(blenders()).get("binary"), "binary")
+    path = tmp_path / "converted_in_3.blend"
+    res, wrote = run_in("binary", binary, ROOT / "tests" / "install" / "cross_version_probe.py",
+                        ["write", str(path)], tmp_path)
+    assert wrote is not None and wrote["convert"] == "FINISHED", res.stdout[-3000:] + res.stderr[-3000:]
+    assert len(wrote["converted"][0]) > len(wrote["source"][0])
+    res, read = run_in(kind, exe, ROOT / "tests" / "install" / "cross_version_probe.py", ["read", str(path)],
+                       tmp_path)
+    assert read is not None, res.stdout[-3000:] + res.stderr[-3000:]
+    assert read["restore"] == "FINISHED" and read["restored"] == wrote["source"], read
