@@ -45,6 +45,8 @@ ANCHOR = 1e-4
 STATIC = 1e-9
 # A locked channel may move this much (radians or channel units).
 LOCKED = 1e-6
+# Channel slopes (per frame) this small at an end key are rounding of a rotation at rest there.
+AT_REST = 1e-12
 # How much closer than the tolerance ADAPTIVE keeps its keys to the truth over
 # kept segments, where the truth is the playback sampled (source.KEPT_ACCURACY
 # at the middle of its samples, a little more between them).
@@ -534,6 +536,12 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
     still_ends = _marked(at_key[1:], seg.still(), len(frames))
     slopes_right[still_starts] = 0.0
     slopes_left[still_ends] = 0.0
+    # an end at rest (an eased end: truth_curve) is written at rest exactly: its slopes come out of the
+    # evaluation as ~1e-16, whose last bits depended on the arrays' alignment (a re-run wrote others)
+    rest = np.zeros(len(frames), bool)
+    for end in (0, -1) if len(frames) else ():
+        rest[end] = bool(np.all(np.abs(slopes_left[end]) <= AT_REST) and np.all(np.abs(slopes_right[end]) <= AT_REST))
+    slopes_left[rest] = slopes_right[rest] = 0.0
     p = Plan(kind, order, frames, values, slopes_left, slopes_right, interpolation, key_at,
              np.ones(values.shape[1], bool), 0.0, 0.0, curve=truth.curve, forced=forced)
     p.refined = refined
@@ -541,7 +549,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
     if err is not None:
         # the last round measured these very keys; only the gaps whose slopes
         # were just made flat (inside holds, steps and cuts) are measured again
-        flat = still_starts[:-1] | still_ends[1:]
+        flat = still_starts[:-1] | still_ends[1:] | rest[:-1] | rest[1:]
         err = err.copy()
         err[flat] = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve, flat)
         p.gap_errors = err
