@@ -303,7 +303,8 @@ class Gatherer:
         for name in names:
             if owner(name) is None:
                 try:
-                    if record.location_matches(record.decode_location(entries[name]), current):
+                    rec = record.location_retimed(record.decode_location(entries[name]), current)
+                    if record.location_matches(rec, current):
                         return name
                 except (KeyError, ValueError, TypeError):
                     continue
@@ -529,8 +530,8 @@ class Gatherer:
         """(channels, static, curves) of a recorded source with the edits made
         since: its keys are written to scratch curves, which Blender evaluates
         (and recomputes automatic handles in) as it did the original ones."""
-        rec = job.record
         current = [animdata.read_keys(fc) if fc is not None else None for fc in job.current]
+        rec = record.retimed(job.record, current)       # moved with its keys, if they were retimed together
         added = record.added_type_of(rec, current, animdata.KEY_TYPE_ADDED)
         keys = record.reconstruct(rec, current, added)
         stray = record.added_off_their_frames(rec, current, added)
@@ -661,8 +662,9 @@ def _location_record(gatherer, spot, target, key):
     except (KeyError, ValueError, TypeError):
         return None
     current = gatherer.keys_co(spot, target.base + "location", 3)
+    rec = record.location_retimed(rec, current)
     if record.location_matches(rec, current):
-        return record.location_retimed(rec, current)
+        return rec
     gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
                           "are its source")
     return None

@@ -238,10 +238,9 @@ def decode_location(entry):
 
 def location_matches(rec, current):
     """Whether the curves' keys (per channel co or None) are what the
-    reduction wrote: the same count and frames and values to float32, or
-    all of them retimed together (location_retimed gives the record moved
-    with them)."""
-    rec = location_retimed(rec, current)
+    reduction wrote: the same count and frames and values to float32 (a
+    record location_retimed moved with keys retimed together matches
+    them)."""
     for w, cur in zip(rec["written"], current):
         if (w is None) != (cur is None):
             return False
@@ -435,8 +434,7 @@ def added_off_their_frames(rec, current, added_type):
     """How many keys of the added type the curves hold where the conversion
     wrote none (after a retime of all of them, at their new frames): keys it
     added that were moved one by one, which reconstruct takes for the
-    animator's (a run says so)."""
-    rec = _retimed(rec, current)
+    animator's (a run says so). rec: as retimed() gives it."""
     count = 0
     for c, (w, cur) in enumerate(zip(rec.written, current)):
         if w is None or cur is None or not len(cur["co"]):
@@ -509,7 +507,7 @@ def _kept_before(rec, full, w):
     return int(np.count_nonzero(full[:, 0].astype(float) < float(w["co"][0, 0]))) if len(w["co"]) else 0
 
 
-def _retimed(rec, current):
+def retimed(rec, current):
     """The record moved in time with its keys (time_map of the written keys
     to the current ones, same values or not): the source keys at their new
     frames, their handles carried along (the Dope Sheet) or scaled with
@@ -561,7 +559,8 @@ def _retimed(rec, current):
 
 def reconstruct(rec, current, added_type, shortcut=True):
     """The source channels' keys as they are now: per source channel None or
-    key arrays with every attribute (sorted by frame).
+    key arrays with every attribute (sorted by frame). rec: as retimed()
+    gives it for these curves.
 
     current: per output channel (rec.out_prop) None or its key arrays now,
     with every attribute. shortcut: curves nobody touched since the
@@ -569,7 +568,6 @@ def reconstruct(rec, current, added_type, shortcut=True):
     walk below gives then, in a fraction of the time)."""
     out_kind = "QUATERNION" if rec.out_prop.endswith("quaternion") else rec.kind
     same = out_kind == rec.kind
-    rec = _retimed(rec, current)
     if shortcut and same and _untouched(rec, current, added_type):
         return [{name: v.copy() for name, v in k.items()} if k is not None else None for k in rec.channels]
     rec_f = np.asarray(rec.frames, np.float32).astype(float)

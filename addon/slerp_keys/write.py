@@ -504,9 +504,9 @@ def restore_location(target, spot, key, tx):
     path = target.base + "location"
     fcs = [spot.find(path, c) for c in range(3)]
     current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
+    rec = record.location_retimed(rec, current)
     if not record.location_matches(rec, current):
         return None
-    rec = record.location_retimed(rec, current)
     restored = 0
     for fc, keys in zip(fcs, rec["channels"]):
         if keys is None:
