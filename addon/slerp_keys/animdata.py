@@ -215,6 +215,11 @@ def is_linked(id_data):
 
 #: every per-key attribute: what a source record keeps and a restore writes back
 ALL_ATTRS = _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES
+#: what planning needs of a live source curve: all but the selection, which
+#: only keys written back need (complete_keys reads it then). From 5.0 on each
+#: selection flag, like co and each handle, is read key by key (~140 ns a key,
+#: against ~5 ns for interpolation or back): bench/results/RESULTS.md
+SOURCE_ATTRS = _PAIRS + _ENUMS + _FLOATS + _HANDLE_TYPES
 
 
 def read_keys(fcurve, attrs=None):

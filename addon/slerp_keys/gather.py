@@ -481,7 +481,7 @@ class Gatherer:
         """One live F-curve as a Channel, with its keys checked."""
         if fc is None:
             return None
-        keys = animdata.read_keys(fc)
+        keys = animdata.read_keys(fc, animdata.SOURCE_ATTRS)
         bad = ~np.isfinite(keys["co"])
         if np.any(bad):
             r, c = np.argwhere(bad)[0]
@@ -500,7 +500,7 @@ class Gatherer:
                               "the same frame (Blender's update sorts them: move a key or press any key in "
                               "the Graph Editor)")
         cyclic = animdata.cycles_setting(fc) == "CYCLES"
-        ch = Channel(keys, fc.extrapolation, cyclic)
+        ch = Channel(keys, fc.extrapolation, cyclic, curve=fc)
         ch.moved = self._moved(fc, ch)
         return ch
 

@@ -196,9 +196,11 @@ def write_job(job, p, out_prop, tx, report):
         else:
             tx.touch(spot, fc)
         kept = source_channel.keys if source_channel is not None else None
-        if kept is not None and after is not None:
-            kept = _mapped_after(kept, p.end, *after[c])
         around = _kept_keys_around(kept, p.start, p.end)
+        if around != (None, None) and source_channel.curve is not None:
+            animdata.complete_keys(source_channel.curve, kept)     # their selection, read only now
+        if kept is not None and after is not None:
+            kept = _mapped_after(kept, p.end, *after[c])      # values only: `around` stays
         if around not in arrays:
             arrays[around] = p.channel_arrays(*around)
         co, left, right = arrays[around]

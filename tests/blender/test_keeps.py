@@ -141,6 +141,52 @@ def test_a_custom_range_ending_at_an_eased_key_keeps_the_easing_after_it():
     assert_plays_as_before(ob, copy, prop, frames_over(10, 52), 1e-4, "the segments after the range")
 
 
+def _select_pattern(fc):
+    """Selection flags that differ from key to key (and from a new key's)."""
+    for i, k in enumerate(fc.keyframe_points):
+        k.select_control_point, k.select_left_handle, k.select_right_handle = (i % 2 == 0, i % 3 == 0, i % 3 == 1)
+
+
+def _selection(fc):
+    return {round(k.co[0], 3): (k.select_control_point, k.select_left_handle, k.select_right_handle)
+            for k in fc.keyframe_points}
+
+
+def test_keys_kept_outside_a_custom_range_keep_their_selection():
+    """The conversion reads a key's selection only for keys it writes back
+    (animdata.SOURCE_ATTRS): those outside a CUSTOM range keep theirs."""
+    ob = scenes.tumbler()
+    for fc in scenes.fcurves_of(ob):
+        _select_pattern(fc)
+    before = {fc.array_index: _selection(fc) for fc in scenes.fcurves_of(ob)}
+    frames = key_frames(ob, prop_of(ob))
+    a, b = float(frames[1]), float(frames[-2])
+    summary, copy, prop = converted(ob, frame_range="CUSTOM", frame_start=a, frame_end=b)
+    for fc in scenes.fcurves_of(ob):
+        now = _selection(fc)
+        outside = {f: s for f, s in before[fc.array_index].items() if f < a - 1e-3 or f > b + 1e-3}
+        assert outside, "the range keeps no key"
+        assert {f: now.get(f) for f in outside} == outside, f"{fc.data_path}[{fc.array_index}]"
+
+
+def test_a_conversion_reads_no_selection_it_does_not_write_back(monkeypatch):
+    """From Blender 5.0 on each selection flag is read key by key, as slowly
+    as a key's frame and value: a conversion that writes no source key back
+    does not read them."""
+    from slerp_keys import animdata
+    asked = []
+    real = animdata.read_keys
+
+    def read_keys(fcurve, attrs=None):
+        asked.extend(attrs or animdata.ALL_ATTRS)
+        return real(fcurve, attrs)
+
+    monkeypatch.setattr(animdata, "read_keys", read_keys)
+    ob = scenes.tumbler()
+    converted(ob, density="EVERY_STEP")
+    assert asked and not any(a.startswith("select_") for a in asked), sorted(set(asked))
+
+
 def _linear_extrapolation_scene(build):
     """Scenes whose curves extrapolate linearly, each end its own way."""
     if build in ("spinner", "tumbler"):
