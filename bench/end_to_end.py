@@ -207,6 +207,24 @@ def key_writing_floor(arm, frames_written):
     return time.perf_counter() - t0, m * len(fcs)
 
 
+def key_reading_floor(arm):
+    """Reads what any conversion must read of the source keys to keep what
+    they mean (frame and value, both handles, interpolation, handle types:
+    bulk, or key by key where Blender needs it) into ready arrays, nothing
+    else: the least a conversion's reading can cost in this Blender."""
+    fcs = [fc for pb in arm.pose.bones for fc in rotation_fcurves(arm, pb)]
+    t0 = time.perf_counter()
+    for fc in fcs:
+        kp = fc.keyframe_points
+        n = len(kp)
+        for name in ("co", "handle_left", "handle_right"):
+            kp.foreach_get(name, np.empty(2 * n, np.float32))
+        kp.foreach_get("interpolation", np.empty(n, np.int32))
+        for name in ("handle_left_type", "handle_right_type"):
+            animdata._get_handle_types(kp, name, n)
+    return time.perf_counter() - t0
+
+
 # --- the benchmarks ----------------------------------------------------------------------------------
 
 def mocap():
@@ -215,7 +233,9 @@ def mocap():
     bake, _ = best(run_bake, fresh)
     # the same keys written with nothing computed: no operator writing them can be faster
     floor = min(key_writing_floor(posed(fresh()), np.arange(1.0, 456.0))[0] for _ in range(REPEAT))
+    read_floor = min(key_reading_floor(fresh()) for _ in range(REPEAT))
     return {"bones": 19, "frames": 455, "ours_s": ours, "bake_s": bake, "ratio": bake / ours, "floor_s": floor,
+            "read_floor_s": read_floor,
             "bake_channels": "rotation only" if bpy.app.version >= (4, 0, 0) else "location, rotation, scale "
                              "(3.4's nla.bake cannot bake rotation alone)",
             "keys_written": summary["keys_written"], "timing": summary["timing"]}
@@ -273,7 +293,8 @@ def synthetic(bones, frames, competitor=True, floor=True):
         times = []
         for _ in range(REPEAT):
             times.append(key_writing_floor(posed(fresh()), np.arange(1.0, frames + 1.0))[0])
-        row.update(floor_s=min(times), over_floor=ours / min(times) - 1.0)
+        row.update(floor_s=min(times), over_floor=ours / min(times) - 1.0,
+                   read_floor_s=min(key_reading_floor(fresh()) for _ in range(REPEAT)))
     return row
 
 

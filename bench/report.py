@@ -61,6 +61,23 @@ def markdown(kernel, e2e, kernel_md):
             t = r[case]["timing"]
             lines.append(f"| {r['blender']} | {case} | {t['read']:.3f} | {t['native']:.3f} | {t['arrays']:.3f} | "
                          f"{t['write']:.3f} |")
+    lines += ["", "Against Blender's own key I/O (the one-pipeline issue's goals): the key-writing floor "
+              "(the same keys written from ready arrays), and beside it the reading floor (the source keys' "
+              "frames, values, handles, interpolation and handle types read into arrays, nothing else); "
+              "'ours beyond both' is what the add-on adds on top of the least any conversion reads and writes.",
+              "", "| Blender | mocap: ours / writing floor (goal ≤ 2×) | reading floor | ours beyond both | "
+              "50 × 10k: ours / writing floor (goal ≤ 1.25×) | reading floor | ours beyond both |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in e2e:
+        cells = []
+        for case in ("mocap", "synthetic"):
+            c = r[case]
+            if "read_floor_s" not in c:
+                cells += ["–"] * 3
+                continue
+            cells += [f"{fmt_s(c['ours_s'])} / {fmt_s(c['floor_s'])} = {c['ours_s'] / c['floor_s']:.2f}×",
+                      fmt_s(c["read_floor_s"]), fmt_s(c["ours_s"] - c["floor_s"] - c["read_floor_s"])]
+        lines.append(f"| {r['blender']} | " + " | ".join(cells) + " |")
     lines += ["", "ADAPTIVE (issue 6's goals):", "",
               "| Blender | sparse tumbler at 0.1°: keys (EVERY_STEP → ADAPTIVE) | share (goal ≤ 25%) | deviation | "
               "mocap at 0.5°, source keys free: keys | share (goal ≤ 30%) | deviation (goal ≤ 0.5°) | time | "
