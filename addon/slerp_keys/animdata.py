@@ -166,18 +166,31 @@ class PlayedAction:
             elif s.action == self.action and (not SLOTTED or s.action_slot == self.slot):
                 yield s
 
-    def scene_to_action(self, frame):
-        """Scene frame -> action frame through the tweaked NLA strip, if any
-        (offset and scale; repeats are not unrolled)."""
+    def scene_to_action(self, frame, stretch=1.0):
+        """Scene frame -> action frame: through the scene's time stretching
+        (`stretch`: time_stretch) and the tweaked NLA strip, if any (offset,
+        scale and reversal; repeats are not unrolled), as Blender's
+        BKE_scene_frame_to_ctime and nlastrip_get_frame_actionclip (UNMAP) do."""
+        frame = frame * stretch
         s = self.tweak_strip
         if s is None:
             return frame
-        scale = s.scale if s.scale else 1.0
+        scale = abs(s.scale) if s.scale else 1.0
+        if s.use_reverse:
+            return s.action_frame_start + (s.frame_end - frame) / scale
         return (frame - s.frame_start) / scale + s.action_frame_start
 
-    def scale(self):
+    def scale(self, stretch=1.0):
+        """Scene frames per action frame (a frame step's length in the action)."""
         s = self.tweak_strip
-        return s.scale if (s is not None and s.scale) else 1.0
+        return (abs(s.scale) if (s is not None and s.scale) else 1.0) / stretch
+
+
+def time_stretch(scene):
+    """Action frames per scene frame of the scene's time stretching
+    (Output > Time Stretching: frame_map_old / frame_map_new, Blender's framelen)."""
+    r = scene.render
+    return r.frame_map_old / r.frame_map_new if r.frame_map_new else 1.0
 
 
 def players(users):

@@ -194,7 +194,7 @@ def _prepared(run, job):
     if reason is not None:
         return _Prepared(job, reason)
     return _Prepared(job, None, out_prop, out_kind,
-                     planner.PlanOptions.of(opts, start, end, spot.scale(), run.tolerances.get(id(job))))
+                     planner.PlanOptions.of(opts, start, end, _frame_scale(run, spot), run.tolerances.get(id(job))))
 
 
 def _planned(run, r):
@@ -340,6 +340,11 @@ def _curves_of(owner):
     return list(fcs) if fcs is not None else []
 
 
+def _frame_scale(run, spot):
+    """Scene frames per action frame for this action (NLA strip, time stretching)."""
+    return spot.scale(animdata.time_stretch(run.scene))
+
+
 def _action_range(run, job):
     """(start, end) of the run's frame range in the action's frames (None,
     None: each rotation's own keys); in NLA tweak mode clipped to what the
@@ -350,7 +355,8 @@ def _action_range(run, job):
     else:
         s, e = ((run.scene.frame_start, run.scene.frame_end) if opts.frame_range == "SCENE"
                 else (opts.frame_start, opts.frame_end))
-        start, end = spot.scene_to_action(float(s)), spot.scene_to_action(float(e))
+        stretch = animdata.time_stretch(run.scene)
+        start, end = sorted((spot.scene_to_action(float(s), stretch), spot.scene_to_action(float(e), stretch)))
     strip = spot.tweak_strip
     if strip is not None:
         a, b = float(strip.action_frame_start), float(strip.action_frame_end)
@@ -406,7 +412,7 @@ def _refusal_before_planning(run, job, out_prop, start, end):
         if start is not None and (f[0] < start - write.RANGE_SLACK or f[-1] > end + write.RANGE_SLACK):
             return (f"output QUATERNION replaces the {job.prop} curves, and keys outside the range "
                     f"{start:g}-{end:g} would be lost: use frame_range KEYS or a wider range")
-    estimate = planner.estimate_keys(job.source, start, end, run.options.frame_step / spot.scale())
+    estimate = planner.estimate_keys(job.source, start, end, run.options.frame_step / _frame_scale(run, spot))
     if run.estimated + estimate > run.options.max_keys:
         a = f[0] if start is None else max(start, f[0])
         b = f[-1] if end is None else min(end, f[-1])
@@ -652,7 +658,8 @@ def _tighten_distances(run, rounds=3):
             start, end = _action_range(run, job)
             t0 = time.perf_counter()
             try:
-                p = planner.plan(job.source, planner.PlanOptions.of(run.options, start, end, job.spot.scale(), tol),
+                p = planner.plan(job.source,
+                                 planner.PlanOptions.of(run.options, start, end, _frame_scale(run, job.spot), tol),
                                  run.curves, out_kind, job.order)
             finally:
                 run.clock["plan"] += time.perf_counter() - t0

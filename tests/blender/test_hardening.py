@@ -153,6 +153,68 @@ def test_nla_tweak_mode_with_the_scene_range_keeps_the_strip_timing():
     assert (strip.frame_start, strip.frame_end, strip.action_frame_start, strip.action_frame_end) == timing
 
 
+def _keyed_quaternions(name, frames):
+    ob = scenes.add_empty(name, "QUATERNION")
+    poses = ((1, 0, 0, 0), (0.7071, 0, 0.7071, 0), (0.5, 0.5, 0.5, 0.5), (0, 0, 0.7071, 0.7071),
+             (0.2706, 0.6533, -0.2706, 0.6533), (1, 0, 0, 0))
+    for f, q in zip(frames, poses):
+        scenes.key(ob, "rotation_quaternion", f, q)
+    return ob
+
+
+def _changed(before, after, frames, inside):
+    err = np.degrees(angle_between(before, after))
+    return float(err[inside].max()), float(err[~inside].max()), frames[~inside][int(np.argmax(err[~inside]))]
+
+
+def test_a_range_on_a_reversed_nla_strip_converts_what_plays_in_it():
+    """A reversed strip plays its action backwards: scene frames 1-16 of a
+    strip at 1-31 play action frames 31-16, which is what CUSTOM 1-16 converts
+    (before: action frames 1-16, and the motion at scene frames 16-31,
+    outside the range, changed by 9.6 deg)."""
+    ob = _keyed_quaternions("Rev", (1, 7, 15.5, 24, 31))
+    adt = ob.animation_data
+    track = adt.nla_tracks.new()
+    strip = track.strips.new("S", 1, adt.action)
+    adt.action = None
+    strip.use_reverse = True
+    strip.select = track.select = True
+    frames = np.arange(1, 31.01, 0.25)
+    before = played_rotation(ob, frames)
+    adt.use_tweak_mode = True
+    summary = api.convert([ob], frame_range="CUSTOM", frame_start=1, frame_end=16)
+    adt.use_tweak_mode = False
+    assert summary["status"] == "FINISHED", summary["message"]
+    inside, outside, where = _changed(before, played_rotation(ob, frames), frames, frames <= 16)
+    assert inside > 0.01, "the range was not converted"
+    assert outside < 1e-3, f"{outside:.3g} deg changed at scene frame {where:g}, outside the range"
+
+
+@pytest.mark.parametrize("old, new, end", [(200, 100, 50), (100, 200, 60)])
+def test_the_scene_range_is_read_through_time_stretching(old, new, end):
+    """Time stretching (frame_map_old/new) plays action frame F * old / new at
+    scene frame F: the SCENE range converts what plays in it (before: the
+    scene's frames were taken as action frames: half of the range was left
+    unconverted, or the motion after it changed)."""
+    keys = (1, 20, 40, 60, 80, 100)
+    ob = _keyed_quaternions("Map", keys)
+    scene = bpy.context.scene
+    scene.render.frame_map_old, scene.render.frame_map_new = old, new
+    scene.frame_start, scene.frame_end = 1, end
+    frames = np.arange(1, 2 * end + 0.01, 0.25)
+    try:
+        before = played_rotation(ob, frames)
+        summary = api.convert([ob], frame_range="SCENE", density="EVERY_STEP")
+        assert summary["status"] == "FINISHED", summary["message"]
+        after = played_rotation(ob, frames)
+        last = max(k for k in keys if k <= end * old / new + 1e-6)
+        assert summary["converted"][0]["frame_end"] == pytest.approx(last)
+        moved, outside, where = _changed(before, after, frames, frames <= end)
+        assert moved > 0.01 and outside < 1e-3, f"{outside:.3g} deg changed at scene frame {where:g}"
+    finally:
+        scene.render.frame_map_old = scene.render.frame_map_new = 100
+
+
 def test_no_rotation_keys_says_what_to_do_instead():
     ob = euler_object("Strip")
     adt = ob.animation_data
