@@ -181,6 +181,17 @@ class Gatherer:
             width = rot.channels(kind)
             fcs = [spot.find(target.base + prop, i) for i in range(width)]
             rec = records.get(prop)
+            if rec is not None and rec.out_kind == "EULER" and family == "EULER" and rec.out_mode != mode:
+                # its curves play another motion in this order: a re-run would put the recorded one back
+                changed = (f"its rotation mode was set to {mode_label(mode)} after the conversion in "
+                           f"{mode_label(rec.out_mode)}")
+                if not restoring:
+                    self.skipped.append((f"{target.name} {prop}", f"{changed}, so its curves play another motion "
+                                         f"now: Restore Source Keys gives the {mode_label(rec.out_mode)} source "
+                                         "back, or set the mode back to convert again"))
+                    continue
+                self.notes.append(f"{target.name}: {changed}: its recorded keys come back in "
+                                  f"{mode_label(rec.mode)}")
             if rec is not None:
                 jobs.append(self._rerun_job(target, spot, prop, fcs, rec))
             elif any(fc is not None for fc in fcs):

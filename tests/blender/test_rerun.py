@@ -199,6 +199,26 @@ def test_restore_after_the_rotation_mode_was_changed_by_hand():
     assert "slerp_keys" not in ob.animation_data.action
 
 
+def test_a_rerun_after_the_euler_order_was_changed_by_hand_is_refused():
+    """Converted in XYZ, then set to ZXY by hand: the curves play another
+    motion now (11 deg off at a key). A re-run from the XYZ record would put
+    XYZ back without a word (hostile pass): it is refused, naming the modes,
+    and changes nothing; Restore gives the XYZ source back and says so."""
+    ob = scenes.eased()
+    mode = ob.rotation_mode
+    api.convert([ob])
+    ob.rotation_mode = "ZXY"
+    before = snapshot()
+    s = api.convert([ob], interpolation="SQUAD")
+    assert s["status"] == "CANCELLED" and ob.rotation_mode == "ZXY"
+    reason = dict(s["skipped"])[f"{ob.name} rotation_euler"]
+    assert f"set to ZXY Euler after the conversion in {mode} Euler" in reason, reason
+    assert_unchanged(before, snapshot())
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED" and ob.rotation_mode == mode
+    assert any(f"set to ZXY Euler after the conversion in {mode} Euler" in w for w in s["warnings"]), s["warnings"]
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather
