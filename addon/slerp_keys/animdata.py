@@ -135,6 +135,20 @@ class PlayedAction:
         legacy = self.slot.name_display == "Legacy Slot" or len(self.action.slots) == 1
         return (self.slot.identifier, "") if legacy else (self.slot.identifier,)
 
+    def owns(self, entry):
+        """Whether a record entry (a dict-like with "slot", and "slot_handle"
+        from records of 4.4+) belongs to this ID's slot: by identifier (see
+        record_slots), or by the slot's handle, which a rename keeps (the
+        identifier is the name: renaming a slot changes it)."""
+        if entry.get("slot") in self.record_slots():
+            return True
+        handle = entry.get("slot_handle")
+        return self.slot is not None and isinstance(handle, int) and handle == self.slot.handle
+
+    def slot_handle(self):
+        """The slot's handle (None: no slotted action), what a record keeps."""
+        return int(self.slot.handle) if self.slot is not None else None
+
     def users_besides(self, id_data):
         """Other objects that play the same action (and slot), as their
         action or through an NLA strip: they change too. [(object name, the

@@ -234,11 +234,10 @@ class Gatherer:
                 self.notes.append(f"{target.name}: an unreadable Slerp Keys record ({type(entries).__name__}) "
                                   "was ignored")
             return out
-        slots = spot.record_slots()
         orphans = []
         for name in entries.keys():
             entry = entries[name]
-            if not hasattr(entry, "get") or entry.get("slot") not in slots or entry.get("kind") == record.LOCATION:
+            if not hasattr(entry, "get") or not spot.owns(entry) or entry.get("kind") == record.LOCATION:
                 continue
             owner = self._owner_of(target, spot, name, entry)
             if owner is not None and owner != target.base:
@@ -282,9 +281,8 @@ class Gatherer:
         if not target.is_bone or not entries or not hasattr(entries, "keys"):
             return []
         owners = self._bone_records(target.owner, spot)
-        slots = spot.record_slots()
         return [name for name in entries.keys() if name not in owners and name not in self._taken
-                and hasattr(entries[name], "get") and entries[name].get("slot") in slots
+                and hasattr(entries[name], "get") and spot.owns(entries[name])
                 and (entries[name].get("kind") == record.LOCATION) == location
                 and entries[name].get("base") == target.base]
 
@@ -300,7 +298,7 @@ class Gatherer:
 
         def owner(name):
             entry = entries.get(name)
-            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or entry.get("slot") not in slots:
+            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or not spot.owns(entry):
                 return False
             return self._owner_of(target, spot, name, entry)
         key = record.location_key(slots[0], target.base)
@@ -347,14 +345,13 @@ class Gatherer:
         if key in self._owners:
             return self._owners[key]
         entries = spot.action.get(record.PROPERTY)
-        slots = spot.record_slots()
 
         def held(written, bone_base, prop):
             return record.keys_in_place(written, self.keys_co(spot, bone_base + prop, len(written)))
         claims = []          # (keys held, the rest pose's, the name's, entry name, bone base, property)
         for name in entries.keys():
             entry = entries[name]
-            if not hasattr(entry, "get") or entry.get("slot") not in slots:
+            if not hasattr(entry, "get") or not spot.owns(entry):
                 continue
             base = entry.get("base")
             if not isinstance(base, str) or not base.startswith('pose.bones["'):

@@ -128,6 +128,8 @@ def encode(info, src, written):
         "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
         "frames": _f32(src.frames), "values": _f32(src.values).ravel(), "width": len(written),
     }
+    if info.get("slot_handle") is not None:
+        out["slot_handle"] = int(info["slot_handle"])   # 4.4+: what a rename of the slot keeps (PlayedAction.owns)
     if info.get("added_type") is not None:
         out["added"] = int(info["added_type"])     # GENERATED, BREAKDOWN before 4.2: a file moves between them
     if info.get("rest") is not None:
@@ -196,7 +198,7 @@ def location_key(slot, base):
     return "l%08x" % zlib.crc32(f"{slot}|{base}|location".encode())
 
 
-def encode_location(slot, base, src, written, summary, rest=None):
+def encode_location(slot, base, src, written, summary, rest=None, slot_handle=None):
     """The ID-property dict of a reduced location: every source key of each
     channel (src: a location.LocationSource), and the keys of each curve
     after writing (written: per channel None or its co (n, 2)), which is how
@@ -206,6 +208,8 @@ def encode_location(slot, base, src, written, summary, rest=None):
            "summary": json.dumps(summary, default=str)}
     if rest is not None:
         out["rest"] = np.asarray(rest, float)
+    if slot_handle is not None:
+        out["slot_handle"] = int(slot_handle)
     for c, k in enumerate(src.channels):
         if k is None:
             continue

@@ -95,4 +95,6 @@ def _entry(spot, base, prop):
         entry = entries.get(record.entry_key(slot, base, prop))
         if hasattr(entry, "get") and entry.get("version") == record.VERSION:
             return entry
-    return None
+    # not under its name: a renamed slot's (by its handle), or a second one (record.free_key)
+    return next((e for e in entries.values() if hasattr(e, "get") and e.get("version") == record.VERSION
+                 and e.get("base") == base and e.get("out_prop") == prop and spot.owns(e)), None)

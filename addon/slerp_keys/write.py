@@ -366,7 +366,7 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, writt
     if entries is None:
         action[record.PROPERTY] = {}
         entries = action[record.PROPERTY]
-    info = {"slot": slot, "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
+    info = {"slot": slot, "slot_handle": job.spot.slot_handle(), "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
             "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
             "added_type": animdata.KEY_TYPE_ADDED,
@@ -479,7 +479,7 @@ def save_location_record(target, spot, lp, written, summary, tx):
     entries = action[record.PROPERTY]
     key = record.free_key(entries, record.location_key(slot, target.base))
     entries[key] = record.encode_location(slot, target.base, lp.source, written, summary,
-                                          bone_rest(target.rna) if target.is_bone else None)
+                                          bone_rest(target.rna) if target.is_bone else None, spot.slot_handle())
 
 
 def drop_entry(spot, key, tx):

@@ -219,6 +219,25 @@ def test_a_rerun_after_the_euler_order_was_changed_by_hand_is_refused():
     assert any(f"set to ZXY Euler after the conversion in {mode} Euler" in w for w in s["warnings"]), s["warnings"]
 
 
+@pytest.mark.skipif(bpy.app.version < (4, 4, 0), reason="slotted actions (Blender 4.4+) only")
+def test_a_record_follows_its_slot_when_the_slot_is_renamed():
+    """Renaming a slot (the Action editor's slot name) changes its
+    identifier, not its handle: the record is still found (before: restore
+    said nothing was converted, and a SQUAD re-run took the conversion's 5
+    keys for the source and kept them as shaped segments)."""
+    ob = scenes.tumbler()
+    before = snapshot()
+    source = len(find(ob, "rotation_quaternion", 0).keyframe_points)
+    api.convert([ob])
+    ob.animation_data.action_slot.name_display = "Hero"
+    s = api.convert([ob], interpolation="SQUAD", density="EVERY_STEP")
+    assert s["status"] == "FINISHED" and s["keys_written"] > 3 * source, s["message"]
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    ob.animation_data.action_slot.name_display = "Tumbler"
+    assert_unchanged(before, snapshot())
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather
