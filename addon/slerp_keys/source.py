@@ -267,7 +267,8 @@ def classify(src, replace_shaped=False, min_hold=0.0):
     rule[stepped] = STEP
     rule[np.diff(f) < SAME_FRAME] = CUT
     auto_or_still = (codes == _AUTO) | (codes == _STILL)
-    constant_ext = all(ch.extrapolation == "CONSTANT" for ch in channels)
+    # under a Cycles modifier the extrapolation plays no part (Blender's fcm_cycles_time)
+    constant_ext = all(ch.extrapolation == "CONSTANT" or ch.cyclic for ch in channels)
     ends_free = constant_ext and src.period is None and k > 0
     return Segments(
         rule=rule, linear=linear & (rule == CURVE),

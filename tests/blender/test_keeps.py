@@ -343,6 +343,28 @@ def test_a_walk_cycle_is_converted_closed():
     assert_rotations_close(rotation_at(ob, prop, t + 32), rotation_at(ob, prop, t), 1e-5, t, "one cycle later")
 
 
+@pytest.mark.parametrize("output", ["KEEP", "QUATERNION"])
+def test_a_cycle_plays_the_same_whatever_its_curves_extrapolation(output):
+    """Under a Cycles modifier the extrapolation plays no part: a walk cycle
+    whose curves say LINEAR converts as the one that says CONSTANT, C1 across
+    the loop (before: the end keys took the extrapolation's lines, a speed
+    jump of 6.1 to 0.1 deg a frame at every seam)."""
+    written = []
+    for extrapolation in ("CONSTANT", "LINEAR"):
+        scenes.empty_scene()
+        ob = scenes.walk_cycle()
+        for fc in scenes.fcurves_of(ob):
+            fc.extrapolation = extrapolation
+        summary, copy, prop = converted(ob, interpolation="BEZIER", density="EVERY_STEP", output=output)
+        prop = prop_of(ob)
+        written.append([(np.array([tuple(k.co) for k in fc.keyframe_points]),
+                         np.array([tuple(k.handle_left) + tuple(k.handle_right) for k in fc.keyframe_points]))
+                        for fc in sorted(scenes.fcurves_of(ob), key=lambda fc: fc.array_index)
+                        if fc.data_path == prop])
+    for (co_a, h_a), (co_b, h_b) in zip(*written):
+        assert np.array_equal(co_a, co_b) and np.allclose(h_a, h_b, rtol=0, atol=1e-6)
+
+
 def test_a_cyclic_action_range_is_converted_closed():
     ob = scenes.walk_cycle()
     for fc in scenes.curves_of(ob, "rotation_euler"):
