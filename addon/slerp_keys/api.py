@@ -126,6 +126,8 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
                 run.gather.no_keys.append(target.name)
             jobs += found
         jobs = _one_job_per_curve_set(run, jobs)
+        if opts.density == "ADAPTIVE" and opts.tolerance_mode == "DISTANCE":
+            jobs = _without_constrained_rigs(run, jobs)
         run.start_progress(2 * len(jobs))
         if opts.reduces_location:
             run.located = {(j.target.owner.name, j.target.base) for j in jobs if _has_location(run, j.target)}
@@ -448,29 +450,66 @@ def _object_radius(ob):
     return r * parent_space_scale(ob)
 
 
+def _constraint_in(arm):
+    """(bone name, constraint name) of the first bone constraint of an
+    armature that plays a part (not muted, some influence), or None."""
+    for pb in arm.pose.bones:
+        for c in pb.constraints:
+            if not c.mute and c.influence > 0:
+                return pb.name, c.name
+    return None
+
+
+def _without_constrained_rigs(run, jobs):
+    """The jobs DISTANCE can bound: distance.py follows the parent chain
+    only, and a bone constraint moves a bone by other bones or objects (a
+    Copy Rotation from a short bone played 25x the distance claimed), so
+    the bones of a rig with one, or a rig that shares their curves, are
+    refused by name."""
+    found = {}
+    for job in jobs:
+        for t in [job.target] + job.sharers:
+            if t.is_bone and t.owner.name not in found:
+                found[t.owner.name] = _constraint_in(t.owner)
+    kept = []
+    for job in jobs:
+        hit = next(((t.owner.name, found[t.owner.name]) for t in [job.target] + job.sharers
+                    if t.is_bone and found[t.owner.name] is not None), None)
+        if hit is None:
+            kept.append(job)
+            continue
+        arm, (bone, constraint) = hit
+        run.gather.skipped.append((f"{job.target.name} {job.prop}",
+                                   f"tolerance_mode DISTANCE measures through the parent chain, and {arm}'s bone "
+                                   f"'{bone}' has a constraint ('{constraint}') that moves it by other bones or "
+                                   "objects: use tolerance_mode ANGLE, or mute the constraint"))
+    return kept
+
+
 def _distance_budgets(jobs, distance, located=()):
     """id(job) -> radians: each rotation's share of the distance
-    (distance.budget over its armature; an object's own, from its radius).
+    (distance.budget over its armature; an object's own, from its radius;
+    the least over the selected targets that share its curves).
     Where locations are reduced too (located: (owner name, base)), the
     rotations share 1 - LOCATION_SHARE of it (docs/MATH.md "Location in the
     same pass")."""
-    out, rigs = {}, {}
+    rigs = {}
     rest = distance * (1 - loc_mod.LOCATION_SHARE)
     with_location = {owner for owner, _ in located}
-    for job in jobs:
-        t = job.target
+
+    def budget(t):
         if t.is_bone:
             if t.owner.name not in rigs:
                 rig, _ = _rig_of(t.owner)
                 d = (rest if t.owner.name in with_location else distance) / axis_scale(t.owner.matrix_world)
                 rigs[t.owner.name] = (rig, dist.budget(rig, d))
             rig, theta = rigs[t.owner.name]
-            out[id(job)] = float(theta[rig.names.index(t.rna.name)])
-        else:
-            d = rest if (t.owner.name, t.base) in located else distance
-            r = _object_radius(t.owner)
-            out[id(job)] = float(min(dist.MAX_ANGLE, d / r)) if r > 0 else float(dist.MAX_ANGLE)
-    return out
+            return float(theta[rig.names.index(t.rna.name)])
+        d = rest if (t.owner.name, t.base) in located else distance
+        r = _object_radius(t.owner)
+        return float(min(dist.MAX_ANGLE, d / r)) if r > 0 else float(dist.MAX_ANGLE)
+    # the curves of a job play in every selected target that shares them: the tightest budget holds for all
+    return {id(job): min(budget(t) for t in [job.target] + job.sharers) for job in jobs}
 
 
 # --- location REDUCE: root motion in the same pass (location.py) -------------------------------
@@ -649,8 +688,8 @@ def _tighten_distances(run, rounds=3):
         before = list(run.planned), dict(run.tolerances)
         for i, (job, p, out_prop, out_kind) in enumerate(run.planned):
             arm = job.target.owner.name if job.target.is_bone else None
-            if arm not in loose:
-                continue
+            if arm not in loose or any(t.owner.name != arm for t in job.sharers):
+                continue               # its curves play in another armature too, measured on its own
             tol = min(float(dist.MAX_ANGLE), run.tolerances[id(job)] * min(3.0, 0.95 * d / loose[arm]))
             if tol <= run.tolerances[id(job)]:
                 continue

@@ -134,3 +134,77 @@ def test_the_distance_is_in_scene_units_through_the_armature_objects_scale():
     worst = 2 * max(displacement_at(arm, twin, np.arange(f0, f1 + 1, 3)).values())   # armature space to the scene
     assert worst <= d * (1 + 1e-4) and s["max_distance"] <= d * (1 + 1e-4)
     assert worst > 0.3 * d and worst <= s["max_distance"] * (1 + 1e-3) + 1e-6
+
+
+def _chain(name, x=0.0):
+    arm = bpy.data.objects.new(name, bpy.data.armatures.new(name))
+    bpy.context.scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    root = arm.data.edit_bones.new("root")
+    root.head, root.tail = (0, 0, 0), (0, 0, 1)
+    mid = arm.data.edit_bones.new("mid")
+    mid.head, mid.tail, mid.parent, mid.use_connect = (0, 0, 1), (0, 0, 2), root, True
+    bpy.ops.object.mode_set(mode="OBJECT")
+    arm.location = (x, 0, 0)
+    for pb in arm.pose.bones:
+        pb.rotation_mode = "QUATERNION"
+    return arm
+
+
+def _noisy_keys(arm, n=60, seed=0):
+    rng = np.random.default_rng(seed)
+    for pb in arm.pose.bones:
+        q = np.array([1.0, 0, 0, 0])
+        for f in range(1, n + 1):
+            q = q + rng.normal(scale=0.03, size=4)
+            q /= np.linalg.norm(q)
+            scenes.key(pb, "rotation_quaternion", f, q)
+    for fc in scenes.fcurves_of(arm):
+        for k in fc.keyframe_points:
+            k.interpolation = "LINEAR"
+
+
+def test_a_shared_action_holds_the_distance_for_every_armature_that_plays_it():
+    """Two selected armatures play one action, one scaled 10x: the budget is
+    the tighter one whatever the selection's order (before: the first one's
+    scale, so the other moved 9x the distance, or nothing was reduced)."""
+    written = {}
+    for order in ("small first", "large first", "large alone"):
+        scenes.empty_scene()
+        small, large = _chain("R1"), _chain("R2", 5.0)
+        large.scale = (10, 10, 10)
+        _noisy_keys(small)
+        large.animation_data_create().action = small.animation_data.action
+        if hasattr(small.animation_data, "action_slot"):
+            large.animation_data.action_slot = small.animation_data.action_slot
+        bpy.context.view_layer.update()
+        bones = {"small first": list(small.pose.bones) + list(large.pose.bones),
+                 "large first": list(large.pose.bones) + list(small.pose.bones),
+                 "large alone": list(large.pose.bones)}[order]
+        s = api.convert(bones, options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01, location="KEEP")
+        assert s["status"] == "FINISHED", s["message"]
+        written[order] = s["keys_written"]
+    assert written["small first"] == written["large first"] >= written["large alone"], written
+
+
+@pytest.mark.parametrize("kind", ["COPY_ROTATION", "CHILD_OF"])
+def test_distance_refuses_bones_that_constraints_move(kind):
+    """DISTANCE follows the parent chain: a constraint that moves a bone by
+    another one's rotation is not in it (before: 0.24-0.51 played where
+    0.0097 was claimed). Such a rig is refused, naming bone and constraint,
+    and nothing changes."""
+    from conftest import assert_unchanged, snapshot
+    arm = _chain("C")
+    _noisy_keys(arm)
+    c = arm.pose.bones["mid"].constraints.new(kind)
+    c.target, c.subtarget = arm, "root"
+    before = snapshot()
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01,
+                    location="KEEP")
+    assert s["status"] == "CANCELLED", s["message"]
+    assert f"'mid' has a constraint ('{c.name}')" in s["message"], s["message"]
+    assert_unchanged(before, snapshot())
+    c.mute = True          # a muted one plays no part
+    assert api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01,
+                       location="KEEP")["status"] == "FINISHED"
