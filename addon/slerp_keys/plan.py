@@ -37,6 +37,7 @@ EVERY_STEP_PROMISE = 0.01
 # at most REFINE_DEPTH halvings of a gap.
 REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree EVERY_STEP promises
 REFINE_DEPTH = 12                     # gaps are never split below 2 * SAME_FRAME anyway
+FAST_TURN = math.radians(10.0)        # a gap turning further is measured every SUBFRAME, not at its middle
 # Source key values the conversion writes back exactly (Euler and
 # axis-angle: they carry the turns); ours must land on them within this.
 ANCHOR = 1e-4
@@ -513,12 +514,13 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         if depth == REFINE_DEPTH or len(frames) < 2:
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
-        kept = _kept_gaps(seg, f, frames)
-        if np.any(kept):
-            # a kept segment plays an easing, whose curvature may jump inside a
-            # gap (CUBIC in-out at its middle): every 0.05 frame there, not the middle only
+        # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
+        # middle), and a gap that turns far may stray most off its middle (120 deg in 0.13 frame after a
+        # slow key strayed 2.2 deg at a third of it, 0.008 at the middle): every 0.05 frame there
+        check = _kept_gaps(seg, f, frames) | (moving & (rot.rotation_angle(q[:-1], q[1:], unit=True) > FAST_TURN))
+        if np.any(check):
             err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve,
-                                              kept))
+                                              check))
         bad = (err > REFINE_ABOVE) & moving & (np.diff(frames) >= 2 * SAME_FRAME)   # halves stay 0.01 apart
         mids = f32(0.5 * (frames[:-1] + frames[1:])[bad])
         mids = mids[(mids > frames[:-1][bad]) & (mids < frames[1:][bad])]   # float32 may not split it
@@ -811,9 +813,7 @@ def _gap_errors(kind, order, frames, values, sl, sr, curve, which):
     """(M-1,) the largest error of the Hermite in each gap of `which`, every
     SUBFRAME (0 elsewhere)."""
     out = np.zeros(len(frames) - 1)
-    x, s = subframes(frames)
-    pick = which[s]
-    x, s = x[pick], s[pick]
+    x, s = subframes(frames, gaps=np.flatnonzero(which))
     if len(x):
         got = rot.to_quats(kind, order, hermite(frames, values, sl, sr, x, s))
         np.maximum.at(out, s, rot.rotation_angle(got, curve.evaluate(x), unit=True))
@@ -888,14 +888,16 @@ def _midgap_errors(kind, order, frames, values, sl, sr, curve, gaps=None):
     return curve.midgap_errors(frames[j], values[j], sl[j], sr[j], kind.lower(), order or "XYZ")[::2]
 
 
-def subframes(frames, spacing=SUBFRAME):
-    """Sample frames at most `spacing` apart strictly inside each gap."""
-    gaps = np.diff(frames)
-    n = np.maximum(np.ceil(gaps / spacing).astype(int), 1)
-    seg = np.repeat(np.arange(len(gaps)), n - 1)
-    offs = np.arange(len(seg)) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1) + 1
-    x = frames[seg] + gaps[seg] * offs / n[seg]
-    return x, seg
+def subframes(frames, spacing=SUBFRAME, gaps=None):
+    """Sample frames at most `spacing` apart strictly inside each gap (gaps:
+    the indices of the gaps to sample; default all), and each one's gap."""
+    g = np.arange(max(len(frames) - 1, 0)) if gaps is None else np.asarray(gaps, int)
+    width = frames[g + 1] - frames[g]
+    n = np.maximum(np.ceil(width / spacing).astype(int), 1)
+    rep = np.repeat(np.arange(len(g)), n - 1)
+    offs = np.arange(len(rep)) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1) + 1
+    x = frames[g][rep] + width[rep] * offs / n[rep]
+    return x, g[rep]
 
 
 def _measure(p, truth, seg, src):
