@@ -325,8 +325,11 @@ def _why_no_keys(targets, context, run):
                          "rotation, and it has no rotation keys")
             continue
         adt = t.owner.animation_data
-        if not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
-                                                                            for s in tr.strips):
+        if animdata.SLOTTED and adt is not None and adt.action is not None and adt.action_slot is None:
+            hints.append(f"{t.owner.name} has action '{adt.action.name}' but no slot of it assigned, so it plays "
+                         "none of its curves: pick a slot under the action in the Properties editor")
+        elif not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
+                                                                              for s in tr.strips):
             hints.append(f"{t.name} is animated only through NLA strips: enter tweak mode on the strip "
                          "(Tab in the NLA editor) to convert its action")
         elif not t.is_bone and t.owner.type == "ARMATURE" and t.owner.pose is not None and \

@@ -228,6 +228,17 @@ def test_no_rotation_keys_says_what_to_do_instead():
     assert "Rig's bones are keyed: in Pose Mode, select the bones to convert" in summary["message"]
 
 
+@pytest.mark.skipif(not animdata.SLOTTED, reason="slotted actions (Blender 4.4+) only")
+def test_an_action_without_a_slot_assigned_says_so():
+    ob = euler_object("Unslotted")
+    action = ob.animation_data.action
+    ob.animation_data.action_slot = None
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    assert f"Unslotted has action '{action.name}' but no slot of it assigned" in summary["message"], \
+        summary["message"]
+
+
 def test_api_takes_any_real_number_only_bools_for_switches_and_one_target():
     ob = euler_object()
     assert api.convert(ob, frame_step=np.float32(1.0), tolerance=np.float64(0.2))["status"] == "FINISHED"
