@@ -517,7 +517,8 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
         # middle), and a gap that turns far may stray most off its middle (120 deg in 0.13 frame after a
         # slow key strayed 2.2 deg at a third of it, 0.008 at the middle): every 0.05 frame there
-        check = _kept_gaps(seg, f, frames) | (moving & (rot.rotation_angle(q[:-1], q[1:], unit=True) > FAST_TURN))
+        far = np.abs(np.einsum("ij,ij->i", q[:-1], q[1:])) < math.cos(0.5 * FAST_TURN)   # unit q: turns > FAST_TURN
+        check = _kept_gaps(seg, f, frames) | (moving & far)
         if np.any(check):
             err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve,
                                               check))

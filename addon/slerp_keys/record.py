@@ -146,10 +146,13 @@ def encode(info, src, written):
             "extrapolation": settings.get("extrapolation", ch.extrapolation),
             "cyclic": int(ch.cyclic), "auto_smoothing": settings.get("auto_smoothing", "NONE"),
         }
+    frames = at = None
     for c, w in enumerate(written):
         if w is None:
             continue
-        at = member_sorted(_f32(w["co"][:, 0]), source_frames)   # both sorted: no np.isin sort
+        if frames is None or not np.array_equal(w["co"][:, 0], frames):   # every channel's, usually
+            frames = w["co"][:, 0]
+            at = member_sorted(_f32(frames), source_frames)   # both sorted: no np.isin sort
         out[f"w{c}"] = {
             "co": _f32(w["co"]).ravel(),
             "at": np.flatnonzero(at).astype(np.int32),
