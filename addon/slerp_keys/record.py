@@ -630,6 +630,9 @@ def reconstruct(rec, current, added_type, shortcut=True):
     return channels
 
 
+_OTHER = {"handle_left": "handle_right", "handle_right": "handle_left"}
+
+
 def _untouched(rec, current, added_type):
     """Whether the output curves are exactly what the conversion wrote (same
     representation): every key's frame and value, at source frames the
@@ -671,15 +674,13 @@ def _untouched(rec, current, added_type):
                 return False
         elif np.any((easing != 0) & (easing != src["easing"][pos])):
             return False
-        for name, other in (("handle_left", "handle_right"), ("handle_right", "handle_left")):
+        for name, other in _OTHER.items():
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
             if not np.all(_as_written(_f32(cur[name])[at][free], w[name][free], w["co"][at][free],
                                       w[other][free])):
                 return False
     return True
 
-
-_OTHER = {"handle_left": "handle_right", "handle_right": "handle_left"}
 
 
 def _as_written(cur, written, key, other=None):
