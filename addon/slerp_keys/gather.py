@@ -121,6 +121,13 @@ def unique_targets(things):
     return targets
 
 
+def _converted_through(rec, target):
+    """Whether the record's conversion was made through this target's
+    object (an armature's bones: through that armature); a record from
+    before records said so counts as this target's."""
+    return rec.owner is None or rec.owner == target.owner.name
+
+
 def mode_label(mode):
     """A rotation mode as Blender's menu names it: "Quaternion (WXYZ)", "XYZ Euler", "Axis Angle"."""
     return {"QUATERNION": "Quaternion (WXYZ)", "AXIS_ANGLE": "Axis Angle"}.get(mode, f"{mode} Euler")
@@ -184,6 +191,8 @@ class Gatherer:
             if rec is not None and rec.out_kind == "EULER" and family == "EULER" and rec.out_mode != mode:
                 # its curves play another motion in this order: a re-run would put the recorded one back
                 changed = (f"its rotation mode was set to {mode_label(mode)} after the conversion in "
+                           f"{mode_label(rec.out_mode)}" if _converted_through(rec, target) else
+                           f"it plays in {mode_label(mode)} the curves {rec.owner} had converted in "
                            f"{mode_label(rec.out_mode)}")
                 if not restoring:
                     self.skipped.append((f"{target.name} {prop}", f"{changed}, so its curves play another motion "
@@ -201,13 +210,17 @@ class Gatherer:
         if restoring:
             jobs = [j for j in jobs if j.record is not None]
             if not jobs:                    # nothing converted plays: what the mode no longer plays comes back
-                jobs = [self._unplayed_job(target, spot, records[p]) for p in others if p in records]
+                jobs = [self._unplayed_job(target, spot, records[p]) for p in others
+                        if p in records and _converted_through(records[p], target)]
         restored = {j.current_prop for j in jobs if j.record is not None}
         for prop in others:
             if prop not in restored and any(spot.find(target.base + prop, i) is not None for i in range(4)):
                 rec = records.get(prop)
-                made = (f" (converted by Slerp Keys from {rec.prop} in {mode_label(rec.mode)}: Restore Source "
-                        "Keys gives those back)" if rec is not None else "")
+                made = ("" if rec is None else
+                        f" (converted by Slerp Keys from {rec.prop} in {mode_label(rec.mode)}: Restore Source "
+                        "Keys gives those back)" if _converted_through(rec, target) else
+                        f" (converted by Slerp Keys through {rec.owner}: restoring {rec.owner} gives the source "
+                        "back)")
                 self.notes.append(f"{target.name}: {prop} curves{made} left as they are: the rotation mode is "
                                   f"{mode.replace('_', ' ').title()}, so they do not play")
         return jobs

@@ -92,6 +92,7 @@ class Record:
     written: list              # per output channel: None or dict of arrays
     entry: str = ""            # the name of its entry in the action (set by whoever read it)
     added_type: Optional[int] = None   # the key type it gave added keys (None: a record from before it said)
+    owner: Optional[str] = None        # the object converted (the armature of a bone; None: a record from before)
 
     @property
     def kind(self):
@@ -128,6 +129,8 @@ def encode(info, src, written):
         "statics": {name: np.asarray(v, float) for name, v in info.get("statics", {}).items()},
         "frames": _f32(src.frames), "values": _f32(src.values).ravel(), "width": len(written),
     }
+    if info.get("owner") is not None:
+        out["owner"] = str(info["owner"])             # who played it then: another mode's player is not it
     if info.get("slot_handle") is not None:
         out["slot_handle"] = int(info["slot_handle"])   # 4.4+: what a rename of the slot keeps (PlayedAction.owns)
     if info.get("added_type") is not None:
@@ -330,7 +333,8 @@ def decode(entry):
         static=static, group=str(entry["group"]), channels=channels, settings=settings, moved=moved,
         statics={name: _array(v) for name, v in entry.get("statics", {}).items()},
         frames=frames, values=_array(entry["values"], np.float32).astype(float).reshape(len(frames), width),
-        written=written, added_type=int(entry["added"]) if entry.get("added") is not None else None)
+        written=written, added_type=int(entry["added"]) if entry.get("added") is not None else None,
+        owner=entry["owner"] if isinstance(entry.get("owner"), str) else None)
     _check(rec)
     return rec
 

@@ -366,7 +366,8 @@ def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, writt
     if entries is None:
         action[record.PROPERTY] = {}
         entries = action[record.PROPERTY]
-    info = {"slot": slot, "slot_handle": job.spot.slot_handle(), "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
+    info = {"slot": slot, "slot_handle": job.spot.slot_handle(), "owner": job.target.owner.name,
+            "base": job.target.base, "prop": job.prop, "mode": job.mode, "out_prop": out_prop,
             "out_mode": out_mode, "start": p.start, "end": p.end, "options": options, "summary": summary,
             "group": job.group, "settings": job.settings or [None] * len(job.source.channels),
             "added_type": animdata.KEY_TYPE_ADDED,

@@ -238,6 +238,35 @@ def test_a_record_follows_its_slot_when_the_slot_is_renamed():
     assert_unchanged(before, snapshot())
 
 
+@pytest.mark.parametrize("who", ["the other alone", "both"])
+def test_restore_leaves_the_mode_of_an_armature_that_was_not_converted(who):
+    """R1 and R2 play one action; R2's bone is in quaternion mode, so it plays
+    none of R1's Euler curves, and only R1 is converted. A restore through R2
+    used to take the record for R2's own, set R2's bone to XYZ and say its
+    mode was changed by hand (R2 then played R1's motion, 99 deg off)."""
+    r1 = scenes.armature("R1", ["A"])
+    r1.pose.bones["A"].rotation_mode = "XYZ"
+    for f, e in ((1, (0, 0, 0)), (20, (1.2, 0.3, 0.5)), (40, (0.2, 1.4, -0.6)), (60, (-0.9, 0.4, 1.3))):
+        scenes.key(r1.pose.bones["A"], "rotation_euler", f, e)
+    r2 = scenes.armature("R2", ["A"])
+    r2.animation_data_create().action = r1.animation_data.action
+    if hasattr(r2.animation_data, "action_slot"):
+        r2.animation_data.action_slot = r1.animation_data.action_slot
+    before = snapshot()
+    assert api.convert([r1.pose.bones["A"]], interpolation="SLERP")["status"] == "FINISHED"
+    bones = [r2.pose.bones["A"]] if who == "the other alone" else [r1.pose.bones["A"], r2.pose.bones["A"]]
+    s = api.restore(bones)
+    assert r2.pose.bones["A"].rotation_mode == "QUATERNION"
+    assert not any("set to Quaternion (WXYZ) after the conversion" in w for w in s["warnings"]), s["warnings"]
+    if who == "both":
+        assert s["status"] == "FINISHED", s["message"]
+        assert_unchanged(before, snapshot())
+    else:
+        assert s["status"] == "CANCELLED"
+        assert any("converted by Slerp Keys through R1: restoring R1 gives the source back" in w
+                   for w in s["warnings"]), s["warnings"]
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather
