@@ -137,13 +137,15 @@ class PlayedAction:
 
     def owns(self, entry):
         """Whether a record entry (a dict-like with "slot", and "slot_handle"
-        from records of 4.4+) belongs to this ID's slot: by identifier (see
-        record_slots), or by the slot's handle, which a rename keeps (the
-        identifier is the name: renaming a slot changes it)."""
-        if entry.get("slot") in self.record_slots():
-            return True
+        from records of 4.4+) belongs to this ID's slot: by the slot's handle,
+        which a rename keeps (the identifier is the name: renaming a slot
+        changes it, and another slot may take the old one); an entry without
+        a handle (Blender before 4.4, or an older record) by identifier (see
+        record_slots)."""
         handle = entry.get("slot_handle")
-        return self.slot is not None and isinstance(handle, int) and handle == self.slot.handle
+        if SLOTTED and isinstance(handle, int):
+            return self.slot is not None and handle == self.slot.handle
+        return entry.get("slot") in self.record_slots()
 
     def slot_handle(self):
         """The slot's handle (None: no slotted action), what a record keeps."""

@@ -176,6 +176,12 @@ class Gatherer:
             self.skipped.append((target.name, f"{spot.describe()} is linked from library "
                                               f"'{spot.action.library.filepath}' and cannot be edited"))
             return []
+        newer = self._slotted_record(spot, target)
+        if newer is not None:
+            self.skipped.append((target.name, f"its action holds a Slerp Keys record written by Blender 4.4 or "
+                                              f"later (slot '{newer}'), whose slots this Blender does not have: "
+                                              "convert or restore it there"))
+            return []
         mode = target.rna.rotation_mode
         family = mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
         order = mode if family == "EULER" else None
@@ -224,6 +230,21 @@ class Gatherer:
                 self.notes.append(f"{target.name}: {prop} curves{made} left as they are: the rotation mode is "
                                   f"{mode.replace('_', ' ').title()}, so they do not play")
         return jobs
+
+    def _slotted_record(self, spot, target):
+        """Before 4.4 (no slots): the slot of a record of this target that a
+        slotted Blender wrote, or None. Blender 3.x-4.3 shows such an action's
+        first slot as its curves, and cannot say whose the record is: taking
+        it for none would take the conversion's keys for the source."""
+        entries = spot.action.get(record.PROPERTY) if (not animdata.SLOTTED and spot.action is not None) else None
+        if not entries or not hasattr(entries, "keys"):
+            return None
+        for name in entries.keys():
+            entry = entries[name]
+            if hasattr(entry, "get") and entry.get("base") == target.base and isinstance(entry.get("slot"), str) \
+                    and entry.get("slot"):
+                return entry.get("slot")
+        return None
 
     def _unplayed_job(self, target, spot, rec):
         """A restore of a conversion whose output curves do not play in the rotation mode now."""

@@ -267,6 +267,32 @@ def test_restore_leaves_the_mode_of_an_armature_that_was_not_converted(who):
                    for w in s["warnings"]), s["warnings"]
 
 
+@pytest.mark.skipif(bpy.app.version < (4, 4, 0), reason="slotted actions (Blender 4.4+) only")
+def test_a_slot_that_takes_a_renamed_slots_old_name_does_not_take_its_record():
+    """OA's slot is renamed after its conversion; a new slot of the same
+    action takes the old name for OB. A record belongs to a slot by its
+    handle: OB's conversion used to take OA's record for its own and drop it
+    (OA could not be restored, 13.6 deg off its source)."""
+    def own(name):
+        return {k: v for k, v in snapshot().items() if k == name or (isinstance(k, tuple) and k[0] == name)}
+    oa = scenes.tumbler("OA")
+    action = oa.animation_data.action
+    source_a = own("OA")
+    assert api.convert([oa])["status"] == "FINISHED"
+    oa.animation_data.action_slot.name_display = "X"
+    ob = scenes.add_empty("OB", "QUATERNION")
+    ob.animation_data_create().action = action
+    ob.animation_data.action_slot = action.slots.new("OBJECT", "OA")
+    for f, q in ((1, (1, 0, 0, 0)), (20, (0.7071, 0.7071, 0, 0)), (40, (0.5, -0.5, 0.5, 0.5))):
+        scenes.key(ob, "rotation_quaternion", f, q)
+    source_b = own("OB")
+    assert api.convert([ob])["status"] == "FINISHED"
+    for ob_, source in ((ob, source_b), (oa, source_a)):
+        s = api.restore([ob_])
+        assert s["status"] == "FINISHED", (ob_.name, s["message"])
+        assert own(ob_.name) == source, ob_.name
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather

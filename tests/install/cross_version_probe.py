@@ -6,6 +6,7 @@ added keys are GENERATED where 3.4's are BREAKDOWN. Prints JSON.
 
     blender -b --factory-startup --python-exit-code 1 --python cross_version_probe.py -- write FILE
     python cross_version_probe.py read FILE            (bpy module)
+    blender ... cross_version_probe.py -- older FILE   (a 4.4+ file in Blender 3.4: both refused)
 """
 import json
 import os
@@ -39,9 +40,16 @@ if how == "write":
     report["convert"] = slerp_keys.api.convert([ob])["status"]
     report["converted"] = frames(ob)
     bpy.ops.wm.save_as_mainfile(filepath=path)
-else:
+elif how == "read":
     bpy.ops.wm.open_mainfile(filepath=path)
     ob = bpy.data.objects["E"]
     s = slerp_keys.api.restore([ob])
     report.update(restore=s["status"], message=s["message"], restored=frames(ob))
+else:                       # "older": a Blender before 4.4 opens a 4.4+ file: neither converts nor restores
+    bpy.ops.wm.open_mainfile(filepath=path)
+    ob = bpy.data.objects["E"]
+    before = frames(ob)
+    runs = {"convert": slerp_keys.api.convert([ob], interpolation="SQUAD"), "restore": slerp_keys.api.restore([ob])}
+    report.update({name: s["status"] for name, s in runs.items()}, messages=[s["message"] for s in runs.values()],
+                  before=before, after=frames(ob))
 print("SLERPKEYS_REPORT " + json.dumps(report))

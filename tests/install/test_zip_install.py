@@ -211,3 +211,25 @@ def test_a_conversion_saved_in_debians_blender_restores_in_this_one(kind, exe, t
                        tmp_path)
     assert read is not None, res.stdout[-3000:] + res.stderr[-3000:]
     assert read["restore"] == "FINISHED" and read["restored"] == wrote["source"], read
+
+
+@pytest.mark.parametrize("kind, exe", [b for b in blenders() if b[0] != "binary"],
+                         ids=[k for k, _ in blenders() if k != "binary"])
+def test_a_conversion_saved_in_4_4_or_later_is_left_alone_by_debians_blender(kind, exe, tmp_path):
+    """Blender 3.4 opens a 4.5 file with the action's first slot as its
+    curves, and has no slots to tell a record's owner by: it took the
+    conversion's keys for the source (and wrote a second record that 4.5
+    then took, 9.7 deg off the source). Both runs are now refused, by name."""
+    exe = require(exe, kind)
+    binary = require(dict(blenders()).get("binary"), "binary")
+    res, wrote = run_in(kind, exe, ROOT / "tests" / "install" / "cross_version_probe.py",
+                        ["write", str(tmp_path / "converted.blend")], tmp_path)
+    assert wrote is not None and wrote["convert"] == "FINISHED", res.stdout[-3000:] + res.stderr[-3000:]
+    if not wrote["blender"].startswith("4."):
+        pytest.skip(f"Blender 3.4 cannot open files of Blender {wrote['blender']}")
+    res, older = run_in("binary", binary, ROOT / "tests" / "install" / "cross_version_probe.py",
+                        ["older", str(tmp_path / "converted.blend")], tmp_path)
+    assert older is not None, res.stdout[-3000:] + res.stderr[-3000:]
+    assert older["convert"] == older["restore"] == "CANCELLED", older
+    assert all("record written by Blender 4.4 or later" in m for m in older["messages"]), older["messages"]
+    assert older["after"] == older["before"] == wrote["converted"], older
