@@ -15,6 +15,7 @@ failure while writing restores every curve, rotation mode, value and record
 it touched: a failed run leaves the scene as it was.
 """
 import math
+import re
 import time
 from dataclasses import dataclass
 from typing import Optional
@@ -453,39 +454,49 @@ def _object_radius(ob):
     return r * parent_space_scale(ob)
 
 
-def _constraint_in(arm):
-    """(bone name, constraint name) of the first bone constraint of an
-    armature that plays a part (not muted, some influence), or None."""
+def _moved_by_others(arm):
+    """What moves a bone of this armature by other bones or objects, which
+    distance.py's parent chain does not follow: "bone 'B' has a constraint
+    ('Copy Rotation')" (not muted, some influence), "bone 'B' is driven
+    (location)", or None."""
     for pb in arm.pose.bones:
         for c in pb.constraints:
             if not c.mute and c.influence > 0:
-                return pb.name, c.name
+                return f"bone '{pb.name}' has a constraint ('{c.name}')"
+    adt = arm.animation_data
+    for d in (adt.drivers if adt is not None else ()):
+        m = re.match(r'pose\.bones\["(.*)"\]\.([^.\[]*)', d.data_path)
+        if m is not None and not d.mute:
+            return f"bone '{m.group(1)}' is driven ({m.group(2)})"
     return None
 
 
 def _without_constrained_rigs(run, jobs):
-    """The jobs DISTANCE can bound: distance.py follows the parent chain
-    only, and a bone constraint moves a bone by other bones or objects (a
-    Copy Rotation from a short bone played 25x the distance claimed), so
-    the bones of a rig with one, or a rig that shares their curves, are
-    refused by name."""
-    found = {}
-    for job in jobs:
-        for t in [job.target] + job.sharers:
-            if t.is_bone and t.owner.name not in found:
-                found[t.owner.name] = _constraint_in(t.owner)
+    """The jobs DISTANCE can bound: distance.py follows the parent chain of
+    the selected armatures, so rotations of a rig with a bone constraint or
+    a driver that plays a part (a Copy Rotation from a short bone played 25x
+    the distance claimed, a driven location 75x), or played by an armature
+    not selected along, are refused by name."""
+    why = {}
     kept = []
     for job in jobs:
-        hit = next(((t.owner.name, found[t.owner.name]) for t in [job.target] + job.sharers
-                    if t.is_bone and found[t.owner.name] is not None), None)
-        if hit is None:
+        targets = [job.target] + job.sharers
+        for t in targets:
+            if t.is_bone and t.owner.name not in why:
+                why[t.owner.name] = _moved_by_others(t.owner)
+        hit = next(((t.owner.name, why[t.owner.name]) for t in targets if t.is_bone and why[t.owner.name]), None)
+        along = {t.owner.name for t in targets}
+        unselected = [(n, strip) for n, strip in job.spot.users_besides(job.target.owner) if n not in along]
+        if hit is None and not unselected:
             kept.append(job)
             continue
-        arm, (bone, constraint) = hit
+        reason = (f"{hit[0]}'s {hit[1]}, which moves it by other bones or objects: use tolerance_mode ANGLE, "
+                  "or mute it" if hit is not None else
+                  f"{animdata.players(unselected)} play{'s' if len(unselected) == 1 else ''} these curves too: "
+                  "select them along, or use tolerance_mode ANGLE")
         run.gather.skipped.append((f"{job.target.name} {job.prop}",
-                                   f"tolerance_mode DISTANCE measures through the parent chain, and {arm}'s bone "
-                                   f"'{bone}' has a constraint ('{constraint}') that moves it by other bones or "
-                                   "objects: use tolerance_mode ANGLE, or mute the constraint"))
+                                   f"tolerance_mode DISTANCE measures through the selected armatures' parent "
+                                   f"chains, and {reason}"))
     return kept
 
 

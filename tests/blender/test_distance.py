@@ -167,10 +167,13 @@ def _noisy_keys(arm, n=60, seed=0):
 
 def test_a_shared_action_holds_the_distance_for_every_armature_that_plays_it():
     """Two selected armatures play one action, one scaled 10x: the budget is
-    the tighter one whatever the selection's order (before: the first one's
-    scale, so the other moved 9x the distance, or nothing was reduced)."""
+    the tighter one whatever the selection's order, and the large one's
+    bones move at most the distance at the capture's frames, in Blender's
+    own pose (before: the first one's scale: the other moved 9x the
+    distance, or nothing was reduced)."""
     written = {}
-    for order in ("small first", "large first", "large alone"):
+    frames = range(1, 61)
+    for order in ("small first", "large first"):
         scenes.empty_scene()
         small, large = _chain("R1"), _chain("R2", 5.0)
         large.scale = (10, 10, 10)
@@ -179,13 +182,23 @@ def test_a_shared_action_holds_the_distance_for_every_armature_that_plays_it():
         if hasattr(small.animation_data, "action_slot"):
             large.animation_data.action_slot = small.animation_data.action_slot
         bpy.context.view_layer.update()
-        bones = {"small first": list(small.pose.bones) + list(large.pose.bones),
-                 "large first": list(large.pose.bones) + list(small.pose.bones),
-                 "large alone": list(large.pose.bones)}[order]
-        s = api.convert(bones, options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01, location="KEEP")
+
+        def posed():
+            out = []
+            for f in frames:
+                bpy.context.scene.frame_set(f)
+                out.append(shells(large, ["root", "mid"]))
+            return np.array(out)
+        before = posed()
+        bones = list(small.pose.bones) + list(large.pose.bones)
+        if order == "large first":
+            bones = bones[2:] + bones[:2]
+        s = api.convert(bones, options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.1, location="KEEP")
         assert s["status"] == "FINISHED", s["message"]
         written[order] = s["keys_written"]
-    assert written["small first"] == written["large first"] >= written["large alone"], written
+        moved = 10.0 * float(np.linalg.norm(posed() - before, axis=-1).max())     # armature space x its scale
+        assert moved <= 0.1 * (1 + 1e-4), f"{order}: the 10x armature moved {moved:.4g}"
+    assert written["small first"] == written["large first"] < 120, written
 
 
 @pytest.mark.parametrize("kind", ["COPY_ROTATION", "CHILD_OF"])
@@ -208,3 +221,41 @@ def test_distance_refuses_bones_that_constraints_move(kind):
     c.mute = True          # a muted one plays no part
     assert api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01,
                        location="KEEP")["status"] == "FINISHED"
+
+
+def test_distance_refuses_bones_that_drivers_move():
+    """A driver that moves a bone by another one's rotation is not in the
+    parent chain either (before: 0.75 played where 0.00996 was claimed)."""
+    from conftest import assert_unchanged, snapshot
+    arm = _chain("D")
+    _noisy_keys(arm)
+    fc = arm.pose.bones["mid"].driver_add("location", 0)
+    var = fc.driver.variables.new()
+    var.type = "TRANSFORMS"
+    var.targets[0].id, var.targets[0].bone_target = arm, "root"
+    var.targets[0].transform_type, var.targets[0].transform_space = "ROT_X", "LOCAL_SPACE"
+    fc.driver.expression = f"5 * {var.name}"
+    before = snapshot()
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01,
+                    location="KEEP")
+    assert s["status"] == "CANCELLED" and "bone 'mid' is driven (location)" in s["message"], s["message"]
+    assert_unchanged(before, snapshot())
+
+
+def test_distance_refuses_curves_an_armature_not_selected_plays_too():
+    """An unselected armature playing the same action moves too, at its own
+    scale (before: 3.5x the distance, with only a note that it changes)."""
+    small, large = _chain("R1"), _chain("R2", 5.0)
+    large.scale = (10, 10, 10)
+    _noisy_keys(small)
+    large.animation_data_create().action = small.animation_data.action
+    if hasattr(small.animation_data, "action_slot"):
+        large.animation_data.action_slot = small.animation_data.action_slot
+    bpy.context.view_layer.update()
+    s = api.convert(list(small.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.005,
+                    location="KEEP")
+    assert s["status"] == "CANCELLED" and "R2 plays these curves too: select them along" in s["message"], \
+        s["message"]
+    s = api.convert(list(small.pose.bones) + list(large.pose.bones), options.REDUCE_MOCAP,
+                    tolerance_mode="DISTANCE", distance=0.005, location="KEEP")
+    assert s["status"] == "FINISHED", s["message"]
