@@ -37,7 +37,8 @@ EVERY_STEP_PROMISE = 0.01
 # at most REFINE_DEPTH halvings of a gap.
 REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree EVERY_STEP promises
 REFINE_DEPTH = 12                     # gaps are never split below 2 * SAME_FRAME anyway
-FAST_TURN = math.radians(10.0)        # a gap turning further is measured every SUBFRAME, not at its middle
+FAST_TURN = math.radians(10.0)        # a gap turning further is measured FAR_SAMPLES times, not at its middle
+FAR_SAMPLES = 16                      # samples in a far-turning gap at least: its worst is off its middle
 # Source key values the conversion writes back exactly (Euler and
 # axis-angle: they carry the turns); ours must land on them within this.
 ANCHOR = 1e-4
@@ -515,19 +516,22 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
         # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
-        # middle), and a gap that turns far may stray most off its middle (120 deg in 0.13 frame after a
-        # slow key strayed 2.2 deg at a third of it, 0.008 at the middle): every 0.05 frame there
-        far = np.abs(np.einsum("ij,ij->i", q[:-1], q[1:])) < math.cos(0.5 * FAST_TURN)   # unit q: turns > FAST_TURN
-        check = _kept_gaps(seg, f, frames) | (moving & far)
-        if np.any(check):
-            err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve,
-                                              check))
-        bad = (err > REFINE_ABOVE) & moving & (np.diff(frames) >= 2 * SAME_FRAME)   # halves stay 0.01 apart
-        mids = f32(0.5 * (frames[:-1] + frames[1:])[bad])
-        mids = mids[(mids > frames[:-1][bad]) & (mids < frames[1:][bad])]   # float32 may not split it
+        # middle): every 0.05 frame there; a gap that turns far may stray most off its middle (120 deg
+        # in 0.13 frame after a slow key strayed 2.2 deg at a third of it, 0.008 at the middle): finer
+        kept, far = _kept_gaps(seg, f, frames), moving & _far_gaps(q)
+        for which, fine in ((kept, False), (far, True)):
+            if np.any(which):
+                err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right,
+                                                  truth.curve, which, fine))
+        split = np.flatnonzero((err > REFINE_ABOVE) & moving & (np.diff(frames) >= 2 * SAME_FRAME))   # halves
+        mids = f32(0.5 * (frames[split] + frames[split + 1]))                                   # stay 0.01 apart
+        ok = (mids > frames[split]) & (mids < frames[split + 1])           # float32 may not split it
+        mids, split = mids[ok], split[ok]
         if not len(mids):
             break
-        was_forced = frames[forced]
+        # ADAPTIVE keeps the keys that follow a far turn shorter than its 0.05-frame check can look into
+        short = far[split] & (np.diff(frames)[split] < 2 * SUBFRAME)
+        was_forced = union_sorted(frames[forced], mids[short])
         frames = union_sorted(frames, mids)
         forced = member_sorted(frames, was_forced)
         refined += len(mids)
@@ -810,11 +814,24 @@ def _kept_gaps(seg, f, frames):
     return seg.kept()[k] & ~seg.copied()[k]
 
 
-def _gap_errors(kind, order, frames, values, sl, sr, curve, which):
+def _far_gaps(q):
+    """(M-1,) gaps whose ends (unit quaternions q) turn more than FAST_TURN apart."""
+    return np.abs(np.einsum("ij,ij->i", q[:-1], q[1:])) < math.cos(0.5 * FAST_TURN)
+
+
+def _samples(frames, which, fine=False):
+    """subframes of the gaps `which`: every SUBFRAME, and if `fine` at least
+    FAR_SAMPLES in each (a ratio of 15.5, never an exact one, under the ceil)."""
+    gaps = np.flatnonzero(which)
+    spacing = np.minimum(SUBFRAME, np.diff(frames)[gaps] / (FAR_SAMPLES - 0.5)) if fine else SUBFRAME
+    return subframes(frames, spacing, gaps=gaps)
+
+
+def _gap_errors(kind, order, frames, values, sl, sr, curve, which, fine=False):
     """(M-1,) the largest error of the Hermite in each gap of `which`, every
-    SUBFRAME (0 elsewhere)."""
+    SUBFRAME (fine: at least FAR_SAMPLES times; 0 elsewhere)."""
     out = np.zeros(len(frames) - 1)
-    x, s = subframes(frames, gaps=np.flatnonzero(which))
+    x, s = _samples(frames, which, fine)
     if len(x):
         got = rot.to_quats(kind, order, hermite(frames, values, sl, sr, x, s))
         np.maximum.at(out, s, rot.rotation_angle(got, curve.evaluate(x), unit=True))
@@ -890,8 +907,9 @@ def _midgap_errors(kind, order, frames, values, sl, sr, curve, gaps=None):
 
 
 def subframes(frames, spacing=SUBFRAME, gaps=None):
-    """Sample frames at most `spacing` apart strictly inside each gap (gaps:
-    the indices of the gaps to sample; default all), and each one's gap."""
+    """Sample frames at most `spacing` apart (a number, or one per gap)
+    strictly inside each gap (gaps: the indices of the gaps to sample;
+    default all), and each one's gap."""
     g = np.arange(max(len(frames) - 1, 0)) if gaps is None else np.asarray(gaps, int)
     width = frames[g + 1] - frames[g]
     n = np.maximum(np.ceil(width / spacing).astype(int), 1)
@@ -961,6 +979,7 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     else:
         frame, err = _worst_subframe(p, truth, seg, src)
         p.deviation_frame = frame if err > 0 else where
+        p.max_deviation = max(p.max_deviation, err)      # finer than the search's 0.05 frame on far turns
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
@@ -1032,9 +1051,15 @@ def _worst_subframe(p, truth, seg, src):
     x, s = subframes(p.frames)
     if not len(x):
         return float(p.frames[0]), 0.0
-    moving = ~_jump_gaps(seg, src.frames, p.frames)[s]
+    moving = ~_jump_gaps(seg, src.frames, p.frames)
+    far = moving & _far_gaps(p.curve.evaluate(p.frames))
+    if np.any(far):                          # as _keys_for measured them
+        fine, g = _samples(p.frames, far, fine=True)
+        x, s = np.concatenate([x, fine]), np.concatenate([s, g])
+        order = np.argsort(x, kind="stable")
+        x, s = x[order], s[order]
     got = rot.to_quats(p.kind, p.order, hermite(p.frames, p.values, p.slopes_left, p.slopes_right, x, s))
-    err = np.where(moving, rot.rotation_angle(got, p.curve.evaluate(x), unit=True), 0.0)
+    err = np.where(moving[s], rot.rotation_angle(got, p.curve.evaluate(x), unit=True), 0.0)
     worst = int(np.argmax(err))
     return float(x[worst]), float(err[worst])
 

@@ -165,23 +165,35 @@ def test_adaptive_stays_within_tolerance_with_fewer_keys(mode, kind, order, bone
     assert summary["max_deviation_deg"] <= 0.1 and abs(summary["max_deviation_deg"] - dev) < 0.01
 
 
+def max_deviation_every(target, prop, curve, step):
+    """Largest angle (degrees) between what Blender plays and the curve, every `step` frame."""
+    frames = key_frames(target, prop)
+    x = np.arange(frames[0], frames[-1] + 1e-9, step)
+    err = angle_between(rotation_at(target, prop, x), curve.evaluate(x))
+    return float(np.degrees(err.max())), float(x[np.argmax(err)])
+
+
+@pytest.mark.parametrize("gap", [0.13, 0.06, 0.03])
 @pytest.mark.parametrize("density, promise", [("EVERY_STEP", 0.01), ("ADAPTIVE", 0.1)])
-def test_a_fast_turn_after_a_slow_key_is_followed_off_the_gaps_middle(density, promise):
-    """120 deg in the 0.13 frame after a slow key: the per-channel cubic
-    strays most at a third of that gap, not at its middle, so gaps that
-    turn far are measured every 0.05 frame (before: 2.17 deg played where
-    EVERY_STEP reported 0.008 deg and ADAPTIVE missed its 0.1 deg)."""
+def test_a_fast_turn_after_a_slow_key_is_followed_off_the_gaps_middle(density, promise, gap):
+    """120 deg in a fraction of a frame after a slow key: the per-channel
+    cubic strays most at a third of that gap, not at its middle, so gaps
+    that turn far are measured 8 times finer than 0.05 frame, and ADAPTIVE
+    keeps the keys that follow turns too short for its 0.05-frame check
+    (before: 2.2 deg played, every 0.002 frame, where EVERY_STEP reported
+    0.003-0.008 deg and ADAPTIVE 0.085)."""
     ob = scenes.add_empty("Fast", "QUATERNION")
     keys = ((1, (1, 0, 0, 0)), (2, (0.9659, 0, 0.2588, 0)), (7, (0.7071, 0, 0.7071, 0)), (12, (0.5, 0.5, 0.5, 0.5)),
-            (12.13, (0.5, 0.5, -0.5, 0.5)))
+            (12 + gap, (0.5, 0.5, -0.5, 0.5)))
     for f, q in keys:
         scenes.key(ob, "rotation_quaternion", f, q)
     frames = key_frames(ob, "rotation_quaternion")
     source = rotation_at(ob, "rotation_quaternion", frames)
     summary = api.convert([ob], interpolation="BEZIER", density=density)
-    dev, at = max_deviation(ob, "rotation_quaternion", reference_curve(frames, source, "BEZIER"))
-    assert dev <= promise * 1.05, f"{dev:.4f} deg at frame {at:.3f} ({summary['max_deviation_deg']:.4f} reported)"
-    assert dev <= summary["max_deviation_deg"] + 0.002 or density == "EVERY_STEP", (dev, summary["max_deviation_deg"])
+    dev, at = max_deviation_every(ob, "rotation_quaternion", reference_curve(frames, source, "BEZIER"), 0.002)
+    figure = summary["max_deviation_deg"]
+    assert dev <= max(promise * 1.05, figure * 1.05), f"{dev:.4f} deg at frame {at:.3f} ({figure:.4f} reported)"
+    assert figure <= promise or any("more than the" in w for w in summary["warnings"]), summary["warnings"]
 
 
 def test_no_written_key_moves_a_source_key():
