@@ -123,7 +123,8 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
         jobs = []
         for target in targets_:
             found = run.gather.jobs(target)
-            if not found and not any(name == target.name for name, _ in run.gather.skipped):
+            if not found and not any(name == target.name or name.startswith(target.name + " ")
+                                     for name, _ in run.gather.skipped):     # skipped as a whole, or by property
                 run.gather.no_keys.append(target.name)
             jobs += found
         jobs = _one_job_per_curve_set(run, jobs)

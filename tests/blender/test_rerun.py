@@ -213,6 +213,7 @@ def test_a_rerun_after_the_euler_order_was_changed_by_hand_is_refused():
     assert s["status"] == "CANCELLED" and ob.rotation_mode == "ZXY"
     reason = dict(s["skipped"])[f"{ob.name} rotation_euler"]
     assert f"set to ZXY Euler after the conversion in {mode} Euler" in reason, reason
+    assert not any("without rotation keys" in w for w in s["warnings"]), s["warnings"]
     assert_unchanged(before, snapshot())
     s = api.restore([ob])
     assert s["status"] == "FINISHED" and ob.rotation_mode == mode
