@@ -249,6 +249,25 @@ ALL_ATTRS = _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES
 #: selection flag, like co and each handle, is read key by key (~140 ns a key,
 #: against ~5 ns for interpolation or back): bench/results/RESULTS.md
 SOURCE_ATTRS = _PAIRS + _ENUMS + _FLOATS + _HANDLE_TYPES
+SELECTION = _BOOLS
+
+
+def with_selection_of(fcurve, keys):
+    """`keys` (to be written into fcurve, sorted by frame) with the selection
+    that fcurve's key at the same frame has now, where they have none (a
+    recorded source, whose record keeps no selection); a key at a frame the
+    curve has no key at is left as a new key comes (selected)."""
+    if fcurve is None or all(name in keys for name in _BOOLS) or not len(fcurve.keyframe_points):
+        return keys
+    now = read_keys(fcurve, ("co",) + _BOOLS)
+    f_now, f = now["co"][:, 0], np.asarray(keys["co"], np.float32)[:, 0]
+    at = np.minimum(np.searchsorted(f_now, f), len(f_now) - 1)
+    same = f_now[at] == f                   # float32 frames, both as Blender stores them
+    defaults = new_key_defaults()
+    out = dict(keys)
+    for name in _BOOLS:
+        out[name] = np.where(same, now[name][at], defaults[name])
+    return out
 
 
 def read_keys(fcurve, attrs=None):

@@ -593,7 +593,9 @@ class Gatherer:
             m = moved[c] if moved[c] is not None else np.zeros(len(k["co"]), bool)
             fc = self.scratch.curve(k, s["extrapolation"], s["cyclic"], s["auto_smoothing"],
                                     handles=(m, k["handle_left"], k["handle_right"]))
-            full = animdata.read_keys(fc)          # with Blender's automatic handles for the edited keys
+            # with Blender's automatic handles for the edited keys; the selection a scratch key has is
+            # no one's: what is written back takes the live curve's (animdata.with_selection_of)
+            full = animdata.read_keys(fc, animdata.SOURCE_ATTRS)
             for name in ("back", "amplitude", "period", "easing", "type"):
                 full[name] = k[name]
             unplayed = animdata.unplayed_handles(k["interpolation"], s["cyclic"])

@@ -197,8 +197,11 @@ def write_job(job, p, out_prop, tx, report):
             tx.touch(spot, fc)
         kept = source_channel.keys if source_channel is not None else None
         around = _kept_keys_around(kept, p.start, p.end)
-        if around != (None, None) and source_channel.curve is not None:
-            animdata.complete_keys(source_channel.curve, kept)     # their selection, read only now
+        if around != (None, None):                  # their selection, read only now: the curve's own,
+            if source_channel.curve is not None:   # or (a recorded source) its keys' at their frames
+                animdata.complete_keys(source_channel.curve, kept)
+            else:
+                kept = animdata.with_selection_of(fc, kept)
         if kept is not None and after is not None:
             kept = _mapped_after(kept, p.end, *after[c])      # values only: `around` stays
         if around not in arrays:
@@ -418,7 +421,7 @@ def restore_job(job, tx):
             tx.touch(job.spot, fc)
         keys = {name: ch.keys[name] for name in animdata.ALL_ATTRS if name in ch.keys}
         keys["type"] = rec_types(rec, c, ch)
-        animdata.write_keys(fc, keys)
+        animdata.write_keys(fc, animdata.with_selection_of(fc, keys))
         # Blender's update computes automatic handles again: put back those
         # moved by hand, and those of keys without a Bezier segment on either
         # side, which play no part (a BVH import leaves them at (0, 0))
@@ -515,7 +518,8 @@ def restore_location(target, spot, key, tx):
         if keys is None:
             continue
         tx.touch(spot, fc)
-        animdata.write_keys(fc, {name: keys[name] for name in animdata.ALL_ATTRS if name in keys})
+        animdata.write_keys(fc, animdata.with_selection_of(fc, {name: keys[name] for name in animdata.ALL_ATTRS
+                                                                if name in keys}))
         restored += len(keys["co"])
     tx.save_record(action)
     del entries[key]

@@ -169,6 +169,29 @@ def test_keys_kept_outside_a_custom_range_keep_their_selection():
         assert {f: now.get(f) for f in outside} == outside, f"{fc.data_path}[{fc.array_index}]"
 
 
+def test_a_rerun_and_a_restore_keep_the_selection_of_the_keys_they_write_back():
+    """Keys a re-run keeps outside its range and keys a restore gives back
+    keep the selection their frame's key has now (before: both came back
+    selected, as new keys are)."""
+    ob = scenes.tumbler()
+    frames = key_frames(ob, prop_of(ob))
+    a, b = float(frames[1]), float(frames[-2])
+    converted(ob, frame_range="CUSTOM", frame_start=a, frame_end=b)
+    for fc in scenes.fcurves_of(ob):
+        _select_pattern(fc)
+    before = {fc.array_index: _selection(fc) for fc in scenes.fcurves_of(ob)}
+    converted(ob, interpolation="SQUAD", frame_range="CUSTOM", frame_start=a, frame_end=b)
+    for fc in scenes.fcurves_of(ob):
+        now = _selection(fc)
+        outside = {f: s for f, s in before[fc.array_index].items() if f < a - 1e-3 or f > b + 1e-3}
+        assert {f: now.get(f) for f in outside} == outside, f"re-run: {fc.data_path}[{fc.array_index}]"
+    for fc in scenes.fcurves_of(ob):
+        for k in fc.keyframe_points:
+            k.select_control_point = k.select_left_handle = k.select_right_handle = False
+    assert api.restore([ob])["status"] == "FINISHED"
+    assert not any(any(s) for fc in scenes.fcurves_of(ob) for s in _selection(fc).values())
+
+
 def test_a_conversion_reads_no_selection_it_does_not_write_back(monkeypatch):
     """From Blender 5.0 on each selection flag is read key by key, as slowly
     as a key's frame and value: a conversion that writes no source key back
