@@ -151,7 +151,7 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
                 _why_no_keys(targets_, context, run) if not run.gather.skipped else
-                "; ".join(f"{t} skipped: {r}" for t, r in run.gather.skipped))
+                "; ".join(_skipped_lines(run.gather.skipped)))
             return _summary("CANCELLED", message, run, t0)
         t_write = time.perf_counter()
         try:
@@ -316,6 +316,20 @@ def _other_euler_orders(first, members):
         if mode in rot.EULER_ORDERS and mode != first.mode:
             found.append((f"{name} ({mode_label(mode)})", strip))
     return animdata.players(found)
+
+
+def _skipped_lines(skipped):
+    """One line per reason, naming who it holds for ("A, B and 58 more
+    skipped: ..."): one constraint refuses a whole rig's rotations under
+    DISTANCE, and 60 copies of one sentence hide it."""
+    by_reason = {}
+    for name, reason in skipped:
+        by_reason.setdefault(reason, []).append(name)
+    lines = []
+    for reason, names in by_reason.items():
+        who = ", ".join(names) if len(names) <= 3 else f"{names[0]}, {names[1]} and {len(names) - 2} more"
+        lines.append(f"{who} skipped: {reason}")
+    return lines
 
 
 def _why_no_keys(targets, context, run):
@@ -849,7 +863,7 @@ def restore(targets=None, *, context=None):
         if not restored:
             message = "Slerp Keys: nothing restored: " + (
                 "no converted rotation is selected" if not run.gather.skipped else
-                "; ".join(f"{t} skipped: {r}" for t, r in run.gather.skipped))
+                "; ".join(_skipped_lines(run.gather.skipped)))
             return _summary("CANCELLED", message, run, t0)
         # found before any record goes: bones that traded names hold each other's entry names
         location_entries = {id(job): run.gather.location_entry(job.spot, job.target) for job in restored}
@@ -977,7 +991,7 @@ def _summary(status, message, run, t0):
                       f"{worst['deviation_frame']:g})" if worst else "")
                    + ("" if native.is_native() else "; slow NumPy fallback"))
     g = run.gather
-    warnings = [f"{t} skipped: {r}" for t, r in g.skipped] + list(g.notes)
+    warnings = _skipped_lines(g.skipped) + list(g.notes)
     native_note = native.take_notice()
     if native_note:
         warnings.append(native_note)

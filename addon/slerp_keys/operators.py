@@ -15,7 +15,8 @@ def _enum(name, label, choices, description=""):
 
 def _report(op, summary):
     for line in summary["warnings"]:
-        op.report({'WARNING'}, line)
+        if line not in summary["message"]:        # a refusal's reasons are its message already
+            op.report({'WARNING'}, line)
     if summary["status"] != 'FINISHED':
         op.report({'WARNING'}, summary["message"])
         return {'CANCELLED'}

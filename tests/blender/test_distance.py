@@ -259,3 +259,21 @@ def test_distance_refuses_curves_an_armature_not_selected_plays_too():
     s = api.convert(list(small.pose.bones) + list(large.pose.bones), options.REDUCE_MOCAP,
                     tolerance_mode="DISTANCE", distance=0.005, location="KEEP")
     assert s["status"] == "FINISHED", s["message"]
+
+
+def test_one_constraint_refuses_a_rig_in_one_line():
+    """Every rotation of the rig is refused for the one constraint: the
+    summary says so once, naming a few of them and how many more (before:
+    60 warnings and a 15,000-character message, one copy per bone)."""
+    arm = scenes.armature("Chain", [f"Bone{i:02d}" for i in range(12)])
+    for pb in arm.pose.bones:
+        pb.rotation_mode = "QUATERNION"
+        for f, q in ((1, (1, 0, 0, 0)), (10, (0.9, 0.3, 0.2, 0.2)), (20, (0.8, -0.2, 0.5, 0.3))):
+            scenes.key(pb, "rotation_quaternion", f, q)
+    arm.pose.bones["Bone05"].constraints.new("LIMIT_ROTATION")
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.01,
+                    location="KEEP")
+    assert s["status"] == "CANCELLED" and len(s["skipped"]) == 12
+    lines = [w for w in s["warnings"] if "skipped" in w]
+    assert len(lines) == 1 and "and 10 more skipped" in lines[0] and "'Bone05' has a constraint" in lines[0], lines
+    assert len(s["message"]) < 2 * len(lines[0]), s["message"]
