@@ -80,19 +80,38 @@ def _status_box(layout, st):
         _pair(col, "Kept" if i == 0 else "", text)
 
 
-def _last_run(layout):
+def _last_run(layout, st):
+    """The last run of this session (api.last_summary): what it was, what it
+    did, and whether the active target still shows it (an undo, a restore or
+    a conversion since make it history: the box says so rather than stand by
+    figures that are no longer true)."""
     summary = api.last_summary
     if not summary:
         return
     col = layout.column(align=True)
-    col.label(text="Last run", icon='INFO')
-    _pair(col, "Rotations", f"{summary['rotations']}")
-    _pair(col, "Read", f"{summary['keys_read']} keys")
-    _pair(col, "Written", f"{summary['keys_written']} keys")
-    _pair(col, "Deviation", f"{summary['max_deviation_deg']:.2g}°")
-    if summary["warnings"]:
-        n = len(summary["warnings"])
-        col.label(text=f"{n} warning{'s' if n > 1 else ''}: see Info", icon='ERROR')
+    n = len(summary["warnings"])
+    warned = f"{n} warning{'s' if n > 1 else ''}: see Info"
+    if summary["status"] != "FINISHED":
+        col.label(text="Last run: nothing done", icon='CANCEL')
+        col.label(text="Why: see Info" if not n else warned, icon='ERROR')
+        return
+    restored = summary.get("restored")
+    if restored is not None:
+        col.label(text="Last run: Restore", icon='LOOP_BACK')
+        _pair(col, "Restored", f"{len(restored)} rotation{'s' if len(restored) != 1 else ''}")
+        _pair(col, "Keys", f"{sum(r['keys'] for r in restored)} source keys")
+        stale = st is not None and st.converted and any(r["target"] == st.name for r in restored)
+    else:
+        col.label(text="Last run: Convert", icon='INFO')
+        _pair(col, "Rotations", f"{summary['rotations']}")
+        _pair(col, "Read", f"{summary['keys_read']} keys")
+        _pair(col, "Written", f"{summary['keys_written']} keys")
+        _pair(col, "Deviation", f"{summary['max_deviation_deg']:.2g}°")
+        stale = st is not None and not st.converted and any(r["target"] == st.name for r in summary["converted"])
+    if stale:
+        col.label(text="Undone or changed since", icon='ERROR')
+    if n:
+        col.label(text=warned, icon='ERROR')
 
 
 class _SlerpKeysPanel:
@@ -106,7 +125,7 @@ class _SlerpKeysPanel:
         _status_box(layout, st)
         _run_buttons(layout, settings, st)
         layout.prop(settings, "show_speed", icon='GRAPH')
-        _last_run(layout)
+        _last_run(layout, st)
         layout.prop(settings, "show_options", icon='TRIA_DOWN' if settings.show_options else 'TRIA_RIGHT',
                     emboss=False)
         if settings.show_options:

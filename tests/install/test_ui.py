@@ -55,6 +55,12 @@ def test_the_add_on_in_a_window(built_zip, tmp_path):
     assert "Written" in converted and converted[converted.index("Written") + 1] == f"{per_channel} keys"
     assert "Deviation" in converted
     assert report["panel_restored"] == report["panel_before"]
+    # its "Last run" box: what the run was, and whether the active target still shows it
+    assert report["panel_converted_last_run"][:1] == ["Last run: Convert"]
+    assert report["panel_restored_last_run"][:1] == ["Last run: Restore"]
+    assert "Undone or changed since" not in report["panel_mocap_last_run"]
+    assert report["panel_undone"][5:] == ["Converted", "no"], report["panel_undone"]
+    assert "Undone or changed since" in report["panel_undone_last_run"], report["panel_undone_last_run"]
     # its buttons run the operators with the panel's options (or the preset's)
     assert report["clicked"] == ["convert", "speed_toggle", "restore", "mocap"]
     convert = report["after_convert"]

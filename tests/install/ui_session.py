@@ -179,29 +179,31 @@ def after_undo():
 
 panel_draws = []          # panel classes drawn since the last clear
 status_labels = []        # what the panel's status box said at its last draw
+last_run_labels = []      # what its "Last run" box said at its last draw
 
 
 class _Recorder:
     """A layout that notes the labels drawn into it (and draws them)."""
 
-    def __init__(self, layout):
+    def __init__(self, layout, into=None):
         object.__setattr__(self, "_layout", layout)
+        object.__setattr__(self, "_into", status_labels if into is None else into)
 
     def label(self, *args, **kwargs):
-        status_labels.append(kwargs.get("text", args[0] if args else ""))
+        self._into.append(kwargs.get("text", args[0] if args else ""))
         return self._layout.label(*args, **kwargs)
 
     def box(self, *args, **kwargs):
-        return _Recorder(self._layout.box(*args, **kwargs))
+        return _Recorder(self._layout.box(*args, **kwargs), self._into)
 
     def column(self, *args, **kwargs):
-        return _Recorder(self._layout.column(*args, **kwargs))
+        return _Recorder(self._layout.column(*args, **kwargs), self._into)
 
     def row(self, *args, **kwargs):
-        return _Recorder(self._layout.row(*args, **kwargs))
+        return _Recorder(self._layout.row(*args, **kwargs), self._into)
 
     def split(self, *args, **kwargs):
-        return _Recorder(self._layout.split(*args, **kwargs))
+        return _Recorder(self._layout.split(*args, **kwargs), self._into)
 
     def __getattr__(self, name):
         return getattr(self._layout, name)
@@ -221,8 +223,14 @@ def spy_on_panel():
     def spied_status(layout, st):
         status_labels.clear()
         return status_box(_Recorder(layout), st)
+    last_run = panel._last_run
+
+    def spied_last_run(layout, st):
+        last_run_labels.clear()
+        return last_run(_Recorder(layout, last_run_labels), st)
     panel._SlerpKeysPanel.draw = spied_draw
     panel._status_box = spied_status
+    panel._last_run = spied_last_run
     import slerp_keys.overlay as overlay
     draw_lines = overlay._draw_lines
 
@@ -269,8 +277,19 @@ def click_tab():
 def read_panel(name):
     def step():
         report[name] = list(status_labels)
+        report[name + "_last_run"] = list(last_run_labels)
     step.__name__ = f"read_panel_{name}"
     return step
+
+
+def undo_in_sidebar():
+    mouse_to(area("GRAPH_EDITOR"))
+    press("Z", ctrl=True)
+
+
+def redo_in_sidebar():
+    mouse_to(area("GRAPH_EDITOR"))
+    press("Z", ctrl=True, shift=True)
 
 
 def find_in_panel(name, wanted, unwanted=(), prop=False, across=1 / 3):
@@ -365,6 +384,7 @@ STEPS = [close_splash, to_graph_editor, frame_curves, open_key_menu, shot_menu, 
          find_in_panel("restore", "bpy.ops.anim.slerp_keys_restore(", across=0.75), press_found("restore"),
          note_operator("after_restore"), read_panel("panel_restored"),
          find_in_panel("mocap", "keep_source_keys=False"), press_found("mocap"), note_operator("after_mocap"),
+         read_panel("panel_mocap"), undo_in_sidebar, read_panel("panel_undone"), redo_in_sidebar,
          switch_active, shot("other_active.png"), back_to_tumbler, shot("overlay_back.png")]
 
 
