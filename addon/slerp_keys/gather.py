@@ -205,6 +205,10 @@ class Gatherer:
                                          f"now: Restore Source Keys gives the {mode_label(rec.out_mode)} source "
                                          "back, or set the mode back to convert again"))
                     continue
+                if not _converted_through(rec, target):     # its mode is its own: restoring the owner does it
+                    self.skipped.append((f"{target.name} {prop}", f"{changed}: restoring {rec.owner} gives the "
+                                         "source back"))
+                    continue
                 self.notes.append(f"{target.name}: {changed}: its recorded keys come back in "
                                   f"{mode_label(rec.mode)}")
             if rec is not None:

@@ -1049,8 +1049,6 @@ def _worst_subframe(p, truth, seg, src):
     if len(p.frames) < 2:
         return float(p.frames[0]), 0.0
     x, s = subframes(p.frames)
-    if not len(x):
-        return float(p.frames[0]), 0.0
     moving = ~_jump_gaps(seg, src.frames, p.frames)
     far = moving & _far_gaps(p.curve.evaluate(p.frames))
     if np.any(far):                          # as _keys_for measured them
@@ -1058,6 +1056,8 @@ def _worst_subframe(p, truth, seg, src):
         x, s = np.concatenate([x, fine]), np.concatenate([s, g])
         order = np.argsort(x, kind="stable")
         x, s = x[order], s[order]
+    if not len(x):
+        return float(p.frames[0]), 0.0
     got = rot.to_quats(p.kind, p.order, hermite(p.frames, p.values, p.slopes_left, p.slopes_right, x, s))
     err = np.where(moving[s], rot.rotation_angle(got, p.curve.evaluate(x), unit=True), 0.0)
     worst = int(np.argmax(err))

@@ -294,6 +294,29 @@ def test_a_slot_that_takes_a_renamed_slots_old_name_does_not_take_its_record():
         assert own(ob_.name) == source, ob_.name
 
 
+def test_another_armature_in_another_euler_order_is_refused_and_keeps_its_mode():
+    """R2 plays R1's action in XZY; R1 (XYZ) was converted. Neither a re-run
+    nor a restore through R2 may set R2's order to XYZ (a restore did, as
+    if R2 were the one converted): both are refused, naming R1, and nothing
+    changes."""
+    r1 = scenes.armature("R1", ["A"])
+    r1.pose.bones["A"].rotation_mode = "XYZ"
+    for f, e in ((1, (0, 0, 0)), (20, (1.2, 0.3, 0.5)), (40, (0.2, 1.4, -0.6))):
+        scenes.key(r1.pose.bones["A"], "rotation_euler", f, e)
+    assert api.convert([r1.pose.bones["A"]])["status"] == "FINISHED"
+    r2 = scenes.armature("R2", ["A"])
+    r2.pose.bones["A"].rotation_mode = "XZY"
+    r2.animation_data_create().action = r1.animation_data.action
+    if hasattr(r2.animation_data, "action_slot"):
+        r2.animation_data.action_slot = r1.animation_data.action_slot
+    before = snapshot()
+    for run in (api.convert, api.restore):
+        s = run([r2.pose.bones["A"]])
+        assert s["status"] == "CANCELLED" and r2.pose.bones["A"].rotation_mode == "XZY", s["message"]
+        assert "the curves R1 had converted in XYZ Euler" in s["message"], s["message"]
+        assert_unchanged(before, snapshot())
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather
