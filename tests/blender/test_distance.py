@@ -165,6 +165,18 @@ def _noisy_keys(arm, n=60, seed=0):
             k.interpolation = "LINEAR"
 
 
+def _two_playing_one_action():
+    """R1 (scale 1, keyed) and R2 (scale 10) playing R1's action and slot."""
+    small, large = _chain("R1"), _chain("R2", 5.0)
+    large.scale = (10, 10, 10)
+    _noisy_keys(small)
+    large.animation_data_create().action = small.animation_data.action
+    if hasattr(small.animation_data, "action_slot"):
+        large.animation_data.action_slot = small.animation_data.action_slot
+    bpy.context.view_layer.update()
+    return small, large
+
+
 def test_a_shared_action_holds_the_distance_for_every_armature_that_plays_it():
     """Two selected armatures play one action, one scaled 10x: the budget is
     the tighter one whatever the selection's order, and the large one's
@@ -175,13 +187,7 @@ def test_a_shared_action_holds_the_distance_for_every_armature_that_plays_it():
     frames = range(1, 61)
     for order in ("small first", "large first"):
         scenes.empty_scene()
-        small, large = _chain("R1"), _chain("R2", 5.0)
-        large.scale = (10, 10, 10)
-        _noisy_keys(small)
-        large.animation_data_create().action = small.animation_data.action
-        if hasattr(small.animation_data, "action_slot"):
-            large.animation_data.action_slot = small.animation_data.action_slot
-        bpy.context.view_layer.update()
+        small, large = _two_playing_one_action()
 
         def posed():
             out = []
@@ -245,13 +251,7 @@ def test_distance_refuses_bones_that_drivers_move():
 def test_distance_refuses_curves_an_armature_not_selected_plays_too():
     """An unselected armature playing the same action moves too, at its own
     scale (before: 3.5x the distance, with only a note that it changes)."""
-    small, large = _chain("R1"), _chain("R2", 5.0)
-    large.scale = (10, 10, 10)
-    _noisy_keys(small)
-    large.animation_data_create().action = small.animation_data.action
-    if hasattr(small.animation_data, "action_slot"):
-        large.animation_data.action_slot = small.animation_data.action_slot
-    bpy.context.view_layer.update()
+    small, large = _two_playing_one_action()
     s = api.convert(list(small.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.005,
                     location="KEEP")
     assert s["status"] == "CANCELLED" and "R2 plays these curves too: select them along" in s["message"], \
