@@ -124,8 +124,9 @@ def unique_targets(things):
 def _converted_through(rec, target):
     """Whether the record's conversion was made through this target's
     object (an armature's bones: through that armature); a record from
-    before records said so counts as this target's."""
-    return rec.owner is None or rec.owner == target.owner.name
+    before records said so, or whose object is no longer there by that
+    name (renamed, or deleted), counts as this target's."""
+    return rec.owner is None or rec.owner == target.owner.name or rec.owner not in bpy.data.objects
 
 
 def mode_label(mode):

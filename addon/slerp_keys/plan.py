@@ -518,7 +518,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
         # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
         # middle): every 0.05 frame there; a gap that turns far may stray most off its middle (120 deg
         # in 0.13 frame after a slow key strayed 2.2 deg at a third of it, 0.008 at the middle): finer
-        kept, far = _kept_gaps(seg, f, frames), moving & _far_gaps(q)
+        kept, far = _kept_gaps(seg, f, frames), moving & _fine_gaps(q, frames)
         for which, fine in ((kept, False), (far, True)):
             if np.any(which):
                 err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right,
@@ -819,6 +819,12 @@ def _far_gaps(q):
     return np.abs(np.einsum("ij,ij->i", q[:-1], q[1:])) < math.cos(0.5 * FAST_TURN)
 
 
+def _fine_gaps(q, frames):
+    """(M-1,) gaps to sample FAR_SAMPLES times: those that turn far, and
+    those too short for a 0.05-frame sample inside (a refined fast turn)."""
+    return _far_gaps(q) | (np.diff(frames) < 2 * SUBFRAME)
+
+
 def _samples(frames, which, fine=False):
     """subframes of the gaps `which`: every SUBFRAME, and if `fine` at least
     FAR_SAMPLES in each (a ratio of 15.5, never an exact one, under the ceil)."""
@@ -974,6 +980,8 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     idx = np.unique(np.concatenate(kept))
     p.keep(idx)
     p.max_deviation = float(worst)
+    if len(p.frames) > 1 and np.any(_fine_gaps(p.curve.evaluate(p.frames), p.frames)):
+        measured = False                              # the search's 0.05-frame samples miss short far turns
     if measured and worst > 0:
         p.deviation_frame = where                     # fit_keys measured every sample of the kept keys
     else:
@@ -1029,8 +1037,10 @@ def _fitted_piece(p, src, seg, a, b, tolerance, curves):
     kept, sl, sr, err, at = curves.fit_keys(F, p.values[a:b + 1], X, Q, Y, p.forced[a:b + 1], tolerance,
                                             p.kind.lower(), p.order or "XYZ")
     kept = np.asarray(kept)
-    p.slopes_right[a + kept[:-1]] = sr[kept[:-1]]
-    p.slopes_left[a + kept[1:]] = sl[kept[1:]]
+    # a kept gap too short for the fit's 0.05-frame samples has none to fit to: the curve's own slopes there
+    fit = np.diff(F[kept]) >= 2 * SUBFRAME
+    p.slopes_right[a + kept[:-1][fit]] = sr[kept[:-1][fit]]
+    p.slopes_left[a + kept[1:][fit]] = sl[kept[1:][fit]]
     f, still = src.frames, seg.still()
     flat_right = member_sorted(p.frames, f32(f[:-1][still]))
     flat_left = member_sorted(p.frames, f32(f[1:][still]))
@@ -1041,7 +1051,7 @@ def _fitted_piece(p, src, seg, a, b, tolerance, curves):
                        (flat_left & kept_here & (p.slopes_left != 0).any(axis=1))))
     p.slopes_right[flat_right] = 0.0
     p.slopes_left[flat_left] = 0.0
-    return kept, err, (None if changed else at)
+    return kept, err, (None if changed or not np.all(fit) else at)
 
 
 def _worst_subframe(p, truth, seg, src):
@@ -1050,7 +1060,7 @@ def _worst_subframe(p, truth, seg, src):
         return float(p.frames[0]), 0.0
     x, s = subframes(p.frames)
     moving = ~_jump_gaps(seg, src.frames, p.frames)
-    far = moving & _far_gaps(p.curve.evaluate(p.frames))
+    far = moving & _fine_gaps(p.curve.evaluate(p.frames), p.frames)
     if np.any(far):                          # as _keys_for measured them
         fine, g = _samples(p.frames, far, fine=True)
         x, s = np.concatenate([x, fine]), np.concatenate([s, g])

@@ -520,6 +520,10 @@ def restore_location(target, spot, key, tx):
         tx.touch(spot, fc)
         animdata.write_keys(fc, animdata.with_selection_of(fc, {name: keys[name] for name in animdata.ALL_ATTRS
                                                                 if name in keys}))
+        # as restore_job: handles no Bezier segment plays go back where they were (a BVH import's (0, 0))
+        unplayed = animdata.unplayed_handles(keys["interpolation"])
+        if np.any(unplayed) and len(fc.keyframe_points) == len(keys["co"]):
+            animdata.set_handles(fc, unplayed, keys["handle_left"], keys["handle_right"])
         restored += len(keys["co"])
     tx.save_record(action)
     del entries[key]

@@ -120,11 +120,13 @@ def test_restore_gives_the_capture_back_and_a_rerun_reduces_the_capture():
     assert len(location_curves(arm, base)[0].keyframe_points) < len(first[0])
     r = api.restore(list(arm.pose.bones))
     assert r["status"] == "FINISHED" and r["location_keys_restored"] == sum(len(k["co"]) for k in original)
-    # the keys as they were (the importer leaves the handles of its LINEAR keys unset: Blender's update sets
-    # them, and they do not play); and what plays, every 0.05 frame
+    # the keys as they were, handles too (the importer leaves those of its LINEAR keys at (0, 0), which
+    # no Bezier segment plays: a restore used to leave them where Blender's update puts them, 207 keys off);
+    # and what plays, every 0.05 frame
     for b, fc, fc0 in zip(original, location_curves(arm, base), location_curves(twin, base)):
         a = keys_of(fc)
-        for name in ("co", "interpolation", "type", "handle_left_type", "handle_right_type", "easing"):
+        for name in ("co", "interpolation", "type", "handle_left_type", "handle_right_type", "easing",
+                     "handle_left", "handle_right"):
             np.testing.assert_array_equal(a[name], b[name], err_msg=name)
         x = np.arange(b["co"][0, 0], b["co"][-1, 0], STEP)
         np.testing.assert_array_equal(played([fc], x), played([fc0], x))

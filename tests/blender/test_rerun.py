@@ -317,6 +317,22 @@ def test_another_armature_in_another_euler_order_is_refused_and_keeps_its_mode()
         assert_unchanged(before, snapshot())
 
 
+def test_restore_after_a_rename_and_a_hand_change_of_the_mode():
+    """Converted to quaternions, renamed, then put back in Euler by hand: the
+    record names an object that is no longer there, so it is this one's
+    (before: "nothing restored", pointing at the old name)."""
+    ob = scenes.eased()
+    mode = ob.rotation_mode
+    before = snapshot()
+    api.convert([ob], output="QUATERNION")
+    ob.name = "Renamed"
+    ob.rotation_mode = "ZYX"
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED" and ob.rotation_mode == mode, s["message"]
+    ob.name = "Eased"
+    assert_unchanged(before, snapshot())
+
+
 def test_restore_never_overwrites_keys_made_after_a_hand_change_of_the_mode():
     """Converted to quaternions, set back to Euler by hand and keyed again:
     those Euler keys are the animator's; Restore refuses (naming them) rather

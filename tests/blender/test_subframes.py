@@ -196,6 +196,27 @@ def test_a_fast_turn_after_a_slow_key_is_followed_off_the_gaps_middle(density, p
     assert figure <= promise or any("more than the" in w for w in summary["warnings"]), summary["warnings"]
 
 
+@pytest.mark.parametrize("gap", [0.03, 0.08, 0.2])
+def test_adaptive_with_the_source_keys_free_reports_a_fast_turn_as_it_plays(gap):
+    """The same fast turn inside the keys, the source keys free (the fitted
+    handles of motion capture): the fit's 0.05-frame samples do not look
+    inside a short far turn, so it keeps the curve's slopes there, and the
+    figure is measured finer (before: 0.016-0.075 deg reported where 1.5-14
+    deg played, with no warning)."""
+    ob = scenes.add_empty("Fast", "QUATERNION")
+    rz, rx = (lambda d: (math.cos(math.radians(d) / 2), 0, 0, math.sin(math.radians(d) / 2)),
+              lambda d: (math.cos(math.radians(d) / 2), math.sin(math.radians(d) / 2), 0, 0))
+    for f, q in ((1, rz(0)), (10, rz(20)), (10 + gap, rx(150)), (20, rx(170))):
+        scenes.key(ob, "rotation_quaternion", f, q)
+    frames = key_frames(ob, "rotation_quaternion")
+    source = rotation_at(ob, "rotation_quaternion", frames)
+    summary = api.convert([ob], interpolation="BEZIER", density="ADAPTIVE", keep_source_keys=False)
+    dev, at = max_deviation_every(ob, "rotation_quaternion", reference_curve(frames, source, "BEZIER"), 0.002)
+    figure = summary["max_deviation_deg"]
+    assert dev <= max(0.1 * 1.05, figure * 1.05), f"{dev:.4f} deg at frame {at:.3f} ({figure:.4f} reported)"
+    assert figure <= 0.1 or any("more than the" in w for w in summary["warnings"]), summary["warnings"]
+
+
 def test_no_written_key_moves_a_source_key():
     target, prop, frames, source = keyed("EULER", "YZX")
     api.convert([target], density="ADAPTIVE", tolerance=0.5)
