@@ -245,18 +245,18 @@ def is_linked(id_data):
 #: every per-key attribute: what a source record keeps and a restore writes back
 ALL_ATTRS = _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES
 #: what planning needs of a live source curve: all but the selection, which
-#: only keys written back need (complete_keys reads it then). From 5.0 on each
-#: selection flag, like co and each handle, is read key by key (~140 ns a key,
-#: against ~5 ns for interpolation or back): bench/results/RESULTS.md
+#: only keys written back need (with_selection_of reads it then). From 5.0 on
+#: each selection flag, like co and each handle, is read key by key (~140 ns a
+#: key, against ~5 ns for interpolation or back): bench/results/RESULTS.md
 SOURCE_ATTRS = _PAIRS + _ENUMS + _FLOATS + _HANDLE_TYPES
-SELECTION = _BOOLS
 
 
 def with_selection_of(fcurve, keys):
     """`keys` (to be written into fcurve, sorted by frame) with the selection
     that fcurve's key at the same frame has now, where they have none (a
-    recorded source, whose record keeps no selection); a key at a frame the
-    curve has no key at is left as a new key comes (selected)."""
+    source read without it, or a recorded one, whose record keeps none); a
+    key at a frame the curve has no key at is left as a new key comes
+    (selected)."""
     if fcurve is None or all(name in keys for name in _BOOLS) or not len(fcurve.keyframe_points):
         return keys
     now = read_keys(fcurve, ("co",) + _BOOLS)
@@ -287,14 +287,6 @@ def read_keys(fcurve, attrs=None):
         kp.foreach_get(name, buf)
         keys[name] = buf.reshape(n, 2) if pair else buf
     return keys
-
-
-def complete_keys(fcurve, keys):
-    """Reads whatever `keys` lacks to write the keys back exactly."""
-    missing = [a for a in _PAIRS + _ENUMS + _FLOATS + _BOOLS if a not in keys]
-    if missing:
-        keys.update(read_keys(fcurve, missing))
-    return add_handle_types(fcurve, keys)
 
 
 def add_handle_types(fcurve, keys):

@@ -547,7 +547,7 @@ class Gatherer:
                               "the same frame (Blender's update sorts them: move a key or press any key in "
                               "the Graph Editor)")
         cyclic = animdata.cycles_setting(fc) == "CYCLES"
-        ch = Channel(keys, fc.extrapolation, cyclic, curve=fc)
+        ch = Channel(keys, fc.extrapolation, cyclic)
         ch.moved = self._moved(fc, ch)
         return ch
 

@@ -58,14 +58,11 @@ class Channel:
     handle_right as (n, 2) float32 (frame, value); interpolation, easing,
     handle types, type as DNA ints; back, amplitude, period), its
     extrapolation, whether it cycles, and which keys have automatic handles
-    that are not where Blender would put them (moved by hand). curve: the
-    live F-curve the keys are, key for key (gather reads them without their
-    selection: animdata.SOURCE_ATTRS), or None (a recorded source)."""
+    that are not where Blender would put them (moved by hand)."""
     keys: dict
     extrapolation: str = "CONSTANT"
     cyclic: bool = False
     moved: Optional[np.ndarray] = None
-    curve: object = None
 
     @property
     def frames(self):

@@ -197,11 +197,8 @@ def write_job(job, p, out_prop, tx, report):
             tx.touch(spot, fc)
         kept = source_channel.keys if source_channel is not None else None
         around = _kept_keys_around(kept, p.start, p.end)
-        if around != (None, None):                  # their selection, read only now: the curve's own,
-            if source_channel.curve is not None:   # or (a recorded source) its keys' at their frames
-                animdata.complete_keys(source_channel.curve, kept)
-            else:
-                kept = animdata.with_selection_of(fc, kept)
+        if around != (None, None):                  # their selection, read only now (SOURCE_ATTRS)
+            kept = animdata.with_selection_of(fc, kept)
         if kept is not None and after is not None:
             kept = _mapped_after(kept, p.end, *after[c])      # values only: `around` stays
         if around not in arrays:
