@@ -516,21 +516,22 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
         # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
-        # middle): every 0.05 frame there; a gap that turns far may stray most off its middle (120 deg
-        # in 0.13 frame after a slow key strayed 2.2 deg at a third of it, 0.008 at the middle): finer
-        kept, far = _kept_gaps(seg, f, frames), moving & _fine_gaps(q, frames)
-        for which, fine in ((kept, False), (far, True)):
+        # middle): every 0.05 frame there; a gap that turns far, or is too short for a 0.05-frame sample,
+        # may stray most off its middle (120 deg in 0.13 frame after a slow key strayed 2.2 deg at a
+        # third of it, 0.008 at the middle): FAR_SAMPLES times at least
+        kept, fine = _kept_gaps(seg, f, frames), moving & _fine_gaps(q, frames)
+        for which, dense in ((kept, False), (fine, True)):
             if np.any(which):
                 err = np.maximum(err, _gap_errors(kind, order, frames, values, slopes_left, slopes_right,
-                                                  truth.curve, which, fine))
+                                                  truth.curve, which, dense))
         split = np.flatnonzero((err > REFINE_ABOVE) & moving & (np.diff(frames) >= 2 * SAME_FRAME))   # halves
         mids = f32(0.5 * (frames[split] + frames[split + 1]))                                   # stay 0.01 apart
         ok = (mids > frames[split]) & (mids < frames[split + 1])           # float32 may not split it
         mids, split = mids[ok], split[ok]
         if not len(mids):
             break
-        # ADAPTIVE keeps the keys that follow a far turn shorter than its 0.05-frame check can look into
-        short = far[split] & (np.diff(frames)[split] < 2 * SUBFRAME)
+        # ADAPTIVE keeps the keys refined inside gaps shorter than its 0.05-frame check can look into
+        short = np.diff(frames)[split] < 2 * SUBFRAME          # (split gaps are moving ones)
         was_forced = union_sorted(frames[forced], mids[short])
         frames = union_sorted(frames, mids)
         forced = member_sorted(frames, was_forced)
@@ -980,12 +981,13 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     idx = np.unique(np.concatenate(kept))
     p.keep(idx)
     p.max_deviation = float(worst)
-    if len(p.frames) > 1 and np.any(_fine_gaps(p.curve.evaluate(p.frames), p.frames)):
+    q = p.curve.evaluate(p.frames)
+    if len(p.frames) > 1 and np.any(_fine_gaps(q, p.frames)):
         measured = False                              # the search's 0.05-frame samples miss short far turns
     if measured and worst > 0:
         p.deviation_frame = where                     # fit_keys measured every sample of the kept keys
     else:
-        frame, err = _worst_subframe(p, truth, seg, src)
+        frame, err = _worst_subframe(p, truth, seg, src, q)
         p.deviation_frame = frame if err > 0 else where
         p.max_deviation = max(p.max_deviation, err)      # finer than the search's 0.05 frame on far turns
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
@@ -1054,15 +1056,16 @@ def _fitted_piece(p, src, seg, a, b, tolerance, curves):
     return kept, err, (None if changed or not np.all(fit) else at)
 
 
-def _worst_subframe(p, truth, seg, src):
-    """Where (frame, radians) the kept keys stray most, every SUBFRAME."""
+def _worst_subframe(p, truth, seg, src, q):
+    """Where (frame, radians) the kept keys stray most, every SUBFRAME (and
+    at least FAR_SAMPLES times in the _fine_gaps). q: the truth at p.frames."""
     if len(p.frames) < 2:
         return float(p.frames[0]), 0.0
     x, s = subframes(p.frames)
     moving = ~_jump_gaps(seg, src.frames, p.frames)
-    far = moving & _fine_gaps(p.curve.evaluate(p.frames), p.frames)
-    if np.any(far):                          # as _keys_for measured them
-        fine, g = _samples(p.frames, far, fine=True)
+    dense = moving & _fine_gaps(q, p.frames)
+    if np.any(dense):                        # as _keys_for measured them
+        fine, g = _samples(p.frames, dense, fine=True)
         x, s = np.concatenate([x, fine]), np.concatenate([s, g])
         order = np.argsort(x, kind="stable")
         x, s = x[order], s[order]
