@@ -129,7 +129,7 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
             jobs += found
         jobs = _one_job_per_curve_set(run, jobs)
         if opts.density == "ADAPTIVE" and opts.tolerance_mode == "DISTANCE":
-            jobs = _without_constrained_rigs(run, jobs)
+            jobs = _jobs_distance_can_bound(run, jobs)
         run.start_progress(2 * len(jobs))
         if opts.reduces_location:
             run.located = {(j.target.owner.name, j.target.base) for j in jobs if _has_location(run, j.target)}
@@ -486,7 +486,7 @@ def _moved_by_others(arm):
     return None
 
 
-def _without_constrained_rigs(run, jobs):
+def _jobs_distance_can_bound(run, jobs):
     """The jobs DISTANCE can bound: distance.py follows the parent chain of
     the selected armatures, so rotations of a rig with a bone constraint or
     a driver that plays a part (a Copy Rotation from a short bone played 25x
