@@ -182,6 +182,26 @@ class PlayedAction:
             elif s.action == self.action and (not SLOTTED or s.action_slot == self.slot):
                 yield s
 
+    def other_strips_animating(self, data_paths):
+        """This ID's own NLA strips (meta strips' inner ones, muted ones too)
+        that play another action or slot than this one and animate one of
+        `data_paths`: [(strip name, action name, data path)], each pair once."""
+        if self.adt is None:
+            return []
+        out = []
+        stack = [s for track in self.adt.nla_tracks for s in track.strips]
+        while stack:
+            s = stack.pop()
+            if s.type == "META":
+                stack.extend(s.strips)
+                continue
+            if s.action is None or (s.action == self.action and (not SLOTTED or s.action_slot == self.slot)):
+                continue
+            bag = (_channelbag(s.action, s.action_slot) if s.action_slot is not None else None) if SLOTTED else s.action
+            paths = {fc.data_path for fc in (bag.fcurves if bag is not None else ())}
+            out += [(s.name, s.action.name, path) for path in data_paths if path in paths]
+        return out
+
     def scene_to_action(self, frame, stretch=1.0):
         """Scene frame -> action frame: through the scene's time stretching
         (`stretch`: time_stretch) and the tweaked NLA strip, if any (offset,

@@ -25,8 +25,8 @@ import numpy as np
 
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                rotations as rot, write)
-from .gather import (QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, location_scale, mode_label,
-                     parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
+from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, baked_curve, location_scale,
+                     mode_label, parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -141,6 +141,7 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
         # gather (bpy reads), then plan (no bpy but the source curves' evaluation), in the jobs' order
         for r in [_prepared(run, job) for job in jobs]:
             _accept(run, r, _planned(run, r))
+        _refuse_mode_switches(run)
         if run.located:
             _plan_locations(run)
         if run.tolerances:
@@ -332,8 +333,9 @@ def _skipped_lines(skipped):
     return lines
 
 
-def _why_no_keys(targets, context, run):
-    """What to do instead, when the selection has no rotation keys to convert."""
+def _why_no_keys(targets, context, run, lead="the selection has no rotation keys", verb="convert"):
+    """What to do instead, when the selection has no rotation keys to
+    convert (a restore: none converted, verb "restore")."""
     hints = []
     for t in targets:
         if run.options.location == "REDUCE" and _has_location(run, t):
@@ -347,13 +349,13 @@ def _why_no_keys(targets, context, run):
         elif not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
                                                                               for s in tr.strips):
             hints.append(f"{t.name} is animated only through NLA strips: enter tweak mode on the strip "
-                         "(Tab in the NLA editor) to convert its action")
+                         f"(Tab in the NLA editor) to {verb} its action")
         elif not t.is_bone and t.owner.type == "ARMATURE" and t.owner.pose is not None and \
                 adt is not None and adt.action is not None and any(
                     fc.data_path.startswith("pose.bones[") and ".rotation_" in fc.data_path
                     for fc in _curves_of(t.owner)):
             hints.append(f"{t.name}'s bones are keyed: in Pose Mode, select the bones to convert")
-    return "the selection has no rotation keys" + (": " + "; ".join(hints) if hints else "")
+    return lead + (": " + "; ".join(hints) if hints else "")
 
 
 def _curves_of(owner):
@@ -442,6 +444,63 @@ def _refusal_before_planning(run, job, out_prop, start, end):
                 f"frame_step, or delete stray keys far from the animation")
     run.estimated += estimate
     return None
+
+
+def _refuse_mode_switches(run):
+    """Output QUATERNION sets each target it converts to Quaternion mode,
+    where Blender stops playing what the Euler or axis-angle mode played
+    (rotation_euler, delta_rotation_euler) and plays the quaternion curves
+    it ignored. So every rotation the mode plays must be converted in this
+    run, and no quaternion curve may be waiting unplayed: where that fails,
+    every rotation that would switch the target is refused (until none is
+    left: one refused may leave another target's rotation behind)."""
+    while True:
+        switching = {}                    # target -> the planned rotations that would switch its mode
+        for entry in run.planned:
+            job, _, _, out_kind = entry
+            for t in [job.target] + job.sharers if out_kind == "QUATERNION" else ():
+                if t.rna.rotation_mode != "QUATERNION":
+                    switching.setdefault((t.owner.as_pointer(), t.base), (t, []))[1].append(entry)
+        refused = {}
+        for t, entries in switching.values():
+            reason = _left_by_mode_switch(run, t, {e[0].prop for e in entries}, {e[2] for e in entries})
+            if reason is not None:
+                refused.update({id(e[0]): reason for e in entries})
+        if not refused:
+            return
+        for job, *_ in run.planned:
+            if id(job) in refused:
+                run.skip(job, refused[id(job)])
+        run.planned = [e for e in run.planned if id(e[0]) not in refused]
+
+
+def _left_by_mode_switch(run, t, converted, written):
+    """Why setting target t to Quaternion mode would change what it plays
+    beyond the rotations `converted` (source properties) into `written`
+    (None: it would not)."""
+    spot = run.gather.spot(t.owner)
+    family = "AXIS_ANGLE" if t.rna.rotation_mode == "AXIS_ANGLE" else "EULER"
+    props = lambda fam: [(p, rot.channels(k)) for p, k in DRIVING[fam] if not (t.is_bone and p.startswith("delta_"))]
+    stops, revives = [], []
+    for group, fam, skip in ((stops, family, converted), (revives, "QUATERNION", written)):
+        for prop, width in props(fam):
+            path = t.base + prop
+            if any(spot.driver(path, i) is not None for i in range(width)):
+                group.append(f"its {prop} (driven by a driver)")
+            elif prop not in skip and any(spot.find(path, i) is not None for i in range(width)):
+                group.append(f"its {prop} (which this run does not convert)" if group is stops else
+                             f"its {prop} curves (which do not play now)")
+    played = {t.base + p: p for p, _ in props(family)}
+    ignored = {t.base + p: p for p, _ in props("QUATERNION")}
+    for strip, action, path in spot.other_strips_animating(list(played) + list(ignored)):
+        (stops if path in played else revives).append(
+            f"its {played.get(path) or ignored[path]} in NLA strip '{strip}' (action '{action}')")
+    if not stops and not revives:
+        return None
+    what = " and ".join(([f"{', '.join(stops)} would stop playing"] if stops else []) +
+                        ([f"{', '.join(revives)} would play again"] if revives else []))
+    return (f"output QUATERNION would set {t.name} to Quaternion mode, where {what}: keep the rotation mode "
+            "(output KEEP)")
 
 
 # --- DISTANCE: a tolerance in scene units through the hierarchy (distance.py) ----------------
@@ -788,13 +847,7 @@ def _write_all(run):
             for target in [job.target] + job.sharers:
                 write.set_rotation_mode(job, mode, tx, target)
             written[id(job)] = write.write_job(job, p, out_prop, tx, lambda c: run.tick(per_channel))
-        for job, p, out_prop, out_kind in run.planned:
-            if job.record is not None and job.current_prop != out_prop:
-                write.remove_curves(job, job.current_prop, tx)
-            elif job.record is None and out_prop != job.prop:
-                for fc in job.fcurves:
-                    if fc is not None:
-                        tx.remove(job.spot, fc)
+        for job, *_ in run.planned:
             if job.record is not None:
                 write.drop_record(job, tx)
             for name in stale[id(job)][0]:
@@ -814,6 +867,15 @@ def _write_all(run):
             if lp is not None:
                 keys = write.write_location(job.target, job.spot, lp, tx)
                 write.save_location_record(job.target, job.spot, lp, keys, _location_summary(job, lp), tx)
+        # last: a rollback can only add a removed curve at the end of the channel list, so nothing
+        # that may fail comes after the removals
+        for job, p, out_prop, out_kind in run.planned:
+            if job.record is not None and job.current_prop != out_prop:
+                write.remove_curves(job, job.current_prop, tx)
+            elif job.record is None and out_prop != job.prop:
+                for fc in job.fcurves:
+                    if fc is not None:
+                        tx.remove(job.spot, fc)
     except Exception as e:
         tx.rollback()
         raise ConvertError(f"Slerp Keys: writing failed ({type(e).__name__}: {e}); "
@@ -862,7 +924,8 @@ def restore(targets=None, *, context=None):
             restored.append(job)
         if not restored:
             message = "Slerp Keys: nothing restored: " + (
-                "no converted rotation is selected" if not run.gather.skipped else
+                _why_no_keys(unique_targets(_things(targets, context)), context, run,
+                             "no converted rotation is selected", "restore") if not run.gather.skipped else
                 "; ".join(_skipped_lines(run.gather.skipped)))
             return _summary("CANCELLED", message, run, t0)
         # found before any record goes: bones that traded names hold each other's entry names
@@ -908,6 +971,10 @@ def _refusal_of_restore(job):
     Players of the same action that are not restored with it would keep the
     converted rotation mode over the source's curves (playing a still pose)."""
     spot, base = job.spot, job.target.base
+    out_kind = "QUATERNION" if job.current_prop.endswith("quaternion") else job.kind
+    baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], out_kind, job.current_prop)
+    if baked is not None:
+        return baked
     if job.current_prop != job.prop:
         fcs = [fc for fc in (spot.find(base + job.prop, i) for i in range(4)) if fc is not None]
         frames = [k.co[0] for fc in fcs for k in fc.keyframe_points]

@@ -31,6 +31,9 @@ QUATERNION_TWIN = {"rotation_euler": "rotation_quaternion", "rotation_axis_angle
 CHANNEL_LABELS = {"QUATERNION": "WXYZ", "EULER": "XYZ", "AXIS_ANGLE": ("angle", "X", "Y", "Z")}
 # automatic handles further than this from where Blender puts them were moved by hand
 MOVED = 1e-4
+# key values beyond this are refused: their squares overflow float32 (1.8e19), in Blender's
+# normalisation and in the handles' arithmetic (an infinite value is stored as 3.4e38)
+HUGE_VALUE = 1e18
 
 
 @dataclass
@@ -87,6 +90,17 @@ class Job:
 
 def label(kind, prop, i):
     return f"{prop}[{i}] ({CHANNEL_LABELS[kind][i]})"
+
+
+def baked_curve(curves, kind, prop):
+    """Why curves [(channel, F-curve)] cannot be read or written (None:
+    they can): one baked to samples (Keys to Samples) holds no keyframes,
+    and keys written into it would play beside its samples."""
+    for i, fc in curves:
+        if len(fc.sampled_points):
+            return (f"F-curve {label(kind, prop, i)} holds baked samples (Keys to Samples), not keys: turn them "
+                    "back into keys first (Graph Editor: Channel > Samples to Keys)")
+    return None
 
 
 def targets_from_context(context=None):
@@ -472,6 +486,9 @@ class Gatherer:
                   if fc is not None]
         kind, prop = (job.kind, job.prop) if job.record is None else \
             (("QUATERNION" if job.current_prop.endswith("quaternion") else job.kind), job.current_prop)
+        baked = baked_curve(curves, kind, prop)
+        if baked is not None:
+            return baked
         for i, fc in curves:
             name = label(kind, prop, i)
             if fc.lock or (fc.group is not None and fc.group.lock):
@@ -514,6 +531,8 @@ class Gatherer:
         else:
             static = np.array(getattr(target.rna, job.prop), dtype=float)
             channels = [self._channel(fc, names[i]) for i, fc in enumerate(job.fcurves)]
+            if not any(ch is not None and len(ch) for ch in channels):
+                raise SourceError(f"its {job.prop} F-curves hold no keys: key them, or delete the empty curves")
             curves = job.fcurves
             job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
                              target.rna.name if target.is_bone else "Object Transforms")
@@ -534,6 +553,12 @@ class Gatherer:
             r, c = np.argwhere(bad)[0]
             where = "a key's frame" if c == 0 else f"the key at frame {keys['co'][r, 0]:g}"
             raise SourceError(f"{name}: {where} is {keys['co'][r, c]}: fix or delete that key")
+        huge = np.abs(keys["co"][:, 1]) > HUGE_VALUE
+        if np.any(huge):
+            r = int(np.flatnonzero(huge)[0])
+            raise SourceError(f"{name}: the key at frame {keys['co'][r, 0]:g} has the value {keys['co'][r, 1]:.3g}, "
+                              "too large for a rotation (Blender's float arithmetic overflows on it): fix or delete "
+                              "that key")
         for side in ("handle_left", "handle_right"):
             bad = ~np.all(np.isfinite(keys[side]), axis=1)
             if np.any(bad):
@@ -614,8 +639,9 @@ class Gatherer:
 
     def _period(self, job, channels):
         """The cycle length in frames: every keyed channel cycles (the Cycles
-        modifier) over the same keys, or the action is cyclic over a manual
-        frame range; None otherwise."""
+        modifier) over the same keys; None otherwise. An action marked
+        cyclic over a manual frame range does not loop without the modifier
+        (Blender plays the curves once, the ends at rest): no cycle."""
         keyed = [ch for ch in channels if ch is not None and len(ch)]
         if keyed and all(ch.cyclic for ch in keyed):
             spans = {(float(ch.frames[0]), float(ch.frames[-1])) for ch in keyed}
@@ -625,9 +651,6 @@ class Gatherer:
                                   "on the cycle's first and last frame")
             a, b = spans.pop()
             return b - a if b > a else None
-        action = job.spot.action
-        if action is not None and getattr(action, "use_frame_range", False) and getattr(action, "use_cyclic", False):
-            return float(action.frame_end - action.frame_start)
         return None
 
 
@@ -657,6 +680,8 @@ def read_location(gatherer, target, start, end, scale=None):
             raise LocationRefused(f"{what}: the F-curve is locked")
         if fc.mute or (fc.group is not None and fc.group.mute):
             raise LocationRefused(f"{what}: the F-curve is muted")
+        if len(fc.sampled_points):
+            raise LocationRefused(f"{what}: it holds baked samples (Keys to Samples), not keys")
         if len(fc.modifiers):
             raise LocationRefused(f"{what}: it has {fc.modifiers[0].type.title().replace('_', ' ')} modifiers, "
                                   "which the keys alone do not play")

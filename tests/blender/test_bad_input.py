@@ -372,3 +372,129 @@ def test_the_action_index_stays_current_through_new_and_remove():
     spot.remove(find(ob, "rotation_euler", 1))
     assert spot.find("rotation_euler", 1) is None and find(ob, "rotation_euler", 1) is None
     assert spot.find("rotation_euler", 0) == find(ob, "rotation_euler", 0) is not None
+
+
+def _samples(fc):
+    return [tuple(p.co) for p in fc.sampled_points]
+
+
+@pytest.mark.parametrize("baked", [1, 4])
+def test_curves_baked_to_samples_are_refused_by_name(baked):
+    """Keys to Samples leaves a curve with samples and no keyframes: one
+    such channel was read as keyless, keys were written in beside its
+    samples, and a restore then deleted the curve (24 deg off); four raised
+    an IndexError and converted nothing. Refused, naming the channel; the
+    other targets convert."""
+    ob = quat_object("Baked")
+    good = quat_object("Good")
+    for i in range(baked):
+        find(ob, "rotation_quaternion", i).convert_to_samples(1, 20)
+    samples = [_samples(find(ob, "rotation_quaternion", i)) for i in range(4)]
+    t = np.arange(1, 20.0001, 0.5)
+    played = rotation_at(ob, "rotation_quaternion", t)
+    summary = api.convert([ob, good])
+    assert summary["status"] == "FINISHED" and [c["target"] for c in summary["converted"]] == ["Good"]
+    reason = skipped_reasons(summary)["Baked rotation_quaternion"]
+    assert "F-curve rotation_quaternion[0] (W) holds baked samples" in reason and "Samples to Keys" in reason
+    assert [_samples(find(ob, "rotation_quaternion", i)) for i in range(4)] == samples
+    assert all(len(find(ob, "rotation_quaternion", i).keyframe_points) == (0 if i < baked else 3) for i in range(4))
+    assert np.array_equal(rotation_at(ob, "rotation_quaternion", t), played)
+
+
+def test_a_conversion_baked_to_samples_since_is_not_restored():
+    """Restoring through a curve baked to samples since would replace the
+    samples by the source's keys without a word: refused, naming it."""
+    ob = quat_object("Q")
+    assert api.convert([ob])["status"] == "FINISHED"
+    find(ob, "rotation_quaternion", 2).convert_to_samples(1, 20)
+    before = snapshot()
+    samples = _samples(find(ob, "rotation_quaternion", 2))
+    summary = api.restore([ob])
+    assert summary["status"] == "CANCELLED"
+    assert "F-curve rotation_quaternion[2] (Y) holds baked samples" in skipped_reasons(summary)["Q rotation_quaternion"]
+    assert _samples(find(ob, "rotation_quaternion", 2)) == samples
+    assert_unchanged(before, snapshot())
+
+
+def test_rotation_curves_without_keys_are_skipped_by_name():
+    """Curves emptied of keys (some importers and scripts leave them) raised
+    an IndexError that cancelled every other target of the run."""
+    ob = quat_object("Hollow")
+    for i in range(4):
+        kp = find(ob, "rotation_quaternion", i).keyframe_points
+        while len(kp):
+            kp.remove(kp[0])
+    good = quat_object("Good")
+    summary = api.convert([ob, good])
+    assert summary["status"] == "FINISHED" and [c["target"] for c in summary["converted"]] == ["Good"]
+    assert "hold no keys" in skipped_reasons(summary)["Hollow rotation_quaternion"]
+    assert all(len(find(ob, "rotation_quaternion", i).keyframe_points) == 0 for i in range(4))
+
+
+def _channel_list(ob):
+    spot = animdata.PlayedAction(ob)
+    return ([(fc.data_path, fc.array_index, fc.group.name if fc.group else None) for fc in spot.fcurves],
+            [g.name for g in spot.groups])
+
+
+def test_a_failed_run_leaves_the_channel_list_in_its_order(monkeypatch):
+    """A rollback can only add a removed curve back at the end of the list:
+    after a failure past the removals, an object's Euler curves came back
+    after its location, Z, Y, X, and two bones' groups traded places. The
+    replaced curves now go last, after everything that may fail."""
+    ob = euler_object("E")
+    for f in (1, 12, 30):
+        scenes.key(ob, "location", f, (0.1 * f, 0.0, 0.0))
+    arm = scenes.armature("Rig", ["A", "B"])
+    for name in ("A", "B"):
+        pb = arm.pose.bones[name]
+        pb.rotation_mode = "XYZ"
+        for f, e in ((1, (0.0, 0.0, 0.0)), (20, (0.4, 1.2, 0.5)), (40, (0.2, 0.3, 1.4))):
+            scenes.key(pb, "rotation_euler", f, e)
+        scenes.key(pb, "location", 1, (0.0, 0.0, 0.0))
+    lists = [_channel_list(ob), _channel_list(arm)]
+    before = snapshot()
+    real = write.save_record
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("disk on fire")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(write, "save_record", failing)
+    with pytest.raises(api.ConvertError, match="every curve was restored"):
+        api.convert([ob, arm.pose.bones["A"], arm.pose.bones["B"]], output="QUATERNION")
+    monkeypatch.setattr(write, "save_record", real)
+    assert len(calls) == 3
+    assert_unchanged(before, snapshot())
+    assert [_channel_list(ob), _channel_list(arm)] == lists
+
+
+def test_a_value_blender_overflows_on_is_refused_naming_the_key():
+    """An infinite value typed into a key is stored as 3.4e38: it was taken,
+    with a NumPy overflow warning and a note about float32 frames."""
+    ob = euler_object("Big")
+    find(ob, "rotation_euler", 1).keyframe_points[1].co[1] = float("inf")
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    reason = skipped_reasons(summary)["Big rotation_euler"]
+    assert "rotation_euler[1] (Y): the key at frame 12 has the value 3.4e+38, too large for a rotation" in reason
+    assert_unchanged(before, snapshot())
+
+
+def test_a_restore_of_an_action_moved_into_an_nla_strip_says_to_tweak_it():
+    """It said only "no converted rotation is selected"."""
+    ob = quat_object("Q")
+    assert api.convert([ob])["status"] == "FINISHED"
+    adt = ob.animation_data
+    strip = adt.nla_tracks.new().strips.new("Q", 1, adt.action)
+    if animdata.SLOTTED:
+        strip.action_slot = adt.action_slot
+    adt.action = None
+    summary = api.restore([ob])
+    assert summary["status"] == "CANCELLED"
+    assert "no converted rotation is selected: Q is animated only through NLA strips: enter tweak mode on the " \
+           "strip (Tab in the NLA editor) to restore its action" in summary["message"], summary["message"]

@@ -518,3 +518,98 @@ def test_a_foreign_slerp_keys_property_is_never_overwritten(bad):
     assert api.restore([ob])["status"] == "CANCELLED"
     assert ob.animation_data.action["slerp_keys"] == bad
     assert_unchanged(before, snapshot())
+
+
+# --- output QUATERNION switches the whole target's mode ------------------------------------
+
+def _with_delta(how):
+    """An Euler object whose delta_rotation_euler plays too: keyed ("keys",
+    converted along), driven, or keyed in a locked curve (not converted)."""
+    ob = euler_object("D")
+    if how == "driver":
+        ob.driver_add("delta_rotation_euler", 2).driver.expression = "frame * 0.05"
+    else:
+        for f, e in ((1, (0.0, 0.0, 0.0)), (60, (0.0, 0.3, 1.5))):
+            scenes.key(ob, "delta_rotation_euler", f, e)
+        if how == "locked":
+            find(ob, "delta_rotation_euler", 2).lock = True
+    return ob
+
+
+@pytest.mark.parametrize("how", ["keys", "driver", "locked"])
+def test_output_quaternion_refuses_a_mode_switch_that_would_stop_an_unconverted_delta_rotation(how):
+    """Blender plays delta_rotation_euler only in an Euler mode: output
+    QUATERNION converted rotation_euler and switched the mode while a
+    driven or locked delta rotation stayed behind, 84-86 deg off at the
+    first key. Refused, naming it; a keyed delta converts along."""
+    ob = _with_delta(how)
+    t = np.arange(1, 60.0001, 0.5)
+    keys = np.array([1.0, 60.0])                         # where both are keyed: between, each takes its path
+    played, at_keys = played_rotation(ob, t), played_rotation(ob, keys)
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    if how == "keys":
+        assert summary["status"] == "FINISHED" and summary["rotations"] == 2, summary["message"]
+        assert ob.rotation_mode == "QUATERNION"
+        assert np.max(angle_between(played_rotation(ob, keys), at_keys)) < 1e-3 * DEG
+        return
+    assert summary["status"] == "CANCELLED", summary["message"]
+    reason = dict(summary["skipped"])["D rotation_euler"]
+    assert "would set D to Quaternion mode, where its delta_rotation_euler" in reason
+    assert ("(driven by a driver)" if how == "driver" else "(which this run does not convert)") in reason
+    assert "would stop playing" in reason
+    assert "output KEEP" in reason
+    assert ob.rotation_mode == "XYZ"
+    assert_unchanged(before, snapshot())
+    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
+    assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "KEEP leaves the mode and converts"
+
+
+def test_output_quaternion_refuses_stale_delta_quaternion_curves_it_would_revive():
+    """delta_rotation_quaternion curves do not play in an Euler mode: the
+    summary said so, and output QUATERNION then made them play (17.7-80 deg
+    off). Refused like stale rotation_quaternion curves."""
+    ob = euler_object("S")
+    ob.rotation_mode = "QUATERNION"
+    for f, q in ((10, (1.0, 0.0, 0.0, 0.0)), (30, (0.8, 0.6, 0.0, 0.0))):
+        scenes.key(ob, "delta_rotation_quaternion", f, q)
+    ob.rotation_mode = "XYZ"
+    ob.delta_rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
+    t = np.arange(1, 60.0001, 0.5)
+    played = played_rotation(ob, t)
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "CANCELLED", summary["message"]
+    reason = dict(summary["skipped"])["S rotation_euler"]
+    assert "its delta_rotation_quaternion curves (which do not play now) would play again" in reason
+    assert_unchanged(before, snapshot())
+    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
+
+
+def test_output_quaternion_refuses_to_stop_the_target_s_own_nla_strips_of_another_action():
+    """An object plays an NLA strip of 'Idle' (Euler keys) under its action
+    'Wave': converting Wave with output QUATERNION switched the mode, and
+    Idle stopped playing (26-119 deg off). Refused, naming the strip."""
+    ob = scenes.add_empty("Dancer", "XYZ")
+    for f, e in ((1, (0.0, 0.0, 0.0)), (30, (0.0, 0.0, 1.5))):
+        scenes.key(ob, "rotation_euler", f, e)
+    idle = ob.animation_data.action
+    idle.name = "Idle"
+    strip = ob.animation_data.nla_tracks.new().strips.new("Idle", 1, idle)
+    if animdata.SLOTTED:
+        strip.action_slot = ob.animation_data.action_slot
+    ob.animation_data.action = None
+    for f, e in ((1, (0.0, 0.0, 0.0)), (10, (0.5, 0.2, 0.1)), (20, (1.0, -0.3, 0.6)), (30, (0.2, 0.4, 1.2))):
+        scenes.key(ob, "rotation_euler", f, e)
+    ob.animation_data.action.name = "Wave"
+    ob.animation_data.action_blend_type = "ADD"
+    t = np.arange(1, 30.0001, 0.5)
+    played = played_rotation(ob, t)
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "CANCELLED", summary["message"]
+    reason = dict(summary["skipped"])["Dancer rotation_euler"]
+    assert "its rotation_euler in NLA strip 'Idle' (action 'Idle')" in reason and "would stop playing" in reason
+    assert_unchanged(before, snapshot())
+    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
+    assert api.convert([ob], output="KEEP")["status"] == "FINISHED"

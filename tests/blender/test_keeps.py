@@ -388,22 +388,35 @@ def test_a_cycle_plays_the_same_whatever_its_curves_extrapolation(output):
         assert np.array_equal(co_a, co_b) and np.allclose(h_a, h_b, rtol=0, atol=1e-6)
 
 
-def test_a_cyclic_action_range_is_converted_closed():
-    ob = scenes.walk_cycle()
-    for fc in scenes.curves_of(ob, "rotation_euler"):
-        fc.modifiers.remove(fc.modifiers[0])
-    action = ob.animation_data.action
-    action.use_frame_range = True
-    action.frame_start, action.frame_end = 1, 33
-    action.use_cyclic = True
-    summary = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
-    assert summary["kept"]["cycles"] == 1
-    # C1 across the wrap: arriving at frame 33 as it leaves frame 1
-    h = 1e-3
-    a = rotation_at(ob, "rotation_euler", np.array([33 - h, 33.0]))
-    b = rotation_at(ob, "rotation_euler", np.array([1.0, 1 + h]))
-    mean = speed(ob, frames_over(1, 33)).mean()
-    assert abs(angle_between(a[:1], a[1:])[0] - angle_between(b[:1], b[1:])[0]) / h < 0.01 * mean
+@pytest.mark.parametrize("closed", [True, False])
+def test_a_cyclic_action_without_the_cycles_modifier_converts_as_blender_plays_it(closed):
+    """Marking an action cyclic over a manual frame range does not make it
+    loop: without the Cycles modifier Blender plays its curves once, the
+    ends at rest. The conversion took it for a cycle: open keys then
+    started and stopped at 3.4 and 7 deg a frame, 9.6 deg off. It now
+    converts exactly as the same action unmarked, the ends at rest."""
+    written = []
+    for marked in (False, True):
+        scenes.empty_scene()
+        ob = scenes.walk_cycle()
+        for fc in scenes.curves_of(ob, "rotation_euler"):
+            fc.modifiers.remove(fc.modifiers[0])
+            if not closed:                      # the last key another pose: nothing closes
+                fc.keyframe_points[-1].co[1] += 0.4
+            fc.update()
+        action = ob.animation_data.action
+        action.use_frame_range = marked
+        action.frame_start, action.frame_end = 1, 33
+        action.use_cyclic = marked
+        summary = api.convert([ob], interpolation="BEZIER", density="EVERY_STEP")
+        assert summary["status"] == "FINISHED" and summary["kept"]["cycles"] == 0, summary["message"]
+        mean = speed(ob, frames_over(1, 33)).mean()
+        ends = speed(ob, np.array([1.0, 1.001, 32.999, 33.0]))[[0, 2]]
+        assert np.all(ends < 0.01 * mean), ends / mean
+        written.append([(np.array([tuple(k.co) + tuple(k.handle_left) + tuple(k.handle_right)
+                                   for k in fc.keyframe_points])) for fc in scenes.curves_of(ob, "rotation_euler")])
+    for a, b in zip(*written):
+        assert np.array_equal(a, b)
 
 
 @pytest.mark.parametrize("setting, message", [

@@ -236,6 +236,8 @@ def test_a_failed_run_leaves_the_location_as_it_was(monkeypatch):
     (lambda fc, pb: setattr(fc.keyframe_points[40], "interpolation", "CONSTANT"), "is not Bezier or linear"),
     (lambda fc, pb: fc.modifiers.new("NOISE"), "Noise modifiers"),
     (lambda fc, pb: pb.lock_location.__setitem__(1, True), "lock_location[1] is set"),
+    (lambda fc, pb: fc.convert_to_samples(int(fc.keyframe_points[0].co[0]), int(fc.keyframe_points[-1].co[0])),
+     "holds baked samples"),
 ])
 def test_keys_that_mean_more_than_samples_are_left_alone_by_name(spoil, words):
     arm, root, base = mocap()
