@@ -8,6 +8,12 @@ output), and runs the rest, each as a command line of its own: the
 single-file CLI in the same Blender binary or bpy interpreter. --list-jobs
 writes those same command lines instead of running them.
 
+A file is up to date when its JSON says it was converted with the same
+settings from the input as it is now, into the output as it is now (size
+and modification time of both, taken when the input was read and the output
+written): an input replaced by an older file, or saved again while it was
+being converted, and an output cut short or replaced, are converted again.
+
 Exit status of a batch: 0 every file converted (or up to date); 1 the batch
 could not start (a path that cannot be written); 2 bad arguments; 10 + N
 when N files failed (N up to 99; 109 is 99 or more).
@@ -38,10 +44,11 @@ def exit_status(failed):
 class Job:
     """One file of a batch: where it comes from, where it goes, how it runs."""
 
-    def __init__(self, number, total, source, output):
+    def __init__(self, number, total, source, output, name=None):
         self.number, self.total = number, total
         self.input = source
         self.output = output
+        self.display = name or os.path.basename(source)   # its path in the folder given: two take.bvh differ
         self.summary = output + ".json"
         self.log = output + ".log"
         self.command = None
@@ -53,28 +60,39 @@ class Job:
 
     @property
     def name(self):
-        return os.path.basename(self.input)
+        return self.display
+
+
+def _walk(path, out_dir):
+    """The input files of a folder, sorted, recursively: linked folders
+    followed (each real folder once: a link loop ends), hidden files and
+    folders and the output folder (however it is named) left out."""
+    real_out = os.path.realpath(out_dir) if out_dir else None
+    visited = set()
+    for root, dirs, files in os.walk(path, followlinks=True):
+        real = os.path.realpath(root)
+        if real in visited or (real == real_out and root != path):     # the input folder itself: _written_by_batch
+            dirs[:] = []
+            continue
+        visited.add(real)
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        for f in sorted(files):
+            if not f.startswith(".") and os.path.splitext(f)[1].lower() in INPUT_EXTENSIONS:
+                yield os.path.join(root, f)
 
 
 def expand(inputs, output_dir, usage_error):
     """(absolute input file, path relative to the output folder without its
-    extension) for every input: files as given, folders searched (recursively,
-    sorted; hidden folders and the output folder left out) for .blend, .bvh
-    and .fbx files. Raises usage_error for a missing input, a file of another
-    kind, or no files at all."""
+    extension) for every input: files as given, folders searched (_walk) for
+    .blend, .bvh and .fbx files. Raises usage_error for a missing input, a
+    file of another kind, or no files at all."""
     out_dir = os.path.abspath(output_dir) if output_dir else None
     found, seen = [], set()
     for given in inputs:
         path = os.path.abspath(given)
         if os.path.isdir(path):
-            inside = []
-            for root, dirs, files in os.walk(path):
-                dirs[:] = sorted(d for d in dirs if not d.startswith(".")
-                                 and os.path.join(root, d) != out_dir)
-                for f in sorted(files):
-                    if os.path.splitext(f)[1].lower() in INPUT_EXTENSIONS:
-                        full = os.path.join(root, f)
-                        inside.append((full, os.path.splitext(os.path.relpath(full, path))[0]))
+            inside = [(full, os.path.splitext(os.path.relpath(full, path))[0]) for full in _walk(path, out_dir)
+                      if not _written_by_batch(full, out_dir)]
             if not inside:
                 raise usage_error(f"--input {given!r}: the folder holds no {', '.join(INPUT_EXTENSIONS)} file")
             pairs = inside
@@ -91,6 +109,33 @@ def expand(inputs, output_dir, usage_error):
     return found
 
 
+def _written_by_batch(path, out_dir):
+    """Whether `path`, found in an input folder that is (or holds) the
+    output folder, is the output of an earlier run of a batch there (its
+    JSON beside it names it as the output of another input): not an input."""
+    if out_dir is None or not os.path.realpath(path).startswith(os.path.realpath(out_dir) + os.sep):
+        return False
+    data = _load(path + ".json")
+    return (isinstance(data, dict) and isinstance(data.get("output"), str) and isinstance(data.get("input"), str)
+            and same_file(data["output"], path) and not same_file(data["input"], path))
+
+
+def name_max(folder):
+    """The longest file name (bytes) the file system of `folder` (or of its
+    nearest existing parent) takes."""
+    while folder and not os.path.isdir(folder):
+        folder = os.path.dirname(folder)
+    try:
+        return os.pathconf(folder or ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def _inode(path):
+    st = os.stat(path)
+    return (st.st_dev, st.st_ino)
+
+
 def same_file(a, b):
     """Whether paths a and b name one file (links followed), existing or not."""
     return os.path.realpath(a) == os.path.realpath(b) or (
@@ -102,19 +147,29 @@ def plan(inputs, output_dir, fmt, usage_error):
     would write one output, or an output would be an input."""
     found = expand(inputs, output_dir, usage_error)
     out_dir = os.path.abspath(output_dir)
-    by_output = {}
+    by_output, names = {}, {}
     for full, rel in found:
         out = os.path.join(out_dir, rel + "." + fmt)
         if out in by_output:
-            raise usage_error(f"{by_output[out]!r} and {full!r} would both be written to {out!r}: "
-                              "give them separately, from different folders")
+            raise usage_error(f"{by_output[out]!r} and {full!r} would both be written to {out!r}: rename one, "
+                              "or convert them in two batches with different --output-dir")
         by_output[out] = full
-    inputs_ = {os.path.realpath(full) for full, _ in found}
+        names[out] = os.path.join(os.path.dirname(rel), os.path.basename(full))
+    inputs_ = {os.path.realpath(full) for full, _ in found} | {_inode(full) for full, _ in found}
     for out, full in by_output.items():
-        if os.path.realpath(out) in inputs_:     # through links too: an output folder linked to the input's
+        # through links too (an output folder linked to the input's), and hard links
+        if os.path.realpath(out) in inputs_ or (os.path.exists(out) and _inode(out) in inputs_):
             raise usage_error(f"the output of {full!r} would be the input {out!r}: pick another --output-dir "
                               "or --format")
-    return [Job(i + 1, len(by_output), full, out) for i, (out, full) in enumerate(by_output.items())]
+    jobs = [Job(i + 1, len(by_output), full, out, names[out]) for i, (out, full) in enumerate(by_output.items())]
+    for job in jobs:
+        longest = max(len(os.fsencode(os.path.basename(p))) for p in (job.output, job.summary, job.log))
+        limit = name_max(os.path.dirname(job.output))
+        if longest > limit:        # failed before it starts: it has no JSON or log of its own to say so
+            job.state, job.exit_status = "FAILED", None
+            job.error = (f"its output's name is too long for its summary and log ({longest} bytes; the file "
+                         f"system takes {limit}): rename the input")
+    return jobs
 
 
 def _load(path):
@@ -125,17 +180,25 @@ def _load(path):
         return None
 
 
-def up_to_date(job, settings):
-    """Whether `job`'s output is newer than its input and its JSON says it
-    was converted from this input with these settings."""
+def file_stamp(path):
+    """[size in bytes, modification time in ns] of a file (None: no file),
+    what a summary JSON records of its input and output."""
     try:
-        if os.stat(job.output).st_mtime_ns <= os.stat(job.input).st_mtime_ns:
-            return False
+        st = os.stat(path)
     except OSError:
-        return False
+        return None
+    return [st.st_size, st.st_mtime_ns]
+
+
+def up_to_date(job, settings):
+    """Whether `job`'s JSON says it was converted with these settings from
+    the input as it is now into the output as it is now (file_stamp of
+    both: the input as it was read, the output as it was written)."""
     data = _load(job.summary)
     if (isinstance(data, dict) and data.get("status") == "FINISHED" and data.get("input") == job.input
-            and data.get("output") == job.output and data.get("settings") == json.loads(json.dumps(settings))):
+            and data.get("output") == job.output and data.get("settings") == json.loads(json.dumps(settings))
+            and file_stamp(job.input) is not None and data.get("input_stamp") == file_stamp(job.input)
+            and data.get("output_stamp") == file_stamp(job.output)):
         job.result = data
         return True
     return False
@@ -155,6 +218,16 @@ def _error_line(stdout, stderr):
 
 
 def _run_one(job, settings, env, say):
+    """Runs one file's process and takes its result; never raises (a file
+    that cannot run, or whose log cannot be written, is one failed file)."""
+    try:
+        _run_child(job, settings, env, say)
+    except Exception as e:      # noqa: BLE001  (one file's trouble is not the batch's)
+        job.state, job.error = "FAILED", f"{type(e).__name__}: {e}"
+        say(f"[{job.number}/{job.total}] FAILED {job.name}: {job.error}")
+
+
+def _run_child(job, settings, env, say):
     say(f"[{job.number}/{job.total}] started {job.input}")
     if os.path.exists(job.summary):        # a stale success must not stand for this run
         os.remove(job.summary)
@@ -181,8 +254,9 @@ def _run_one(job, settings, env, say):
     job.state = "FAILED"
     job.error = _error_line(stdout, stderr) if code != 0 or not isinstance(data, dict) else (
         data.get("message") or "no output written")
-    failed = {"status": "FAILED", "input": job.input, "output": job.output, "settings": settings,
-              "exit_status": code, "error": job.error, "log": job.log}
+    # the child's own summary (what it skipped, and why) stays in it
+    failed = dict(data if isinstance(data, dict) else {}, status="FAILED", input=job.input, output=job.output,
+                  settings=settings, exit_status=code, error=job.error, log=job.log)
     with open(job.summary, "w") as fh:
         json.dump(failed, fh, indent=2)
     say(f"[{job.number}/{job.total}] FAILED {job.name}: {job.error} (exit {code}; log {job.log})")
@@ -205,7 +279,10 @@ def run(jobs, settings, n_parallel, env=None, out=None):
             out.write(printable(line) + "\n")
             out.flush()
 
-    todo = [j for j in jobs if j.state != "UP_TO_DATE"]
+    todo = [j for j in jobs if j.state is None]
+    for j in jobs:
+        if j.state == "FAILED":
+            say(f"[{j.number}/{j.total}] FAILED {j.name}: {j.error}")
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, n_parallel)) as pool:
         for f in [pool.submit(_run_one, j, settings, env, say) for j in todo]:
             f.result()

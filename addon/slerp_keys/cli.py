@@ -55,6 +55,10 @@ class PathError(Exception):
     """A path the run could not write: exit status 1 (nothing saved)."""
 
 
+class AfterSaveError(Exception):
+    """What failed after the result was saved (the message says where): exit status 1."""
+
+
 def _upper(choices):
     def parse(text):
         value = text.upper().replace("-", "_")
@@ -88,6 +92,16 @@ def _whole(least):
 
 
 _positive_int = _whole(1)
+
+
+def _frame(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite frame")
+    return value
 
 
 def _path(text):
@@ -144,8 +158,8 @@ def parser():
     p.add_argument("--frame-range", type=_upper(options.names(options.FRAME_RANGES)), default=None,
                    help="KEYS (default: each target's first to last rotation key), SCENE, or CUSTOM "
                         "(implied by --frame-start/--frame-end)")
-    p.add_argument("--frame-start", type=float, metavar="FRAME")
-    p.add_argument("--frame-end", type=float, metavar="FRAME")
+    p.add_argument("--frame-start", type=_frame, metavar="FRAME")
+    p.add_argument("--frame-end", type=_frame, metavar="FRAME")
     p.add_argument("--rotation-output", type=_upper(options.names(options.OUTPUTS)),
                    help="KEEP each target's rotation mode (default) or switch to QUATERNION "
                         "(the operator's 'output' option)")
@@ -172,8 +186,8 @@ def parser():
                    help="EASE (default: at rest at the first and last key where their handles are automatic) "
                         "or NATURAL")
     p.add_argument("--output", metavar="FILE",
-                   help="save the result here: a .fbx or .glb file through Blender's exporter, anything else "
-                        "as a .blend")
+                   help="save the result here: a .blend file, or a .fbx or .glb file through Blender's exporter "
+                        "(a name without an extension is saved as a .blend)")
     p.add_argument("--overwrite", action="store_true", help="save over the input file")
     p.add_argument("--dry-run", action="store_true", help="convert and report, but save nothing")
     p.add_argument("--summary-json", metavar="FILE",
@@ -207,10 +221,15 @@ def _argv(argv):
     one is argparse's: names after it may start with "-")."""
     if argv is not None:
         return list(argv)
-    if bpy.app.binary_path and "blender" in os.path.basename(sys.argv[0] or ""):
+    if _in_blender_binary():
         return sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     args = sys.argv[1:]
     return args[1:] if args[:1] == ["--"] else args
+
+
+def _in_blender_binary():
+    """Whether this runs in the Blender binary (blender -b --python), not the bpy module."""
+    return bool(bpy.app.binary_path) and "blender" in os.path.basename(sys.argv[0] or "")
 
 
 def _armature_in(spec, objects):
@@ -244,6 +263,10 @@ def _writable(path, what):
         raise PathError(f"{what} {path!r} cannot be written: {probe!r} is a file, not a folder")
     if not os.access(probe, os.W_OK):
         raise PathError(f"{what} {path!r} cannot be written: no permission to write in {probe!r}")
+    longest = max(len(os.fsencode(part)) for part in path.split(os.sep))
+    if longest > batch.name_max(probe):
+        raise PathError(f"{what} {path!r} cannot be written: a name in it is {longest} bytes long, more than the "
+                        f"file system takes ({batch.name_max(probe)})")
     return path
 
 
@@ -286,6 +309,8 @@ def resolve_targets(args, scene):
         if bone not in arm.pose.bones:
             raise UsageError(f"--bone {arm_name!r} {bone!r}: armature {arm_name!r} has no bone {bone!r}")
         targets.append(arm.pose.bones[bone])
+    if args.all and not len(objects):
+        raise UsageError(f"nothing to convert: scene '{scene.name}' has no objects")
     if args.all:
         for ob in objects:
             targets.append(ob)
@@ -306,6 +331,9 @@ def run(argv=None):
         return 2
     except (PathError, InputError) as e:
         sys.stderr.write(f"slerp_keys: error: {e}; nothing saved\n")
+        return 1
+    except AfterSaveError as e:
+        sys.stderr.write(f"slerp_keys: error: {e}\n")
         return 1
     except api.ConvertError as e:
         sys.stderr.write(f"{e}\n")
@@ -371,7 +399,7 @@ def _option_args(args):
     if args.table_rows is not None:
         out += ["--table-rows", str(args.table_rows)]
     for spec in args.bones:
-        out += ["--bones", spec]
+        out.append("--bones=" + spec)         # one word: an armature named "-Rig" is no flag
     for arm, bone in args.bone:
         out += ["--bone", arm, bone]
     if args.all:
@@ -423,36 +451,52 @@ def _import(path, ext):
 
 
 def _open_input(given):
+    """Opens or imports an --input: (absolute path, imported, its
+    batch.file_stamp as it was read)."""
     path = os.path.abspath(given)
     if not os.path.isfile(path):
         raise UsageError(f"--input {given!r}: no such file")
+    stamp = batch.file_stamp(path)       # before reading: a save during the run makes the output stale
     ext = os.path.splitext(path)[1].lower()
     if ext in (".bvh", ".fbx"):
         _import(path, ext)
-        return path, True
+        return path, True, stamp
     try:
         bpy.ops.wm.open_mainfile(filepath=path)
     except RuntimeError as e:
         raise InputError(f"--input {given!r}: Blender could not open it: {_one_line(e)}") from None
-    return path, False
+    return path, False, stamp
+
+
+#: what --output saves, by extension ("": a .blend)
+SAVED = (".blend", ".fbx", ".glb", "")
 
 
 def _save(path, copy):
-    """Saves the scene at `path`: .fbx and .glb through Blender's exporters,
-    anything else as a .blend."""
+    """Saves the scene at `path`: .fbx and .glb through Blender's exporters
+    (into a partial file first, renamed when complete: a killed run leaves
+    no half-written output under the name), anything else as a .blend
+    (Blender's own save writes and renames)."""
     ext = os.path.splitext(path)[1].lower()
     what = {".fbx": "export the FBX", ".glb": "export the glTF binary"}.get(ext, "save")
+    folder, name = os.path.split(path)
+    partial = os.path.join(folder, f".{name}.partial{ext}") if ext in (".fbx", ".glb") else path
     try:
         if ext == ".fbx":
-            result = bpy.ops.export_scene.fbx(filepath=path)
+            result = bpy.ops.export_scene.fbx(filepath=partial)
         elif ext == ".glb":
-            result = bpy.ops.export_scene.gltf(filepath=path, export_format="GLB")
+            result = bpy.ops.export_scene.gltf(filepath=partial, export_format="GLB")
         else:
             result = bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=copy)
+        if "FINISHED" not in result or not os.path.isfile(partial):
+            raise PathError(f"Blender could not {what} {path!r}")
+        if partial != path:
+            os.replace(partial, path)
     except RuntimeError as e:
         raise PathError(f"Blender could not {what} {path!r}: {_one_line(e)}") from None
-    if "FINISHED" not in result or not os.path.isfile(path):
-        raise PathError(f"Blender could not {what} {path!r}")
+    finally:
+        if partial != path and os.path.exists(partial):
+            os.remove(partial)
 
 
 def report_table(summary, rows=None):
@@ -490,10 +534,17 @@ def _run(args):
     if len(args.input) > 1:
         raise UsageError("several --input files make a batch: give --output-dir DIR")
     imported = False
+    if args.output is not None:
+        ext = os.path.splitext(args.output)[1].lower()
+        if args.output.endswith(("/", os.sep)):
+            raise UsageError(f"--output {args.output!r} is a folder path: give a file name")
+        if ext not in SAVED:
+            raise UsageError(f"--output {args.output!r}: Slerp Keys saves .blend, .fbx or .glb files, not {ext}")
     if args.input:
-        source, imported = _open_input(args.input[0])
+        source, imported, input_stamp = _open_input(args.input[0])
     else:
         source = bpy.data.filepath
+        input_stamp = batch.file_stamp(source) if source else None
     if not (args.output or args.overwrite or args.dry_run):
         raise UsageError("nothing would be saved: give --output FILE.blend, --overwrite or --dry-run")
     if args.output and args.overwrite:
@@ -511,15 +562,26 @@ def _run(args):
     # every path, before any work
     path = None
     if not args.dry_run:
-        path = _writable(args.output, "--output") if args.output else _writable(source, "--overwrite")
+        # --overwrite saves over the file itself: through a link, the link stays a link
+        path = _writable(args.output, "--output") if args.output else _writable(os.path.realpath(source),
+                                                                                "--overwrite")
     summary_path = _writable(args.summary_json, "--summary-json") if args.summary_json else None
     if summary_path is not None:
         _apart(summary_path, "--summary-json", [("the input file", source), ("the --output file", path)])
+        if os.path.isfile(summary_path):
+            os.remove(summary_path)      # a run that stops half-way must leave no summary of an earlier one
     scene = bpy.context.scene
     values = requested_options(args)
-    for name, scene_frame in (("frame_start", scene.frame_start), ("frame_end", scene.frame_end)):
-        if values[name] is None:
-            values[name] = float(scene_frame)
+    from_scene = [name for name in ("frame_start", "frame_end") if values[name] is None]
+    for name in from_scene:
+        values[name] = float(getattr(scene, name))
+    if len(from_scene) == 1 and values["frame_range"] == "CUSTOM" and values["frame_start"] > values["frame_end"]:
+        # one end given, the other the scene's (an imported file's scene keeps the empty file's 1-250)
+        taken = from_scene[0]
+        given = "frame_end" if taken == "frame_start" else "frame_start"
+        side = "before" if given == "frame_end" else "after"
+        raise UsageError(f"--{given.replace('_', '-')} {values[given]:g} is {side} the scene's "
+                         f"{taken.replace('_', ' ')} ({values[taken]:g}): give --{taken.replace('_', '-')} too")
     targets = resolve_targets(args, scene)
     opts = options.build(None, **values)
     summary = api.convert(targets, opts, progress=False)
@@ -539,10 +601,18 @@ def _run(args):
         _save(path, copy=bool(args.output))
         print(f"Saved {path}")
     if summary_path is not None:
-        os.makedirs(os.path.dirname(summary_path), exist_ok=True)
-        record = dict(summary, input=source or None, output=path if status == 0 else None, settings=settings(args))
-        with open(summary_path, "w") as fh:
-            json.dump(record, fh, indent=2, default=str)
+        saved = status == 0 and path is not None
+        record = dict(summary, input=source or None, output=path if saved else None, settings=settings(args),
+                      input_stamp=input_stamp, output_stamp=batch.file_stamp(path) if saved else None)
+        try:
+            os.makedirs(os.path.dirname(summary_path), exist_ok=True)
+            with open(summary_path, "w") as fh:
+                json.dump(record, fh, indent=2, default=str)
+        except OSError as e:
+            if not saved:
+                raise
+            raise AfterSaveError(f"--summary-json {summary_path!r} could not be written ({e}); {path} was "
+                                 "saved") from None
     return status
 
 
@@ -584,12 +654,19 @@ def _run_batch(args):
     wanted = settings(args)
     for job in jobs:
         job.command = _command(args, job)
-        if not args.force and batch.up_to_date(job, wanted):
+        if job.state is None and not args.force and batch.up_to_date(job, wanted):
             job.state = "UP_TO_DATE"
-    todo = [j for j in jobs if j.state != "UP_TO_DATE"]
+    todo = [j for j in jobs if j.state is None]
     files = [(f"{name} of {j.name}", f) for j in jobs for name, f in
              (("the input", j.input), ("the output", j.output), ("the summary", j.summary), ("the log", j.log))]
     if args.list_jobs:
+        odd = next((j.input for j in todo if any(ord(c) < 32 for c in j.input)), None)
+        if odd is not None:       # one command a line: a line break in a name would run its rest as a command
+            raise UsageError(f"--list-jobs: {odd!r} has a line break or control character in its name, which a "
+                             "list of one command per line cannot hold: rename it, or run the batch here")
+        if args.list_jobs == "-" and _in_blender_binary():
+            raise UsageError("--list-jobs -: the Blender binary prints its own lines on standard output around "
+                             "the list; give a file, or list with the bpy module")
         lines = "".join(shlex.join(j.command) + "\n" for j in todo)
         if args.list_jobs == "-":       # the names' own bytes, UTF-8 or not: the shell runs them as they are
             sys.stdout.flush()
@@ -600,19 +677,24 @@ def _run_batch(args):
             os.makedirs(os.path.dirname(target), exist_ok=True)
             with open(target, "w", encoding="utf-8", errors="surrogateescape") as fh:
                 fh.write(lines)
+            up = sum(j.state == "UP_TO_DATE" for j in jobs)
             print(f"Listed {len(todo)} job{'s' if len(todo) != 1 else ''} in {target}"
-                  + (f" ({len(jobs) - len(todo)} up to date, not listed)" if len(todo) < len(jobs) else ""))
-        return 0
+                  + (f" ({up} up to date, not listed)" if up else ""))
+        failed = [j for j in jobs if j.state == "FAILED"]
+        for j in failed:
+            sys.stderr.write(batch.printable(f"slerp_keys: error: {j.name}: {j.error}; not listed") + "\n")
+        return batch.exit_status(len(failed))
     out_dir = os.path.abspath(args.output_dir)
     summary_path = _apart(_writable(args.summary_json or os.path.join(out_dir, batch.BATCH_JSON), "--summary-json"),
                           "--summary-json", files)
-    for job in jobs:
+    for job in todo:               # an output up to date is not written: read-only (published) is fine
         _writable(job.output, "--output-dir")
     os.makedirs(out_dir, exist_ok=True)
     n = args.jobs or 1
     runner = "blender" if bpy.app.binary_path else "bpy"
     print(batch.printable(f"Batch: {len(jobs)} file{'s' if len(jobs) != 1 else ''}, {len(todo)} to convert, "
-                          f"{len(jobs) - len(todo)} up to date, {min(n, max(1, len(todo)))} at a time ({runner} "
+                          f"{sum(j.state == 'UP_TO_DATE' for j in jobs)} up to date, "
+                          f"{min(n, max(1, len(todo)))} at a time ({runner} "
                           f"{bpy.app.version_string}), into {out_dir}"))
     for job in jobs:
         if job.state == "UP_TO_DATE":

@@ -3,7 +3,8 @@ armature with two keyed bones, and one named like an FBX namespace
 ("Char:Rig") with a bone whose name has a comma.
 
     blender -b --factory-startup --python make_scene.py -- OUT.blend [--dash]
-    python make_scene.py OUT.blend [--dash]       (bpy module; --dash: an object "-Neg" too)
+    python make_scene.py OUT.blend [--dash]       (bpy module; --dash: an object "-Neg" too;
+                                                   --empty: a scene without objects)
 """
 import pathlib
 import sys
@@ -16,6 +17,9 @@ import scenes  # noqa: E402
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
 out = args[0]
 scenes.empty_scene()
+if "--empty" in args[1:]:
+    bpy.ops.wm.save_as_mainfile(filepath=out)
+    sys.exit(0)
 scenes.tumbler()
 scenes.spinner()
 if "--dash" in args[1:]:          # an object whose name starts with "-", as a command line takes it badly

@@ -172,9 +172,11 @@ def test_list_jobs_runs_on_its_own_and_exports(any_blender, tmp_path):
     assert "[1/2] up to date mocapbank.bvh" in res.stdout
     assert "[2/2] FAILED notes.blend: --input" in res.stdout and "Blender could not open it" in res.stdout
     assert read(out / "notes.glb.json")["status"] == "FAILED"
-    # listing again leaves out what is up to date
-    res = run_cli(kind, exe, [*base, "--list-jobs", "-"], tmp_path)
-    listed = [line for line in res.stdout.splitlines() if "--input" in line]
+    # listing again leaves out what is up to date (on stdout with the bpy module: Blender's binary prints there)
+    again = tmp_path / "again.sh"
+    res = run_cli(kind, exe, [*base, "--list-jobs", str(again) if kind == "binary" else "-"], tmp_path)
+    listed = [line for line in (again.read_text() if kind == "binary" else res.stdout).splitlines()
+              if "--input" in line]
     assert res.returncode == 0 and len(listed) == 1 and str(folder / "notes.blend") in listed[0]
 
     # FBX out of a batch, and back in: the single-file CLI imports an .fbx too
