@@ -1,5 +1,6 @@
 """Bad and odd input: clear messages naming target, channel and frame, and
 nothing lost: skipped targets and failed runs leave the scene as it was."""
+import contextlib
 import math
 import os
 import tempfile
@@ -232,6 +233,26 @@ def test_a_failure_while_writing_restores_everything(monkeypatch):
     assert all(find(b, "rotation_quaternion", i) is None for i in range(4))
 
 
+@contextlib.contextmanager
+def failing_save_record(monkeypatch, n):
+    """write.save_record raising on its n-th call: the run must fail, saying
+    every curve was restored."""
+    real = write.save_record
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == n:
+            raise RuntimeError("disk on fire")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(write, "save_record", failing)
+    with pytest.raises(api.ConvertError, match=r"every curve was restored"):
+        yield
+    monkeypatch.setattr(write, "save_record", real)
+    assert len(calls) == n
+
+
 def test_a_failed_re_run_puts_every_handle_back_to_the_bit(monkeypatch):
     """The curves a failed re-run rewrote come back from the backup, and
     Blender's update re-aligned one ALIGNED pair by a float32 ulp (1.5e-8 in
@@ -244,19 +265,8 @@ def test_a_failed_re_run_puts_every_handle_back_to_the_bit(monkeypatch):
         scenes.key(a, "rotation_euler", f, e)
     assert api.convert([a, c], output="QUATERNION")["status"] == "FINISHED"
     before = snapshot()
-    real = write.save_record
-    calls = []
-
-    def failing(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 2:
-            raise RuntimeError("disk on fire")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(write, "save_record", failing)
-    with pytest.raises(api.ConvertError, match=r"every curve was restored"):
+    with failing_save_record(monkeypatch, 2):
         api.convert([a, c], output="QUATERNION", interpolation="SQUAD")
-    monkeypatch.setattr(write, "save_record", real)
     assert_unchanged(before, snapshot())
 
 
@@ -454,20 +464,8 @@ def test_a_failed_run_leaves_the_channel_list_in_its_order(monkeypatch):
         scenes.key(pb, "location", 1, (0.0, 0.0, 0.0))
     lists = [_channel_list(ob), _channel_list(arm)]
     before = snapshot()
-    real = write.save_record
-    calls = []
-
-    def failing(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 3:
-            raise RuntimeError("disk on fire")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(write, "save_record", failing)
-    with pytest.raises(api.ConvertError, match="every curve was restored"):
+    with failing_save_record(monkeypatch, 3):
         api.convert([ob, arm.pose.bones["A"], arm.pose.bones["B"]], output="QUATERNION")
-    monkeypatch.setattr(write, "save_record", real)
-    assert len(calls) == 3
     assert_unchanged(before, snapshot())
     assert [_channel_list(ob), _channel_list(arm)] == lists
 

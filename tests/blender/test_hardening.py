@@ -536,6 +536,19 @@ def _with_delta(how):
     return ob
 
 
+def refused_as_quaternion(ob, t):
+    """Converts ob with output QUATERNION, which must be refused with the
+    scene and what ob plays at frames t unchanged: the reason given."""
+    played = played_rotation(ob, t)
+    before = snapshot()
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "CANCELLED", summary["message"]
+    assert ob.rotation_mode != "QUATERNION"
+    assert_unchanged(before, snapshot())
+    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
+    return dict(summary["skipped"])[f"{ob.name} rotation_euler"]
+
+
 @pytest.mark.parametrize("how", ["keys", "driver", "locked"])
 def test_output_quaternion_refuses_a_mode_switch_that_would_stop_an_unconverted_delta_rotation(how):
     """Blender plays delta_rotation_euler only in an Euler mode: output
@@ -543,25 +556,18 @@ def test_output_quaternion_refuses_a_mode_switch_that_would_stop_an_unconverted_
     driven or locked delta rotation stayed behind, 84-86 deg off at the
     first key. Refused, naming it; a keyed delta converts along."""
     ob = _with_delta(how)
-    t = np.arange(1, 60.0001, 0.5)
-    keys = np.array([1.0, 60.0])                         # where both are keyed: between, each takes its path
-    played, at_keys = played_rotation(ob, t), played_rotation(ob, keys)
-    before = snapshot()
-    summary = api.convert([ob], output="QUATERNION")
     if how == "keys":
+        keys = np.array([1.0, 60.0])                     # where both are keyed: between, each takes its path
+        at_keys = played_rotation(ob, keys)
+        summary = api.convert([ob], output="QUATERNION")
         assert summary["status"] == "FINISHED" and summary["rotations"] == 2, summary["message"]
         assert ob.rotation_mode == "QUATERNION"
         assert np.max(angle_between(played_rotation(ob, keys), at_keys)) < 1e-3 * DEG
         return
-    assert summary["status"] == "CANCELLED", summary["message"]
-    reason = dict(summary["skipped"])["D rotation_euler"]
+    reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
     assert "would set D to Quaternion mode, where its delta_rotation_euler" in reason
     assert ("(driven by a driver)" if how == "driver" else "(which this run does not convert)") in reason
-    assert "would stop playing" in reason
-    assert "output KEEP" in reason
-    assert ob.rotation_mode == "XYZ"
-    assert_unchanged(before, snapshot())
-    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
+    assert "would stop playing" in reason and "output KEEP" in reason
     assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "KEEP leaves the mode and converts"
 
 
@@ -575,15 +581,8 @@ def test_output_quaternion_refuses_stale_delta_quaternion_curves_it_would_revive
         scenes.key(ob, "delta_rotation_quaternion", f, q)
     ob.rotation_mode = "XYZ"
     ob.delta_rotation_quaternion = (1.0, 0.0, 0.0, 0.0)
-    t = np.arange(1, 60.0001, 0.5)
-    played = played_rotation(ob, t)
-    before = snapshot()
-    summary = api.convert([ob], output="QUATERNION")
-    assert summary["status"] == "CANCELLED", summary["message"]
-    reason = dict(summary["skipped"])["S rotation_euler"]
+    reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
     assert "its delta_rotation_quaternion curves (which do not play now) would play again" in reason
-    assert_unchanged(before, snapshot())
-    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
 
 
 def test_output_quaternion_refuses_to_stop_the_target_s_own_nla_strips_of_another_action():
@@ -603,13 +602,6 @@ def test_output_quaternion_refuses_to_stop_the_target_s_own_nla_strips_of_anothe
         scenes.key(ob, "rotation_euler", f, e)
     ob.animation_data.action.name = "Wave"
     ob.animation_data.action_blend_type = "ADD"
-    t = np.arange(1, 30.0001, 0.5)
-    played = played_rotation(ob, t)
-    before = snapshot()
-    summary = api.convert([ob], output="QUATERNION")
-    assert summary["status"] == "CANCELLED", summary["message"]
-    reason = dict(summary["skipped"])["Dancer rotation_euler"]
+    reason = refused_as_quaternion(ob, np.arange(1, 30.0001, 0.5))
     assert "its rotation_euler in NLA strip 'Idle' (action 'Idle')" in reason and "would stop playing" in reason
-    assert_unchanged(before, snapshot())
-    assert np.max(angle_between(played_rotation(ob, t), played)) < 1e-6
     assert api.convert([ob], output="KEEP")["status"] == "FINISHED"
