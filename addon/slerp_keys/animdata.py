@@ -123,7 +123,9 @@ class PlayedAction:
             del self._index[key]
 
     def driver(self, data_path, index):
-        return self.adt.drivers.find(data_path, index=index) if self.adt is not None else None
+        """The driver of data_path[index] that drives it (a muted one does not), or None."""
+        d = self.adt.drivers.find(data_path, index=index) if self.adt is not None else None
+        return d if d is not None and not d.mute else None
 
     def record_slots(self):
         """The slot names a Slerp Keys record of this action and slot may
@@ -183,24 +185,50 @@ class PlayedAction:
                 yield s
 
     def other_strips_animating(self, data_paths):
-        """This ID's own NLA strips (meta strips' inner ones, muted ones too)
-        that play another action or slot than this one and animate one of
-        `data_paths`: [(strip name, action name, data path)], each pair once."""
+        """This ID's own NLA strips (meta strips' inner ones; muted ones and
+        those of muted tracks too, marked) that play another action or slot
+        than this one and animate one of `data_paths` with a curve that
+        plays (plays_curve): [(strip name, action name, data path, the
+        channel indices, muted)], each strip and path once."""
         if self.adt is None:
             return []
         out = []
-        stack = [s for track in self.adt.nla_tracks for s in track.strips]
+        stack = [(s, track.mute) for track in self.adt.nla_tracks for s in track.strips]
         while stack:
-            s = stack.pop()
+            s, muted = stack.pop()
             if s.type == "META":
-                stack.extend(s.strips)
+                stack.extend((inner, muted or s.mute) for inner in s.strips)
                 continue
             if s.action is None or (s.action == self.action and (not SLOTTED or s.action_slot == self.slot)):
                 continue
             bag = (_channelbag(s.action, s.action_slot) if s.action_slot is not None else None) if SLOTTED else s.action
-            paths = {fc.data_path for fc in (bag.fcurves if bag is not None else ())}
-            out += [(s.name, s.action.name, path) for path in data_paths if path in paths]
+            found = {}
+            for fc in (bag.fcurves if bag is not None else ()):
+                if fc.data_path in data_paths and plays_curve(fc):
+                    found.setdefault(fc.data_path, set()).add(fc.array_index)
+            out += [(s.name, s.action.name, path, found[path], muted or s.mute) for path in data_paths if path in found]
         return out
+
+    def overrides(self, data_path, indices):
+        """Whether this action, blended REPLACE at full influence over the
+        NLA tracks, animates data_path at every channel of `indices`: then
+        what the tracks below animate there plays no part."""
+        adt = self.adt
+        if adt is None or self.tweak or adt.action_blend_type != "REPLACE" or adt.action_influence < 1 - 1e-6:
+            return False
+        return all((fc := self.find(data_path, i)) is not None and plays_curve(fc) for i in indices)
+
+    def blending(self):
+        """(blend type, influence) this action is blended with over the ID's
+        NLA tracks (the tweaked strip's in tweak mode), or None when nothing
+        is blended (no NLA tracks: the action plays as it is)."""
+        adt = self.adt
+        if adt is None or not len(adt.nla_tracks):
+            return None
+        s = self.tweak_strip
+        if s is not None:
+            return s.blend_type, (s.influence if s.use_animated_influence else 1.0)
+        return adt.action_blend_type, adt.action_influence
 
     def scene_to_action(self, frame, stretch=1.0):
         """Scene frame -> action frame: through the scene's time stretching
@@ -227,6 +255,12 @@ def time_stretch(scene):
     (Output > Time Stretching: frame_map_old / frame_map_new, Blender's framelen)."""
     r = scene.render
     return r.frame_map_old / r.frame_map_new if r.frame_map_new else 1.0
+
+
+def plays_curve(fc):
+    """Whether an F-curve plays anything: keys, baked samples, or a modifier
+    that is not muted (a Generator plays on a curve without keys)."""
+    return bool(len(fc.keyframe_points) or len(fc.sampled_points) or any(not m.mute for m in fc.modifiers))
 
 
 def players(users):

@@ -24,7 +24,7 @@ import bpy
 import numpy as np
 
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
-               rotations as rot, write)
+               record, rotations as rot, write)
 from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, baked_curve, location_scale,
                      mode_label, parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
@@ -346,8 +346,9 @@ def _why_no_keys(targets, context, run, lead="the selection has no rotation keys
         if animdata.SLOTTED and adt is not None and adt.action is not None and adt.action_slot is None:
             hints.append(f"{t.owner.name} has action '{adt.action.name}' but no slot of it assigned, so it plays "
                          "none of its curves: pick a slot under the action in the Properties editor")
-        elif not t.is_bone and adt is not None and adt.action is None and any(s.action for tr in adt.nla_tracks
-                                                                              for s in tr.strips):
+        elif not t.is_bone and adt is not None and adt.action is None and any(
+                s.action and (verb == "convert" or record.PROPERTY in s.action)
+                for tr in adt.nla_tracks for s in tr.strips):
             hints.append(f"{t.name} is animated only through NLA strips: enter tweak mode on the strip "
                          f"(Tab in the NLA editor) to {verb} its action")
         elif not t.is_bone and t.owner.type == "ARMATURE" and t.owner.pose is not None and \
@@ -402,12 +403,14 @@ def _refusal_before_planning(run, job, out_prop, start, end):
     if out_prop != job.prop:
         mine = job.current_prop if job.record is not None else None
         stale = [spot.find(base + out_prop, i) for i in range(4)] if out_prop != mine else []
-        stale = [fc for fc in stale if fc is not None]
+        stale = [fc for fc in stale if fc is not None and animdata.plays_curve(fc)]   # an empty one plays nothing
         if stale:
             frames = [k.co[0] for fc in stale for k in fc.keyframe_points]
             mods = sorted({m.type.title().replace("_", " ") for fc in stale for m in fc.modifiers})
-            what = (f"keys at frames {min(frames):g}-{max(frames):g}" if frames else "no keys") + \
-                   (f" and {' and '.join(mods)} modifier{'s' if len(mods) > 1 else ''}" if mods else "")
+            parts = ([f"keys at frames {min(frames):g}-{max(frames):g}"] if frames else []) + \
+                    (["baked samples"] if any(len(fc.sampled_points) for fc in stale) else []) + \
+                    ([f"{' and '.join(mods)} modifier{'s' if len(mods) > 1 else ''}"] if mods else [])
+            what = " and ".join(parts)
             return (f"output QUATERNION would write into its {out_prop} curves, which do not play now (the "
                     f"rotation mode is {job.mode.replace('_', ' ').title()}): their {what} would play again; "
                     f"delete those curves first, or keep the rotation mode (output KEEP)")
@@ -447,60 +450,93 @@ def _refusal_before_planning(run, job, out_prop, start, end):
 
 
 def _refuse_mode_switches(run):
-    """Output QUATERNION sets each target it converts to Quaternion mode,
-    where Blender stops playing what the Euler or axis-angle mode played
-    (rotation_euler, delta_rotation_euler) and plays the quaternion curves
-    it ignored. So every rotation the mode plays must be converted in this
-    run, and no quaternion curve may be waiting unplayed: where that fails,
-    every rotation that would switch the target is refused (until none is
-    left: one refused may leave another target's rotation behind)."""
+    """Output QUATERNION sets each target it converts to Quaternion mode
+    (see _mode_switch_refusals); every rotation that would switch a target
+    whose motion would change beyond the conversion is refused."""
+    entries = [(job, t, job.prop, out_prop, "QUATERNION")
+               for job, _, out_prop, out_kind in run.planned if out_kind == "QUATERNION"
+               for t in [job.target] + job.sharers]
+    refused = _mode_switch_refusals(run, entries, "output QUATERNION", "keep the rotation mode (output KEEP)")
+    for job, *_ in run.planned:
+        if id(job) in refused:
+            run.skip(job, refused[id(job)])
+    run.planned = [e for e in run.planned if id(e[0]) not in refused]
+
+
+def _mode_switch_refusals(run, entries, what, instead, restoring=False):
+    """{id(job): reason} for the jobs that must not set their targets'
+    rotation mode. entries: (job, target, property read, property written,
+    the mode it sets). A new mode stops what the old one played (rotation_X,
+    delta_rotation_X) and plays what it ignored: every rotation the old mode
+    plays must be read by the run, and none the new one plays may be
+    waiting unplayed. Where that fails, every job that would switch the
+    target is refused (until none is left: one refused may leave another
+    target's rotation behind)."""
+    refused = {}
     while True:
-        switching = {}                    # target -> the planned rotations that would switch its mode
-        for entry in run.planned:
-            job, _, _, out_kind = entry
-            for t in [job.target] + job.sharers if out_kind == "QUATERNION" else ():
-                if t.rna.rotation_mode != "QUATERNION":
-                    switching.setdefault((t.owner.as_pointer(), t.base), (t, []))[1].append(entry)
-        refused = {}
-        for t, entries in switching.values():
-            reason = _left_by_mode_switch(run, t, {e[0].prop for e in entries}, {e[2] for e in entries})
+        switching = {}                    # target -> its entries
+        for e in entries:
+            job, t, mode = e[0], e[1], e[4]
+            if id(job) not in refused and t.rna.rotation_mode != mode:
+                switching.setdefault((t.owner.as_pointer(), t.base), []).append(e)
+        new = {}
+        for group in switching.values():
+            t, mode = group[0][1], group[0][4]
+            reason = _left_by_mode_switch(run, t, mode, {e[2] for e in group}, {e[3] for e in group}, restoring)
             if reason is not None:
-                refused.update({id(e[0]): reason for e in entries})
-        if not refused:
-            return
-        for job, *_ in run.planned:
-            if id(job) in refused:
-                run.skip(job, refused[id(job)])
-        run.planned = [e for e in run.planned if id(e[0]) not in refused]
+                new.update({id(e[0]): f"{what} would set {t.name} to {mode_label(mode)} mode, where {reason}: "
+                                      f"{instead}" for e in group})
+        if not new:
+            return refused
+        refused.update(new)
 
 
-def _left_by_mode_switch(run, t, converted, written):
-    """Why setting target t to Quaternion mode would change what it plays
-    beyond the rotations `converted` (source properties) into `written`
-    (None: it would not)."""
+def _family(mode):
+    return mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
+
+
+def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
+    """What setting target t to `mode` would change in what it plays beyond
+    the rotations `read` into `written` (None: nothing): a rotation of the
+    old mode left behind (curves, a driver, an NLA strip of another action),
+    one of the new mode waiting unplayed, a keyed rotation mode (it would
+    set the old mode back), or an action blended over NLA tracks (channel
+    by channel: quaternion channels blend into another rotation). A
+    restore gives the source mode back: only the curves count there (the
+    mode and its blending are what the source was made under)."""
     spot = run.gather.spot(t.owner)
-    family = "AXIS_ANGLE" if t.rna.rotation_mode == "AXIS_ANGLE" else "EULER"
     props = lambda fam: [(p, rot.channels(k)) for p, k in DRIVING[fam] if not (t.is_bone and p.startswith("delta_"))]
-    stops, revives = [], []
-    for group, fam, skip in ((stops, family, converted), (revives, "QUATERNION", written)):
+    stops, revives, other = [], [], []
+    for group, fam, skip in ((stops, _family(t.rna.rotation_mode), read), (revives, _family(mode), written)):
         for prop, width in props(fam):
             path = t.base + prop
             if any(spot.driver(path, i) is not None for i in range(width)):
                 group.append(f"its {prop} (driven by a driver)")
-            elif prop not in skip and any(spot.find(path, i) is not None for i in range(width)):
+            elif prop not in skip and any((fc := spot.find(path, i)) is not None and animdata.plays_curve(fc)
+                                          for i in range(width)):
                 group.append(f"its {prop} (which this run does not convert)" if group is stops else
                              f"its {prop} curves (which do not play now)")
-    played = {t.base + p: p for p, _ in props(family)}
-    ignored = {t.base + p: p for p, _ in props("QUATERNION")}
-    for strip, action, path in spot.other_strips_animating(list(played) + list(ignored)):
+    played = {t.base + p: p for p, _ in props(_family(t.rna.rotation_mode))}
+    ignored = {t.base + p: p for p, _ in props(_family(mode))}
+    for strip, action, path, indices, muted in spot.other_strips_animating(list(played) + list(ignored)):
+        if path in played and spot.overrides(path, indices):
+            continue                      # the action replaces what the strip animates there: it plays no part
         (stops if path in played else revives).append(
-            f"its {played.get(path) or ignored[path]} in NLA strip '{strip}' (action '{action}')")
-    if not stops and not revives:
+            f"its {played.get(path) or ignored[path]} in NLA strip '{strip}' (action '{action}'"
+            f"{', muted' if muted else ''})")
+    path = t.base + "rotation_mode"
+    keyed = (fc := spot.find(path, 0)) is not None and animdata.plays_curve(fc)
+    if not restoring and (keyed or spot.driver(path, 0) is not None):
+        other.append("its rotation_mode is keyed (or driven), which would set the mode back as it plays")
+    blend = spot.blending()
+    if not restoring and blend is not None and _family(mode) != _family(t.rna.rotation_mode) and (
+            blend[0] not in ("REPLACE", "COMBINE") or blend[1] < 1 - 1e-6):
+        other.append(f"its action is blended {blend[0].title()} at influence {blend[1]:g} over its NLA tracks, "
+                     "channel by channel, which plays another rotation in another mode")
+    if not (stops or revives or other):
         return None
-    what = " and ".join(([f"{', '.join(stops)} would stop playing"] if stops else []) +
-                        ([f"{', '.join(revives)} would play again"] if revives else []))
-    return (f"output QUATERNION would set {t.name} to Quaternion mode, where {what}: keep the rotation mode "
-            "(output KEEP)")
+    return " and ".join(([f"{', '.join(stops)} would no longer play"] if stops else []) +
+                        ([f"{', '.join(revives)} would play again"] if revives else []) + other)
 
 
 # --- DISTANCE: a tolerance in scene units through the hierarchy (distance.py) ----------------
@@ -922,6 +958,14 @@ def restore(targets=None, *, context=None):
                 run.skip(job, str(e))
                 continue
             restored.append(job)
+        switches = [(job, t, job.current_prop, job.prop, job.record.mode)
+                    for job in restored for t in [job.target] + job.sharers]
+        refused = _mode_switch_refusals(run, switches, "restoring", "delete what was keyed there since the "
+                                        "conversion, or keep the conversion", restoring=True)
+        for job in restored:
+            if id(job) in refused:
+                run.skip(job, refused[id(job)])
+        restored = [job for job in restored if id(job) not in refused]
         if not restored:
             message = "Slerp Keys: nothing restored: " + (
                 _why_no_keys(unique_targets(_things(targets, context)), context, run,

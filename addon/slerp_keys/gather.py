@@ -92,6 +92,26 @@ def label(kind, prop, i):
     return f"{prop}[{i}] ({CHANNEL_LABELS[kind][i]})"
 
 
+def _keyed_mode_changes(job):
+    """Why a keyed rotation mode stops the conversion (None: it does not):
+    keys of another mode than the target's now, or a driver; the
+    conversion reads one mode for the whole motion."""
+    path = job.target.base + "rotation_mode"
+    if job.spot.driver(path, 0) is not None:
+        return "its rotation_mode is driven by a driver: the conversion reads one mode for the whole motion"
+    fc = job.spot.find(path, 0)
+    if fc is None or not animdata.plays_curve(fc):
+        return None
+    now = job.target.rna.bl_rna.properties["rotation_mode"].enum_items[job.target.rna.rotation_mode].value
+    values = [k.co[1] for k in fc.keyframe_points]
+    other = [k.co[0] for k in fc.keyframe_points if round(k.co[1]) != now]
+    if len(fc.modifiers) or len(fc.sampled_points) or other or any(abs(v - round(v)) > 1e-3 for v in values):
+        where = f" (a key of another mode at frame {other[0]:g})" if other else ""
+        return (f"its rotation_mode is keyed to change{where}: the conversion reads one mode for the whole motion; "
+                "delete the rotation_mode keys, or convert each part in its own mode")
+    return None
+
+
 def baked_curve(curves, kind, prop):
     """Why curves [(channel, F-curve)] cannot be read or written (None:
     they can): one baked to samples (Keys to Samples) holds no keyframes,
@@ -507,6 +527,9 @@ class Gatherer:
         for i in range(rot.channels(kind)):
             if job.spot.driver(job.target.base + prop, i) is not None:
                 return f"{label(kind, prop, i)} is driven by a driver"
+        changes = _keyed_mode_changes(job)
+        if changes is not None:
+            return changes
         entries = job.spot.action.get(record.PROPERTY) if job.spot.action is not None else None
         if entries is not None and not hasattr(entries, "keys"):
             # the record goes there: never overwrite a property that is not ours
@@ -530,10 +553,11 @@ class Gatherer:
             channels, static, curves = self._reconstructed(job)
         else:
             static = np.array(getattr(target.rna, job.prop), dtype=float)
-            channels = [self._channel(fc, names[i]) for i, fc in enumerate(job.fcurves)]
-            if not any(ch is not None and len(ch) for ch in channels):
+            # a curve without keys plays nothing (Blender skips it): the channel plays its static value
+            curves = [fc if fc is not None and len(fc.keyframe_points) else None for fc in job.fcurves]
+            channels = [self._channel(fc, names[i]) for i, fc in enumerate(curves)]
+            if not any(ch is not None for ch in channels):
                 raise SourceError(f"its {job.prop} F-curves hold no keys: key them, or delete the empty curves")
-            curves = job.fcurves
             job.group = next((fc.group.name for fc in job.fcurves if fc is not None and fc.group is not None),
                              target.rna.name if target.is_bone else "Object Transforms")
             job.settings = [_settings(fc) for fc in job.fcurves]

@@ -332,8 +332,11 @@ def set_rotation_mode(job, mode, tx, target=None):
         return
     tx.save_rotation_state(rna, target.is_bone)
     delta = None
-    if not target.is_bone and mode == "QUATERNION" and rna.rotation_mode not in ("QUATERNION", "AXIS_ANGLE"):
-        delta = rot.quat_from_euler(np.array([tuple(rna.delta_rotation_euler)]), rna.rotation_mode)[0]
+    if not target.is_bone and mode == "QUATERNION" and rna.rotation_mode != "QUATERNION":
+        # the delta that played: the Euler one in its order; none in Axis Angle (Blender's object
+        # transform takes no delta there, and delta_rotation_quaternion would start playing)
+        delta = (np.array([1.0, 0.0, 0.0, 0.0]) if rna.rotation_mode == "AXIS_ANGLE" else
+                 rot.quat_from_euler(np.array([tuple(rna.delta_rotation_euler)]), rna.rotation_mode)[0])
     rna.rotation_mode = mode
     if delta is not None:
         rna.delta_rotation_quaternion = delta

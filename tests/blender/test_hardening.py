@@ -565,9 +565,9 @@ def test_output_quaternion_refuses_a_mode_switch_that_would_stop_an_unconverted_
         assert np.max(angle_between(played_rotation(ob, keys), at_keys)) < 1e-3 * DEG
         return
     reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
-    assert "would set D to Quaternion mode, where its delta_rotation_euler" in reason
+    assert "would set D to Quaternion (WXYZ) mode, where its delta_rotation_euler" in reason
     assert ("(driven by a driver)" if how == "driver" else "(which this run does not convert)") in reason
-    assert "would stop playing" in reason and "output KEEP" in reason
+    assert "would no longer play" in reason and "output KEEP" in reason
     assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "KEEP leaves the mode and converts"
 
 
@@ -603,5 +603,121 @@ def test_output_quaternion_refuses_to_stop_the_target_s_own_nla_strips_of_anothe
     ob.animation_data.action.name = "Wave"
     ob.animation_data.action_blend_type = "ADD"
     reason = refused_as_quaternion(ob, np.arange(1, 30.0001, 0.5))
-    assert "its rotation_euler in NLA strip 'Idle' (action 'Idle')" in reason and "would stop playing" in reason
+    assert "its rotation_euler in NLA strip 'Idle' (action 'Idle')" in reason and "would no longer play" in reason
     assert api.convert([ob], output="KEEP")["status"] == "FINISHED"
+
+
+def _keys_played(ob, frames):
+    return played_rotation(ob, np.asarray(frames, float))
+
+
+def test_a_keyless_curve_beside_keyed_ones_plays_its_static_value():
+    """Blender skips a curve without keys (the channel plays its static
+    value): it was read as 0, 28.6 deg off."""
+    ob = euler_object("K")
+    fc = find(ob, "rotation_euler", 1)
+    while len(fc.keyframe_points):
+        fc.keyframe_points.remove(fc.keyframe_points[0])
+    ob.rotation_euler[1] = 0.5
+    at_keys = _keys_played(ob, [1, 20, 40, 60])
+    assert api.convert([ob])["status"] == "FINISHED"
+    assert np.max(angle_between(_keys_played(ob, [1, 20, 40, 60]), at_keys)) < 1e-3 * DEG
+
+
+@pytest.mark.parametrize("blend, influence", [("ADD", 1.0), ("REPLACE", 0.3)])
+def test_output_quaternion_refuses_an_action_blended_over_nla_tracks(blend, influence):
+    """Over NLA tracks the action blends channel by channel: ADD gives a
+    quaternion (1, 0, 0, 0) + q, 51.6 deg off (SUBTRACT 180); REPLACE at
+    influence 0.3 mixes components, 1.2 deg off."""
+    ob = euler_object("B")
+    track = ob.animation_data.nla_tracks.new()
+    scenes.key(ob, "location", 1, (0.0, 0.0, 0.0))
+    loc = bpy.data.actions.new("Slide")
+    track.strips.new("Slide", 1, loc)
+    ob.animation_data.action_blend_type = blend
+    ob.animation_data.action_influence = influence
+    reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
+    assert f"its action is blended {blend.title()} at influence {influence:g} over its NLA tracks" in reason
+    assert api.convert([ob], output="KEEP")["status"] == "FINISHED"
+
+
+def test_an_axis_angle_object_switched_to_quaternion_keeps_its_delta_unplayed():
+    """Axis Angle plays no delta rotation; a static delta_rotation_quaternion
+    started playing after output QUATERNION, 45.8 deg off."""
+    ob = scenes.add_empty("AA", "AXIS_ANGLE")
+    for f, a in ((1, (0.0, 0.0, 0.0, 1.0)), (30, (1.2, 0.0, 0.6, 0.8))):
+        scenes.key(ob, "rotation_axis_angle", f, a)
+    ob.delta_rotation_quaternion = (math.cos(0.4), math.sin(0.4), 0.0, 0.0)
+    at_keys = _keys_played(ob, [1, 30])
+    assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+    assert ob.rotation_mode == "QUATERNION"
+    assert np.max(angle_between(_keys_played(ob, [1, 30]), at_keys)) < 1e-3 * DEG
+
+
+def test_a_keyed_rotation_mode_is_refused_where_it_would_change_the_mode():
+    """A key on rotation_mode sets the mode back as it plays: output
+    QUATERNION reported FINISHED and played 80-103 deg off."""
+    ob = euler_object("M")
+    ob.keyframe_insert("rotation_mode", frame=1)
+    reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
+    assert "its rotation_mode is keyed (or driven), which would set the mode back" in reason
+    assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "a mode keyed as it is changes nothing"
+    api.restore([ob])
+    ob.rotation_mode = "ZXY"
+    ob.keyframe_insert("rotation_mode", frame=30)
+    ob.rotation_mode = "XYZ"
+    summary = api.convert([ob], output="KEEP")
+    assert summary["status"] == "CANCELLED"
+    assert "its rotation_mode is keyed to change (a key of another mode at frame 30)" in \
+        dict(summary["skipped"])["M rotation_euler"]
+
+
+def test_a_restore_refuses_to_stop_what_was_keyed_in_quaternion_mode_since():
+    """Restore sets the Euler mode back: a delta_rotation_quaternion keyed
+    after the conversion stopped playing, 40.1 deg lost."""
+    ob = euler_object("R")
+    assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+    for f, q in ((1, (1.0, 0.0, 0.0, 0.0)), (60, (math.cos(0.35), 0.0, math.sin(0.35), 0.0))):
+        scenes.key(ob, "delta_rotation_quaternion", f, q)
+    before = snapshot()
+    summary = api.restore([ob])
+    assert summary["status"] == "CANCELLED", summary["message"]
+    reason = dict(summary["skipped"])["R rotation_euler"]
+    assert "restoring would set R to XYZ Euler mode, where its delta_rotation_quaternion (which this run does " \
+           "not convert) would no longer play" in reason
+    assert_unchanged(before, snapshot())
+
+
+def test_what_plays_no_part_does_not_stop_output_quaternion():
+    """False refusals: a strip that the action replaces on every channel it
+    animates (Push Down's), keyless delta curves, a muted driver. Each played
+    nothing the mode switch could stop."""
+    ob = euler_object("F")
+    old = bpy.data.actions.new("OldIdle")
+    strip = ob.animation_data.nla_tracks.new().strips.new("OldIdle", 1, old)
+    ob.animation_data.action, action = old, ob.animation_data.action
+    for f, e in ((1, (0.0, 0.0, 0.0)), (30, (0.0, 0.0, 1.5))):
+        scenes.key(ob, "rotation_euler", f, e)
+    ob.animation_data.action = action
+    if animdata.SLOTTED:
+        strip.action_slot = old.slots[0]
+    for prop, width in (("delta_rotation_euler", 3), ("delta_rotation_quaternion", 4)):
+        for i in range(width):
+            ob.animation_data.action.fcurves.new(prop, index=i) if not animdata.SLOTTED else \
+                animdata.PlayedAction(ob).new(prop, i, "Object Transforms")
+    ob.driver_add("location", 0).mute = True
+    ob.driver_add("rotation_euler", 0).mute = True
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "FINISHED", summary["message"]
+    assert summary["rotations"] == 1
+
+
+def test_a_restore_names_tweak_mode_only_for_an_action_it_converted():
+    ob = euler_object("N")
+    adt = ob.animation_data
+    strip = adt.nla_tracks.new().strips.new("N", 1, adt.action)
+    if animdata.SLOTTED:
+        strip.action_slot = adt.action_slot
+    adt.action = None
+    summary = api.restore([ob])
+    assert summary["message"] == "Slerp Keys: nothing restored: no converted rotation is selected"
