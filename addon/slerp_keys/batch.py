@@ -2,9 +2,8 @@
 one Blender process per file, N of them at a time.
 
 The parent (cli.py in batch mode) lists the files, maps each to its output
-in --output-dir, skips those whose output is newer than the input and was
-made with the same settings (recorded in the per-file JSON next to the
-output), and runs the rest, each as a command line of its own: the
+in --output-dir, skips those up to date (below; recorded in the per-file
+JSON next to the output), and runs the rest, each as a command line of its own: the
 single-file CLI in the same Blender binary or bpy interpreter. --list-jobs
 writes those same command lines instead of running them.
 
@@ -64,21 +63,26 @@ class Job:
 
 
 def _walk(path, out_dir):
-    """The input files of a folder, sorted, recursively: linked folders
-    followed (each real folder once: a link loop ends), hidden files and
-    folders and the output folder (however it is named) left out."""
+    """The input files of a folder, sorted, recursively: its own tree first,
+    then folders linked in from elsewhere (each real folder once, under the
+    first path that reaches it: the tree's own path wins over a link's, and
+    a link loop ends), hidden files and folders and the output folder
+    (however it is named) left out."""
     real_out = os.path.realpath(out_dir) if out_dir else None
-    visited = set()
-    for root, dirs, files in os.walk(path, followlinks=True):
-        real = os.path.realpath(root)
-        if real in visited or (real == real_out and root != path):     # the input folder itself: _written_by_batch
-            dirs[:] = []
-            continue
-        visited.add(real)
-        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-        for f in sorted(files):
-            if not f.startswith(".") and os.path.splitext(f)[1].lower() in INPUT_EXTENSIONS:
-                yield os.path.join(root, f)
+    own, linked = set(), set()
+    for follow in (False, True):
+        for root, dirs, files in os.walk(path, followlinks=follow):
+            real = os.path.realpath(root)
+            if (real == real_out and root != path) or real in linked:
+                dirs[:] = []
+                continue
+            dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+            if follow and real in own:
+                continue                  # listed in the first pass: only look for links below it
+            (linked if follow else own).add(real)
+            for f in sorted(files):
+                if not f.startswith(".") and os.path.splitext(f)[1].lower() in INPUT_EXTENSIONS:
+                    yield os.path.join(root, f)
 
 
 def expand(inputs, output_dir, usage_error):
@@ -110,14 +114,24 @@ def expand(inputs, output_dir, usage_error):
 
 
 def _written_by_batch(path, out_dir):
-    """Whether `path`, found in an input folder that is (or holds) the
-    output folder, is the output of an earlier run of a batch there (its
-    JSON beside it names it as the output of another input): not an input."""
-    if out_dir is None or not os.path.realpath(path).startswith(os.path.realpath(out_dir) + os.sep):
-        return False
+    """Whether `path`, found in an input folder, is the output of a batch
+    (this one's earlier run, or another's kept inside the input folder): its
+    JSON beside it names it as the output of another input (finished,
+    failed, or running when it was stopped). Not an input."""
     data = _load(path + ".json")
     return (isinstance(data, dict) and isinstance(data.get("output"), str) and isinstance(data.get("input"), str)
             and same_file(data["output"], path) and not same_file(data["input"], path))
+
+
+def mark_running(summary, source, output):
+    """Replaces an earlier run's summary JSON by one that says this run is
+    under way (status RUNNING): a run that stops half-way leaves no success
+    of another run, and its output is still known for the batch's own."""
+    os.makedirs(os.path.dirname(summary) or ".", exist_ok=True)
+    partial = os.path.join(os.path.dirname(summary), f".slerp_keys-{os.getpid()}.json")
+    with open(partial, "w") as fh:          # written whole, then renamed: a kill leaves one or the other
+        json.dump({"status": "RUNNING", "input": source, "output": output}, fh, indent=2)
+    os.replace(partial, summary)
 
 
 def name_max(folder):
@@ -147,13 +161,15 @@ def plan(inputs, output_dir, fmt, usage_error):
     would write one output, or an output would be an input."""
     found = expand(inputs, output_dir, usage_error)
     out_dir = os.path.abspath(output_dir)
-    by_output, names = {}, {}
+    by_output, names, real_outputs = {}, {}, {}
     for full, rel in found:
         out = os.path.join(out_dir, rel + "." + fmt)
-        if out in by_output:
-            raise usage_error(f"{by_output[out]!r} and {full!r} would both be written to {out!r}: rename one, "
-                              "or convert them in two batches with different --output-dir")
+        real = os.path.realpath(out)             # one file through a link inside the output folder too
+        if out in by_output or real in real_outputs:
+            raise usage_error(f"{by_output.get(out) or real_outputs[real]!r} and {full!r} would both be written "
+                              f"to {out!r}: rename one, or convert them in two batches with different --output-dir")
         by_output[out] = full
+        real_outputs[real] = full
         names[out] = os.path.join(os.path.dirname(rel), os.path.basename(full))
     inputs_ = {os.path.realpath(full) for full, _ in found} | {_inode(full) for full, _ in found}
     for out, full in by_output.items():
@@ -228,9 +244,8 @@ def _run_one(job, settings, env, say):
 
 
 def _run_child(job, settings, env, say):
+    mark_running(job.summary, job.input, job.output)       # a stale success must not stand for this run
     say(f"[{job.number}/{job.total}] started {job.input}")
-    if os.path.exists(job.summary):        # a stale success must not stand for this run
-        os.remove(job.summary)
     t0 = time.monotonic()
     try:
         # a file name that is not UTF-8 comes back in the child's output: never a reason to stop the batch
@@ -252,8 +267,9 @@ def _run_child(job, settings, env, say):
             f"{data['max_deviation_deg']:.3g} deg ({job.seconds:.1f} s)")
         return
     job.state = "FAILED"
-    job.error = _error_line(stdout, stderr) if code != 0 or not isinstance(data, dict) else (
-        data.get("message") or "no output written")
+    unfinished = code != 0 or not isinstance(data, dict) or data.get("status") == "RUNNING"
+    job.error = (f"its process was killed (signal {-code})" if code < 0 else
+                 _error_line(stdout, stderr) if unfinished else data.get("message") or "no output written")
     # the child's own summary (what it skipped, and why) stays in it
     failed = dict(data if isinstance(data, dict) else {}, status="FAILED", input=job.input, output=job.output,
                   settings=settings, exit_status=code, error=job.error, log=job.log)

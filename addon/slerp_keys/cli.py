@@ -23,6 +23,7 @@ import pathlib
 import shlex
 import sys
 import time
+import zlib
 
 if __package__ in (None, ""):
     # Run as a script (blender --python .../slerp_keys/cli.py): import the
@@ -200,8 +201,9 @@ def parser():
                    help="print at most N rows of the per-rotation table (default: all; 0: no table)")
     g = p.add_argument_group("batches", "several --input files or folders, or any of these, make a batch: each "
                              "file is converted by a Blender process of its own, writing OUTPUT_DIR/NAME.FORMAT "
-                             "and its summary NAME.FORMAT.json (with the settings; a re-run skips outputs newer "
-                             "than their input made with the same settings) and the log NAME.FORMAT.log")
+                             "and its summary NAME.FORMAT.json (with the settings; a re-run skips a file whose "
+                             "input and output are as that JSON recorded them, made with the same settings) and "
+                             "the log NAME.FORMAT.log")
     g.add_argument("--output-dir", metavar="DIR", help="where a batch writes (folders are made)")
     g.add_argument("--format", type=str.lower, choices=batch.FORMATS, default=None,
                    help="what a batch writes: blend (default), fbx or glb (Blender's exporters)")
@@ -229,7 +231,7 @@ def _argv(argv):
 
 def _in_blender_binary():
     """Whether this runs in the Blender binary (blender -b --python), not the bpy module."""
-    return bool(bpy.app.binary_path) and "blender" in os.path.basename(sys.argv[0] or "")
+    return bool(bpy.app.binary_path) and "blender" in os.path.basename(sys.argv[0] or "").lower()   # macOS: Blender
 
 
 def _armature_in(spec, objects):
@@ -468,8 +470,10 @@ def _open_input(given):
     return path, False, stamp
 
 
-#: what --output saves, by extension ("": a .blend)
-SAVED = (".blend", ".fbx", ".glb", "")
+#: --output extensions of files of other programs (or Blender's backups): refused, not saved as a .blend
+#: under their name (any other name is a .blend: shot_010.v002 too)
+FOREIGN = (".gltf", ".usd", ".usda", ".usdc", ".usdz", ".abc", ".obj", ".ply", ".stl", ".dae", ".x3d", ".bvh",
+           ".svg", ".blend1", ".json")
 
 
 def _save(path, copy):
@@ -479,23 +483,26 @@ def _save(path, copy):
     (Blender's own save writes and renames)."""
     ext = os.path.splitext(path)[1].lower()
     what = {".fbx": "export the FBX", ".glb": "export the glTF binary"}.get(ext, "save")
-    folder, name = os.path.split(path)
-    partial = os.path.join(folder, f".{name}.partial{ext}") if ext in (".fbx", ".glb") else path
+    real = os.path.realpath(path)          # through a link: the file it names is written, the link stays
+    folder, name = os.path.split(real)
+    # a short name, the same for the same output: a killed run's partial is replaced by the next one's
+    partial = (os.path.join(folder, f".slerp_keys-{zlib.crc32(os.fsencode(name)):08x}.partial{ext}")
+               if ext in (".fbx", ".glb") else real)
     try:
         if ext == ".fbx":
             result = bpy.ops.export_scene.fbx(filepath=partial)
         elif ext == ".glb":
             result = bpy.ops.export_scene.gltf(filepath=partial, export_format="GLB")
         else:
-            result = bpy.ops.wm.save_as_mainfile(filepath=path, check_existing=False, copy=copy)
+            result = bpy.ops.wm.save_as_mainfile(filepath=real, check_existing=False, copy=copy)
         if "FINISHED" not in result or not os.path.isfile(partial):
             raise PathError(f"Blender could not {what} {path!r}")
-        if partial != path:
-            os.replace(partial, path)
+        if partial != real:
+            os.replace(partial, real)
     except RuntimeError as e:
         raise PathError(f"Blender could not {what} {path!r}: {_one_line(e)}") from None
     finally:
-        if partial != path and os.path.exists(partial):
+        if partial != real and os.path.exists(partial):
             os.remove(partial)
 
 
@@ -533,33 +540,27 @@ def report_table(summary, rows=None):
 def _run(args):
     if len(args.input) > 1:
         raise UsageError("several --input files make a batch: give --output-dir DIR")
-    imported = False
     if args.output is not None:
         ext = os.path.splitext(args.output)[1].lower()
         if args.output.endswith(("/", os.sep)):
             raise UsageError(f"--output {args.output!r} is a folder path: give a file name")
-        if ext not in SAVED:
+        if ext in FOREIGN:
             raise UsageError(f"--output {args.output!r}: Slerp Keys saves .blend, .fbx or .glb files, not {ext}")
-    if args.input:
-        source, imported, input_stamp = _open_input(args.input[0])
-    else:
-        source = bpy.data.filepath
-        input_stamp = batch.file_stamp(source) if source else None
     if not (args.output or args.overwrite or args.dry_run):
         raise UsageError("nothing would be saved: give --output FILE.blend, --overwrite or --dry-run")
     if args.output and args.overwrite:
         raise UsageError("give --output or --overwrite, not both")
     if args.dry_run and (args.output or args.overwrite):
         raise UsageError(f"--dry-run saves nothing: give it without {'--output' if args.output else '--overwrite'}")
+    # every path, before any work (the input is opened or imported only then)
+    source = os.path.abspath(args.input[0]) if args.input else bpy.data.filepath
+    imported = bool(args.input) and os.path.splitext(source)[1].lower() in (".bvh", ".fbx")
     if args.overwrite and imported:
-        raise UsageError(f"--overwrite: {source!r} was imported, not opened: give --output FILE")
+        raise UsageError(f"--overwrite: {source!r} is imported, not opened: give --output FILE")
     if args.overwrite and not source:
         raise UsageError("--overwrite: this session has no input file to save over")
     if args.output and source and batch.same_file(args.output, source):       # a link to it too
         raise UsageError(f"--output {args.output!r} is the input file: pass --overwrite to save over it")
-    if imported and not _selection_given(args):
-        args.all = True          # an imported file: everything it brought
-    # every path, before any work
     path = None
     if not args.dry_run:
         # --overwrite saves over the file itself: through a link, the link stays a link
@@ -568,8 +569,14 @@ def _run(args):
     summary_path = _writable(args.summary_json, "--summary-json") if args.summary_json else None
     if summary_path is not None:
         _apart(summary_path, "--summary-json", [("the input file", source), ("the --output file", path)])
-        if os.path.isfile(summary_path):
-            os.remove(summary_path)      # a run that stops half-way must leave no summary of an earlier one
+        # a run that stops half-way must leave no summary of an earlier one; what it writes stays named
+        batch.mark_running(summary_path, source, path)
+    if args.input:
+        source, _, input_stamp = _open_input(args.input[0])
+    else:
+        input_stamp = batch.file_stamp(source) if source else None
+    if imported and not _selection_given(args):
+        args.all = True          # an imported file: everything it brought
     scene = bpy.context.scene
     values = requested_options(args)
     from_scene = [name for name in ("frame_start", "frame_end") if values[name] is None]
@@ -633,6 +640,13 @@ def _command(args, job):
     return [sys.executable, script, *child]
 
 
+def _breaks_line(c):
+    """Whether a character ends a line for some reader of a job list (a
+    shell, `read`, Python's splitlines) or is a control character; a tab
+    is neither (the shell's quoting holds it)."""
+    return (ord(c) < 32 and c != "\t") or c in "\x7f\x85\u2028\u2029"
+
+
 def _run_batch(args):
     t0 = time.monotonic()
     for flag, given in (("--output", args.output), ("--overwrite", args.overwrite), ("--dry-run", args.dry_run)):
@@ -660,10 +674,10 @@ def _run_batch(args):
     files = [(f"{name} of {j.name}", f) for j in jobs for name, f in
              (("the input", j.input), ("the output", j.output), ("the summary", j.summary), ("the log", j.log))]
     if args.list_jobs:
-        odd = next((j.input for j in todo if any(ord(c) < 32 for c in j.input)), None)
+        odd = next((w for j in todo for w in j.command if any(_breaks_line(c) for c in w)), None)
         if odd is not None:       # one command a line: a line break in a name would run its rest as a command
-            raise UsageError(f"--list-jobs: {odd!r} has a line break or control character in its name, which a "
-                             "list of one command per line cannot hold: rename it, or run the batch here")
+            raise UsageError(f"--list-jobs: {odd!r} has a line break or control character, which a list of one "
+                             "command per line cannot hold: rename it, or run the batch here")
         if args.list_jobs == "-" and _in_blender_binary():
             raise UsageError("--list-jobs -: the Blender binary prints its own lines on standard output around "
                              "the list; give a file, or list with the bpy module")

@@ -106,8 +106,14 @@ def test_a_job_list_is_one_command_a_line(any_blender, tmp_path):
     shutil.copy(folder / "take.blend", folder / "a\ntouch PWNED\nb.blend")
     res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(tmp_path / "o"), "--list-jobs",
                               str(tmp_path / "jobs.sh")], tmp_path)
-    assert res.returncode == 2 and "has a line break or control character in its name" in errors(res)[0], errors(res)
+    assert res.returncode == 2 and "has a line break or control character, which a list" in errors(res)[0], errors(res)
     assert not (tmp_path / "jobs.sh").exists()
+    # in any word of a command, and the line separators Python reads as line breaks too
+    os.remove(folder / "a\ntouch PWNED\nb.blend")
+    for out in ("o\nx", "o\u2028x"):
+        res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(tmp_path / out), "--list-jobs",
+                                  str(tmp_path / "jobs.sh")], tmp_path)
+        assert res.returncode == 2 and "line break or control character" in errors(res)[0], (out, errors(res))
     if kind == "binary":       # Blender prints its banner on stdout: a list there would not run
         res = run_cli(kind, exe, ["--input", str(folder / "take.blend"), "--output-dir", str(tmp_path / "o"),
                                   "--list-jobs", "-"], tmp_path)
@@ -223,3 +229,98 @@ def test_an_output_hard_linked_to_its_input_is_refused_before_any_file_runs(any_
     res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(out)], tmp_path)
     assert res.returncode == 2 and "would be the input" in errors(res)[0], res.stdout[-2000:] + res.stderr[-2000:]
     assert take.read_bytes() == before
+
+
+def test_a_batch_killed_mid_file_runs_again_with_its_outputs_beside_its_inputs(any_blender, tmp_path):
+    """With the output folder the input folder, a batch killed while a file
+    ran left its earlier output without a JSON: every later run took that
+    output for an input and was refused, even with --force."""
+    kind, exe = any_blender
+    folder = tmp_path / "in"
+    folder.mkdir()
+    shutil.copy(MOCAP / "freebvh.bvh", folder / "take.bvh")
+    args = ["--input", str(folder), "--output-dir", str(folder)]
+    assert run_cli(kind, exe, args, tmp_path).returncode == 0
+    cmd = ([exe, "-b", "--factory-startup", "--python-exit-code", "1", "--python",
+            os.path.join(os.environ["SLERP_KEYS_ADDON_DIR"], "slerp_keys", "cli.py"), "--", *args, "--force"]
+           if kind == "binary" else
+           [exe, os.path.join(os.environ["SLERP_KEYS_ADDON_DIR"], "slerp_keys", "cli.py"), *args, "--force"])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, cwd=tmp_path, start_new_session=True)
+    for line in proc.stdout:
+        if "started" in line:
+            break
+    os.killpg(proc.pid, 9)
+    proc.wait()
+    proc.stdout.close()
+    assert read(folder / "take.blend.json")["status"] == "RUNNING"
+    res = run_cli(kind, exe, args, tmp_path)
+    assert res.returncode == 0 and "[1/1] converted take.bvh" in res.stdout, res.stdout[-2000:] + res.stderr[-2000:]
+
+
+def test_outputs_follow_the_folders_own_path_and_no_two_share_a_file(any_blender, tmp_path):
+    """A folder reached through a link that sorts first got its outputs under
+    the link's name; two inputs whose outputs were one file through a link
+    in the output folder were both 'converted', one lost."""
+    kind, exe = any_blender
+    folder, _ = one_file(kind, exe, tmp_path)
+    (folder / "zshots").mkdir()
+    shutil.move(folder / "take.blend", folder / "zshots" / "take.blend")
+    (folder / "loop").mkdir()
+    os.symlink(folder / "zshots", folder / "loop" / "a_alias")
+    out = tmp_path / "out"
+    res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(out)], tmp_path)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert [os.path.relpath(r["output"], out) for r in read(out / "slerp_keys_batch.json")["results"]] == [
+        "zshots/take.blend"]
+    two = tmp_path / "two"
+    for name in ("a", "b"):
+        (two / name).mkdir(parents=True)
+        shutil.copy(folder / "zshots" / "take.blend", two / name / "take.blend")
+    out2 = tmp_path / "out2"
+    (out2 / "a").mkdir(parents=True)
+    os.symlink(out2 / "a", out2 / "b")
+    res = run_cli(kind, exe, ["--input", str(two), "--output-dir", str(out2)], tmp_path)
+    assert res.returncode == 2 and "would both be written" in errors(res)[0], res.stdout[-2000:] + res.stderr[-2000:]
+
+
+def test_another_batchs_outputs_in_the_input_folder_are_no_inputs(any_blender, tmp_path):
+    kind, exe = any_blender
+    folder, _ = one_file(kind, exe, tmp_path)
+    first = ["--input", str(folder), "--output-dir", str(folder / "fbx"), "--format", "fbx"]
+    assert run_cli(kind, exe, first, tmp_path).returncode == 0
+    res = run_cli(kind, exe, ["--input", str(folder), "--output-dir", str(folder / "glb"), "--format", "glb"],
+                  tmp_path)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert [os.path.basename(r["input"]) for r in read(folder / "glb" / "slerp_keys_batch.json")["results"]] == [
+        "take.blend"]
+
+
+def test_single_runs_keep_links_names_and_summaries_honest(any_blender, tmp_path):
+    """--output through a link replaced the link (.fbx, .glb) and left the file
+    it named as it was; a long output name passed the check and failed at
+    export (its partial file's name was longer); a versioned name
+    (shot.v002) was refused; a broken input left the last run's FINISHED
+    summary in place."""
+    kind, exe = any_blender
+    _, take = one_file(kind, exe, tmp_path)
+    published = tmp_path / "published.glb"
+    published.write_bytes(b"placeholder")
+    os.symlink(published, tmp_path / "current.glb")
+    res = run_cli(kind, exe, ["--input", str(take), "--all", "--output", str(tmp_path / "current.glb")], tmp_path)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert (tmp_path / "current.glb").is_symlink() and published.stat().st_size > 1000
+    long = tmp_path / ("y" * 251 + ".fbx")
+    res = run_cli(kind, exe, ["--input", str(take), "--all", "--output", str(long)], tmp_path)
+    assert res.returncode == 0 and long.stat().st_size > 1000, res.stdout[-2000:] + res.stderr[-2000:]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    res = run_cli(kind, exe, ["--input", str(take), "--all", "--output", str(tmp_path / "shot.v002")], tmp_path)
+    head = (tmp_path / "shot.v002").read_bytes()[:7]
+    blend = head == b"BLENDER" or head[:4] == b"\x28\xb5\x2f\xfd"           # as saved, or zstd-packed (5.x)
+    assert res.returncode == 0 and blend, res.stderr[-2000:]
+    summary = tmp_path / "s.json"
+    args = ["--all", "--output", str(tmp_path / "o.blend"), "--summary-json", str(summary)]
+    assert run_cli(kind, exe, ["--input", str(take), *args], tmp_path).returncode == 0
+    broken = tmp_path / "broken.bvh"
+    broken.write_bytes((MOCAP / "mocapbank.bvh").read_bytes()[:3000])
+    assert run_cli(kind, exe, ["--input", str(broken), *args], tmp_path).returncode == 1
+    assert read(summary)["status"] != "FINISHED"
