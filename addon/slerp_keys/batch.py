@@ -23,6 +23,7 @@ import os
 import shlex
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -128,10 +129,11 @@ def mark_running(summary, source, output):
     under way (status RUNNING): a run that stops half-way leaves no success
     of another run, and its output is still known for the batch's own."""
     os.makedirs(os.path.dirname(summary) or ".", exist_ok=True)
-    partial = os.path.join(os.path.dirname(summary), f".slerp_keys-{os.getpid()}.json")
-    with open(partial, "w") as fh:          # written whole, then renamed: a kill leaves one or the other
+    # written whole, then renamed: a kill leaves one or the other (a name of its own: jobs run side by side)
+    with tempfile.NamedTemporaryFile("w", dir=os.path.dirname(summary) or ".", prefix=".slerp_keys-",
+                                     suffix=".json", delete=False) as fh:
         json.dump({"status": "RUNNING", "input": source, "output": output}, fh, indent=2)
-    os.replace(partial, summary)
+    os.replace(fh.name, summary)
 
 
 def name_max(folder):
