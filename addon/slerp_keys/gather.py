@@ -584,7 +584,7 @@ class Gatherer:
                               "too large for a rotation (Blender's float arithmetic overflows on it): fix or delete "
                               "that key")
         for side in ("handle_left", "handle_right"):
-            bad = ~np.all(np.isfinite(keys[side]), axis=1)
+            bad = ~np.all(np.isfinite(keys[side]) & (np.abs(keys[side]) <= HUGE_VALUE), axis=1)
             if np.any(bad):
                 r = int(np.flatnonzero(bad)[0])
                 raise SourceError(f"{name}: the key at frame {keys['co'][r, 0]:g} has its {side.replace('_', ' ')} "

@@ -496,3 +496,19 @@ def test_a_restore_of_an_action_moved_into_an_nla_strip_says_to_tweak_it():
     assert summary["status"] == "CANCELLED"
     assert "no converted rotation is selected: Q is animated only through NLA strips: enter tweak mode on the " \
            "strip (Tab in the NLA editor) to restore its action" in summary["message"], summary["message"]
+
+
+def test_a_handle_blender_overflows_on_is_refused_naming_the_key():
+    """A free handle at 1e25 was taken as a shaped segment: the result
+    played 11.9 deg off what played before, while the summary reported a
+    deviation of 7e-14 deg."""
+    ob = euler_object("Far")
+    k = find(ob, "rotation_euler", 2).keyframe_points[1]
+    k.handle_right_type = "FREE"
+    k.handle_right = (k.co[0] + 3.0, 1e25)
+    before = snapshot()
+    summary = api.convert([ob])
+    assert summary["status"] == "CANCELLED"
+    reason = skipped_reasons(summary)["Far rotation_euler"]
+    assert "rotation_euler[2] (Z): the key at frame 12 has its handle right at (15.0, 9.99999" in reason
+    assert_unchanged(before, snapshot())
