@@ -470,23 +470,41 @@ def test_a_failed_run_leaves_the_channel_list_in_its_order(monkeypatch):
     assert [_channel_list(ob), _channel_list(arm)] == lists
 
 
-def test_a_value_blender_overflows_on_is_refused_naming_the_key():
-    """An infinite value typed into a key is stored as 3.4e38: it was taken,
-    with a NumPy overflow warning and a note about float32 frames."""
-    ob = euler_object("Big")
+def _overflowing_value(ob):
     find(ob, "rotation_euler", 1).keyframe_points[1].co[1] = float("inf")
+
+
+def _overflowing_handle(ob):
+    k = find(ob, "rotation_euler", 1).keyframe_points[1]
+    k.handle_right_type = "FREE"
+    k.handle_right = (k.co[0] + 3.0, 1e25)
+
+
+@pytest.mark.parametrize("spoil, words", [
+    (_overflowing_value, "the key at frame 12 has the value 3.4e+38, too large for a rotation"),
+    (_overflowing_handle, "the key at frame 12 has its handle right at (15.0, 9.99999"),
+])
+def test_a_number_blender_overflows_on_is_refused_naming_the_key(spoil, words):
+    """An infinite value typed into a key is stored as 3.4e38: it was taken,
+    with a NumPy overflow warning and a note about float32 frames. A free
+    handle at 1e25 was taken as a shaped segment: the result played 11.9 deg
+    off what played before, while the summary reported 7e-14 deg."""
+    ob = euler_object("Big")
+    spoil(ob)
     before = snapshot()
     summary = api.convert([ob])
     assert summary["status"] == "CANCELLED"
-    reason = skipped_reasons(summary)["Big rotation_euler"]
-    assert "rotation_euler[1] (Y): the key at frame 12 has the value 3.4e+38, too large for a rotation" in reason
+    assert "rotation_euler[1] (Y): " + words in skipped_reasons(summary)["Big rotation_euler"]
     assert_unchanged(before, snapshot())
 
 
-def test_a_restore_of_an_action_moved_into_an_nla_strip_says_to_tweak_it():
-    """It said only "no converted rotation is selected"."""
+@pytest.mark.parametrize("converted", [True, False])
+def test_a_restore_of_an_action_moved_into_an_nla_strip_says_to_tweak_it(converted):
+    """It said only "no converted rotation is selected"; an action it never
+    converted gets no hint."""
     ob = quat_object("Q")
-    assert api.convert([ob])["status"] == "FINISHED"
+    if converted:
+        assert api.convert([ob])["status"] == "FINISHED"
     adt = ob.animation_data
     strip = adt.nla_tracks.new().strips.new("Q", 1, adt.action)
     if animdata.SLOTTED:
@@ -494,21 +512,7 @@ def test_a_restore_of_an_action_moved_into_an_nla_strip_says_to_tweak_it():
     adt.action = None
     summary = api.restore([ob])
     assert summary["status"] == "CANCELLED"
-    assert "no converted rotation is selected: Q is animated only through NLA strips: enter tweak mode on the " \
-           "strip (Tab in the NLA editor) to restore its action" in summary["message"], summary["message"]
-
-
-def test_a_handle_blender_overflows_on_is_refused_naming_the_key():
-    """A free handle at 1e25 was taken as a shaped segment: the result
-    played 11.9 deg off what played before, while the summary reported a
-    deviation of 7e-14 deg."""
-    ob = euler_object("Far")
-    k = find(ob, "rotation_euler", 2).keyframe_points[1]
-    k.handle_right_type = "FREE"
-    k.handle_right = (k.co[0] + 3.0, 1e25)
-    before = snapshot()
-    summary = api.convert([ob])
-    assert summary["status"] == "CANCELLED"
-    reason = skipped_reasons(summary)["Far rotation_euler"]
-    assert "rotation_euler[2] (Z): the key at frame 12 has its handle right at (15.0, 9.99999" in reason
-    assert_unchanged(before, snapshot())
+    hint = ": Q is animated only through NLA strips: enter tweak mode on the strip (Tab in the NLA editor) to " \
+           "restore its action"
+    assert summary["message"] == "Slerp Keys: nothing restored: no converted rotation is selected" + (
+        hint if converted else ""), summary["message"]

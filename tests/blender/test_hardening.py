@@ -710,14 +710,3 @@ def test_what_plays_no_part_does_not_stop_output_quaternion():
     summary = api.convert([ob], output="QUATERNION")
     assert summary["status"] == "FINISHED", summary["message"]
     assert summary["rotations"] == 1
-
-
-def test_a_restore_names_tweak_mode_only_for_an_action_it_converted():
-    ob = euler_object("N")
-    adt = ob.animation_data
-    strip = adt.nla_tracks.new().strips.new("N", 1, adt.action)
-    if animdata.SLOTTED:
-        strip.action_slot = adt.action_slot
-    adt.action = None
-    summary = api.restore([ob])
-    assert summary["message"] == "Slerp Keys: nothing restored: no converted rotation is selected"
