@@ -190,7 +190,7 @@ class PlayedAction:
         than this one and animate one of `data_paths` with a curve that
         plays (plays_curve): [(strip name, action name, data path, the
         channel indices, muted)], each strip and path once."""
-        if self.adt is None:
+        if self.adt is None or not self.adt.use_nla:
             return []
         out = []
         stack = [(s, track.mute) for track in self.adt.nla_tracks for s in track.strips]
@@ -210,25 +210,35 @@ class PlayedAction:
         return out
 
     def overrides(self, data_path, indices):
-        """Whether this action, blended REPLACE at full influence over the
-        NLA tracks, animates data_path at every channel of `indices`: then
-        what the tracks below animate there plays no part."""
+        """Whether this action, blended REPLACE at full, constant influence
+        over the NLA tracks and held on both sides of its keys (extrapolation
+        HOLD), animates data_path at every channel of `indices`: then what
+        the tracks below animate there plays no part."""
         adt = self.adt
-        if adt is None or self.tweak or adt.action_blend_type != "REPLACE" or adt.action_influence < 1 - 1e-6:
+        blend = self.blending()
+        if adt is None or self.tweak or blend is None or blend != ("REPLACE", 1.0) or \
+                adt.action_extrapolation != "HOLD":
             return False
         return all((fc := self.find(data_path, i)) is not None and plays_curve(fc) for i in indices)
 
     def blending(self):
         """(blend type, influence) this action is blended with over the ID's
-        NLA tracks (the tweaked strip's in tweak mode), or None when nothing
-        is blended (no NLA tracks: the action plays as it is)."""
+        NLA tracks (the tweaked strip's in tweak mode; influence 1.0 only
+        when it is full and neither keyed nor driven: None for one that
+        is), or None when nothing is blended (no NLA tracks, or NLA off:
+        the action plays as it is)."""
         adt = self.adt
-        if adt is None or not len(adt.nla_tracks):
+        if adt is None or not len(adt.nla_tracks) or not adt.use_nla:
             return None
         s = self.tweak_strip
         if s is not None:
-            return s.blend_type, (s.influence if s.use_animated_influence else 1.0)
-        return adt.action_blend_type, adt.action_influence
+            if s.use_animated_influence:
+                return s.blend_type, None
+            return s.blend_type, 1.0
+        driven = adt.drivers.find("animation_data.action_influence") is not None or \
+            self.find("animation_data.action_influence", 0) is not None
+        influence = adt.action_influence
+        return adt.action_blend_type, (None if driven else 1.0 if influence >= 1 - 1e-6 else influence)
 
     def scene_to_action(self, frame, stretch=1.0):
         """Scene frame -> action frame: through the scene's time stretching
@@ -258,9 +268,11 @@ def time_stretch(scene):
 
 
 def plays_curve(fc):
-    """Whether an F-curve plays anything: keys, baked samples, or a modifier
-    that is not muted (a Generator plays on a curve without keys)."""
-    return bool(len(fc.keyframe_points) or len(fc.sampled_points) or any(not m.mute for m in fc.modifiers))
+    """Whether an F-curve plays anything: not muted, and keys, baked
+    samples, or a generating modifier (Generator, Built-In Function) that is
+    not muted; other modifiers on a curve without keys play nothing."""
+    return not fc.mute and bool(len(fc.keyframe_points) or len(fc.sampled_points) or any(
+        not m.mute and m.type in ("GENERATOR", "FNGENERATOR") for m in fc.modifiers))
 
 
 def players(users):

@@ -500,43 +500,60 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
     the rotations `read` into `written` (None: nothing): a rotation of the
     old mode left behind (curves, a driver, an NLA strip of another action),
     one of the new mode waiting unplayed, a keyed rotation mode (it would
-    set the old mode back), or an action blended over NLA tracks (channel
-    by channel: quaternion channels blend into another rotation). A
-    restore gives the source mode back: only the curves count there (the
-    mode and its blending are what the source was made under)."""
+    set another mode as it plays), or an action blended over NLA tracks
+    (channel by channel: quaternion channels blend into another rotation).
+    A restore gives the source mode back: its blending is what the source
+    was made under, and a driver on what it writes drove the source too."""
     spot = run.gather.spot(t.owner)
     props = lambda fam: [(p, rot.channels(k)) for p, k in DRIVING[fam] if not (t.is_bone and p.startswith("delta_"))]
     stops, revives, other = [], [], []
     for group, fam, skip in ((stops, _family(t.rna.rotation_mode), read), (revives, _family(mode), written)):
         for prop, width in props(fam):
+            if prop in skip:           # read or written by the run (a driver on it refuses the rotation itself)
+                continue
             path = t.base + prop
             if any(spot.driver(path, i) is not None for i in range(width)):
                 group.append(f"its {prop} (driven by a driver)")
-            elif prop not in skip and any((fc := spot.find(path, i)) is not None and animdata.plays_curve(fc)
-                                          for i in range(width)):
+            elif any((fc := spot.find(path, i)) is not None and animdata.plays_curve(fc) for i in range(width)):
                 group.append(f"its {prop} (which this run does not convert)" if group is stops else
                              f"its {prop} curves (which do not play now)")
     played = {t.base + p: p for p, _ in props(_family(t.rna.rotation_mode))}
     ignored = {t.base + p: p for p, _ in props(_family(mode))}
-    for strip, action, path, indices, muted in spot.other_strips_animating(list(played) + list(ignored)):
-        if path in played and spot.overrides(path, indices):
+    mode_path = t.base + "rotation_mode"
+    paths = list(played) + list(ignored) + [mode_path]
+    for strip, action, path, indices, muted in spot.other_strips_animating(paths):
+        where = f"NLA strip '{strip}' (action '{action}')"
+        if path == mode_path:
+            other.append(f"{where} keys its rotation_mode, which would set another mode as it plays")
+        elif path in played and spot.overrides(path, indices):
             continue                      # the action replaces what the strip animates there: it plays no part
-        (stops if path in played else revives).append(
-            f"its {played.get(path) or ignored[path]} in NLA strip '{strip}' (action '{action}'"
-            f"{', muted' if muted else ''})")
-    path = t.base + "rotation_mode"
-    keyed = (fc := spot.find(path, 0)) is not None and animdata.plays_curve(fc)
-    if not restoring and (keyed or spot.driver(path, 0) is not None):
-        other.append("its rotation_mode is keyed (or driven), which would set the mode back as it plays")
+        elif muted:
+            other.append(f"its {played.get(path) or ignored[path]} in muted {where} would "
+                         f"{'not play when unmuted' if path in played else 'play when unmuted'}")
+        else:
+            (stops if path in played else revives).append(f"its {played.get(path) or ignored[path]} in {where}")
+    fc = spot.find(mode_path, 0)
+    if fc is not None and animdata.plays_curve(fc) and (not restoring or _keys_other_mode(t, fc, mode)):
+        other.append("its rotation_mode is keyed" + (" to another mode" if restoring else "") +
+                     ", which would set that mode as it plays")
+    elif not restoring and spot.driver(mode_path, 0) is not None:
+        other.append("its rotation_mode is driven, which would set the mode as it plays")
     blend = spot.blending()
     if not restoring and blend is not None and _family(mode) != _family(t.rna.rotation_mode) and (
-            blend[0] not in ("REPLACE", "COMBINE") or blend[1] < 1 - 1e-6):
-        other.append(f"its action is blended {blend[0].title()} at influence {blend[1]:g} over its NLA tracks, "
-                     "channel by channel, which plays another rotation in another mode")
+            blend[0] not in ("REPLACE", "COMBINE") or blend[1] != 1.0):
+        influence = "an animated influence" if blend[1] is None else f"influence {blend[1]:g}"
+        other.append(f"its action is blended {blend[0].title()} at {influence} over its NLA tracks, channel by "
+                     "channel, which plays another rotation in another mode")
     if not (stops or revives or other):
         return None
     return " and ".join(([f"{', '.join(stops)} would no longer play"] if stops else []) +
                         ([f"{', '.join(revives)} would play again"] if revives else []) + other)
+
+
+def _keys_other_mode(t, fc, mode):
+    """Whether a rotation_mode curve keys a mode other than `mode`."""
+    value = t.rna.bl_rna.properties["rotation_mode"].enum_items[mode].value
+    return any(round(k.co[1]) != value for k in fc.keyframe_points)
 
 
 # --- DISTANCE: a tolerance in scene units through the hierarchy (distance.py) ----------------
@@ -960,8 +977,8 @@ def restore(targets=None, *, context=None):
             restored.append(job)
         switches = [(job, t, job.current_prop, job.prop, job.record.mode)
                     for job in restored for t in [job.target] + job.sharers]
-        refused = _mode_switch_refusals(run, switches, "restoring", "delete what was keyed there since the "
-                                        "conversion, or keep the conversion", restoring=True)
+        refused = _mode_switch_refusals(run, switches, "restoring", "delete or mute what plays there now, or "
+                                        "keep the conversion", restoring=True)
         for job in restored:
             if id(job) in refused:
                 run.skip(job, refused[id(job)])

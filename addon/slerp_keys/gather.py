@@ -535,9 +535,10 @@ class Gatherer:
             # the record goes there: never overwrite a property that is not ours
             return (f"action '{job.spot.action.name}' has a custom property '{record.PROPERTY}' ({type(entries).__name__}) "
                     "that is not a Slerp Keys record: rename or remove it")
-        cyclic = [animdata.cycles_setting(fc) == "CYCLES" for _, fc in curves]
+        keyed = [(i, fc) for i, fc in curves if len(fc.keyframe_points)]      # a keyless curve plays nothing
+        cyclic = [animdata.cycles_setting(fc) == "CYCLES" for _, fc in keyed]
         if any(cyclic) and not all(cyclic):
-            which = [label(kind, prop, i) for (i, _), c in zip(curves, cyclic) if not c]
+            which = [label(kind, prop, i) for (i, _), c in zip(keyed, cyclic) if not c]
             return (f"only some of its channels cycle ({', '.join(which)} do not): give every channel the "
                     "Cycles modifier, or none")
         return None

@@ -353,8 +353,11 @@ STATIC_PROPS = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")
 
 
 def static_rotations(job):
-    """The target's static rotation values now (what a restore puts back)."""
-    return {name: tuple(getattr(job.target.rna, name)) for name in STATIC_PROPS}
+    """The target's static rotation values now (what a restore puts back);
+    an object's delta_rotation_quaternion too, which a switch to Quaternion
+    mode sets to the delta that played."""
+    names = STATIC_PROPS + (() if job.target.is_bone else ("delta_rotation_quaternion",))
+    return {name: tuple(getattr(job.target.rna, name)) for name in names}
 
 
 def save_record(job, p, out_prop, out_mode, options, summary, tx, statics, written):

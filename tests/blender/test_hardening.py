@@ -660,7 +660,7 @@ def test_a_keyed_rotation_mode_is_refused_where_it_would_change_the_mode():
     ob = euler_object("M")
     ob.keyframe_insert("rotation_mode", frame=1)
     reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
-    assert "its rotation_mode is keyed (or driven), which would set the mode back" in reason
+    assert "its rotation_mode is keyed, which would set that mode as it plays" in reason
     assert api.convert([ob], output="KEEP")["status"] == "FINISHED", "a mode keyed as it is changes nothing"
     api.restore([ob])
     ob.rotation_mode = "ZXY"
@@ -710,3 +710,93 @@ def test_what_plays_no_part_does_not_stop_output_quaternion():
     summary = api.convert([ob], output="QUATERNION")
     assert summary["status"] == "FINISHED", summary["message"]
     assert summary["rotations"] == 1
+
+
+def _over_a_strip(name="S", keyed_mode=False):
+    """An Euler object whose action (keys 1-60) sits over an NLA strip of
+    another action that animates rotation_euler (or, keyed_mode, its
+    rotation mode)."""
+    ob = euler_object(name)
+    action = ob.animation_data.action
+    lower = bpy.data.actions.new("Lower")
+    ob.animation_data.action = lower
+    if keyed_mode:
+        ob.keyframe_insert("rotation_mode", frame=1)
+    else:
+        for f, e in ((1, (0.0, 0.0, 0.0)), (90, (0.0, 0.0, 1.5))):
+            scenes.key(ob, "rotation_euler", f, e)
+    strip = ob.animation_data.nla_tracks.new().strips.new("Lower", 1, lower)
+    if animdata.SLOTTED:
+        strip.action_slot = lower.slots[0]
+    ob.animation_data.action = action
+    return ob, strip
+
+
+@pytest.mark.parametrize("case", ["extrapolation", "mode", "influence", "muted"])
+def test_output_quaternion_sees_what_a_strip_plays_through_the_action(case):
+    """The action overrode the strip only where it holds (extrapolation
+    NOTHING: 91 deg off past its keys); a strip keying the rotation mode set
+    it back (63 deg); a driven influence was read at the current frame
+    (32 deg); a muted strip was said to "no longer play"."""
+    ob, strip = _over_a_strip(keyed_mode=case == "mode")
+    adt = ob.animation_data
+    if case == "extrapolation":
+        adt.action_extrapolation = "NOTHING"
+    elif case == "influence":
+        ob.driver_add("animation_data.action_influence").driver.expression = "min(1, frame / 30)"
+    elif case == "muted":                 # and plays past the action's keys: not overridden
+        strip.mute = True
+        adt.action_extrapolation = "NOTHING"
+    reason = refused_as_quaternion(ob, np.arange(1, 90.0001, 0.5))
+    assert {"extrapolation": "its rotation_euler in NLA strip 'Lower' (action 'Lower') would no longer play",
+            "mode": "NLA strip 'Lower' (action 'Lower') keys its rotation_mode",
+            "influence": "its action is blended Replace at an animated influence",
+            "muted": "its rotation_euler in muted NLA strip 'Lower' (action 'Lower') would not play when unmuted",
+            }[case] in reason, reason
+
+
+def test_with_nla_off_neither_strips_nor_blending_refuse():
+    ob, strip = _over_a_strip("Off")
+    ob.animation_data.action_blend_type = "ADD"
+    ob.animation_data.use_nla = False
+    assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+
+
+def test_curves_that_play_nothing_do_not_refuse():
+    """Keyless curves with a Cycles modifier, and muted keyed ones, play
+    nothing (Blender keeps the static value): output QUATERNION was refused
+    for them, and a keyless channel with Cycles beside plain keyed ones was
+    'only some of its channels cycle'."""
+    ob = euler_object("P")
+    fc = find(ob, "rotation_euler", 1)
+    while len(fc.keyframe_points):
+        fc.keyframe_points.remove(fc.keyframe_points[0])
+    fc.modifiers.new("CYCLES")
+    ob.rotation_mode = "QUATERNION"
+    for f, q in ((1, (1.0, 0.0, 0.0, 0.0)), (60, (0.8, 0.6, 0.0, 0.0))):
+        scenes.key(ob, "delta_rotation_quaternion", f, q)
+    for i in range(4):
+        find(ob, "delta_rotation_quaternion", i).mute = True
+    ob.rotation_mode = "XYZ"
+    summary = api.convert([ob], output="QUATERNION")
+    assert summary["status"] == "FINISHED", summary["message"]
+
+
+def test_a_restore_refuses_a_rotation_mode_keyed_since_and_gives_statics_back():
+    """A rotation_mode keyed (Quaternion) after the conversion set the mode
+    back as it played after a restore: 103 deg off. And a restore gave back
+    an object's delta_rotation_quaternion as the switch had set it."""
+    ob = euler_object("G")
+    ob.delta_rotation_quaternion = (0.8296, 0.3111, -0.2074, 0.4148)
+    mine = tuple(ob.delta_rotation_quaternion)
+    assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+    assert api.restore([ob])["status"] == "FINISHED"
+    assert np.allclose(tuple(ob.delta_rotation_quaternion), mine, atol=1e-6)
+    assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+    ob.keyframe_insert("rotation_mode", frame=1)
+    before = snapshot()
+    summary = api.restore([ob])
+    assert summary["status"] == "CANCELLED"
+    assert "its rotation_mode is keyed to another mode, which would set that mode as it plays" in \
+        dict(summary["skipped"])["G rotation_euler"]
+    assert_unchanged(before, snapshot())
