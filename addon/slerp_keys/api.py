@@ -509,12 +509,14 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
     stops, revives, other = [], [], []
     for group, fam, skip in ((stops, _family(t.rna.rotation_mode), read), (revives, _family(mode), written)):
         for prop, width in props(fam):
-            if prop in skip:           # read or written by the run (a driver on it refuses the rotation itself)
-                continue
             path = t.base + prop
-            if any(spot.driver(path, i) is not None for i in range(width)):
+            # a driver overrides curves the run writes, and stops playing where it reads them; only a
+            # restore's own property keeps its driver's part (it drove the source too)
+            if not (restoring and group is revives and prop in skip) and \
+                    any(spot.driver(path, i) is not None for i in range(width)):
                 group.append(f"its {prop} (driven by a driver)")
-            elif any((fc := spot.find(path, i)) is not None and animdata.plays_curve(fc) for i in range(width)):
+            elif prop not in skip and any((fc := spot.find(path, i)) is not None and animdata.plays_curve(fc)
+                                          for i in range(width)):
                 group.append(f"its {prop} (which this run does not convert)" if group is stops else
                              f"its {prop} curves (which do not play now)")
     played = {t.base + p: p for p, _ in props(_family(t.rna.rotation_mode))}

@@ -800,3 +800,11 @@ def test_a_restore_refuses_a_rotation_mode_keyed_since_and_gives_statics_back():
     assert "its rotation_mode is keyed to another mode, which would set that mode as it plays" in \
         dict(summary["skipped"])["G rotation_euler"]
     assert_unchanged(before, snapshot())
+
+
+def test_a_driver_on_the_quaternion_twin_refuses_output_quaternion():
+    """The curves output QUATERNION writes would play under the driver."""
+    ob = euler_object("T")
+    ob.driver_add("rotation_quaternion", 1).driver.expression = "0.3"
+    reason = refused_as_quaternion(ob, np.arange(1, 60.0001, 0.5))
+    assert "its rotation_quaternion (driven by a driver) would play again" in reason
