@@ -214,11 +214,8 @@ class PlayedAction:
         over the NLA tracks and held on both sides of its keys (extrapolation
         HOLD), animates data_path at every channel of `indices`: then what
         the tracks below animate there plays no part."""
-        adt = self.adt
-        blend = self.blending()
-        if adt is None or self.tweak or blend is None or blend != ("REPLACE", 1.0) or \
-                adt.action_extrapolation != "HOLD":
-            return False
+        if self.tweak or self.blending() != ("REPLACE", 1.0) or self.adt.action_extrapolation != "HOLD":
+            return False                  # (blending() is None without an adt)
         return all((fc := self.find(data_path, i)) is not None and plays_curve(fc) for i in indices)
 
     def blending(self):

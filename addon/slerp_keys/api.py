@@ -25,8 +25,9 @@ import numpy as np
 
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                record, rotations as rot, write)
-from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, baked_curve, location_scale,
-                     mode_label, parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
+from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, baked_curve,
+                     keys_of_other_modes, location_scale, mode_family, mode_label, parent_space_scale, read_location,
+                     sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -491,10 +492,6 @@ def _mode_switch_refusals(run, entries, what, instead, restoring=False):
         refused.update(new)
 
 
-def _family(mode):
-    return mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
-
-
 def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
     """What setting target t to `mode` would change in what it plays beyond
     the rotations `read` into `written` (None: nothing): a rotation of the
@@ -507,7 +504,7 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
     spot = run.gather.spot(t.owner)
     props = lambda fam: [(p, rot.channels(k)) for p, k in DRIVING[fam] if not (t.is_bone and p.startswith("delta_"))]
     stops, revives, other = [], [], []
-    for group, fam, skip in ((stops, _family(t.rna.rotation_mode), read), (revives, _family(mode), written)):
+    for group, fam, skip in ((stops, mode_family(t.rna.rotation_mode), read), (revives, mode_family(mode), written)):
         for prop, width in props(fam):
             path = t.base + prop
             # a driver overrides curves the run writes, and stops playing where it reads them; only a
@@ -519,8 +516,8 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
                                           for i in range(width)):
                 group.append(f"its {prop} (which this run does not convert)" if group is stops else
                              f"its {prop} curves (which do not play now)")
-    played = {t.base + p: p for p, _ in props(_family(t.rna.rotation_mode))}
-    ignored = {t.base + p: p for p, _ in props(_family(mode))}
+    played = {t.base + p: p for p, _ in props(mode_family(t.rna.rotation_mode))}
+    ignored = {t.base + p: p for p, _ in props(mode_family(mode))}
     mode_path = t.base + "rotation_mode"
     paths = list(played) + list(ignored) + [mode_path]
     for strip, action, path, indices, muted in spot.other_strips_animating(paths):
@@ -535,13 +532,13 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
         else:
             (stops if path in played else revives).append(f"its {played.get(path) or ignored[path]} in {where}")
     fc = spot.find(mode_path, 0)
-    if fc is not None and animdata.plays_curve(fc) and (not restoring or _keys_other_mode(t, fc, mode)):
+    if fc is not None and animdata.plays_curve(fc) and (not restoring or keys_of_other_modes(t.rna, fc, mode)):
         other.append("its rotation_mode is keyed" + (" to another mode" if restoring else "") +
                      ", which would set that mode as it plays")
     elif not restoring and spot.driver(mode_path, 0) is not None:
         other.append("its rotation_mode is driven, which would set the mode as it plays")
     blend = spot.blending()
-    if not restoring and blend is not None and _family(mode) != _family(t.rna.rotation_mode) and (
+    if not restoring and blend is not None and mode_family(mode) != mode_family(t.rna.rotation_mode) and (
             blend[0] not in ("REPLACE", "COMBINE") or blend[1] != 1.0):
         influence = "an animated influence" if blend[1] is None else f"influence {blend[1]:g}"
         other.append(f"its action is blended {blend[0].title()} at {influence} over its NLA tracks, channel by "
@@ -550,12 +547,6 @@ def _left_by_mode_switch(run, t, mode, read, written, restoring=False):
         return None
     return " and ".join(([f"{', '.join(stops)} would no longer play"] if stops else []) +
                         ([f"{', '.join(revives)} would play again"] if revives else []) + other)
-
-
-def _keys_other_mode(t, fc, mode):
-    """Whether a rotation_mode curve keys a mode other than `mode`."""
-    value = t.rna.bl_rna.properties["rotation_mode"].enum_items[mode].value
-    return any(round(k.co[1]) != value for k in fc.keyframe_points)
 
 
 # --- DISTANCE: a tolerance in scene units through the hierarchy (distance.py) ----------------
@@ -961,7 +952,8 @@ def restore(targets=None, *, context=None):
     restored, located_keys = [], 0
     try:
         found = []
-        for target in unique_targets(_things(targets, context)):
+        targets_ = unique_targets(_things(targets, context))
+        for target in targets_:
             jobs = run.gather.jobs(target, restoring=True)
             if not jobs:
                 run.gather.no_keys.append(target.name)
@@ -987,8 +979,8 @@ def restore(targets=None, *, context=None):
         restored = [job for job in restored if id(job) not in refused]
         if not restored:
             message = "Slerp Keys: nothing restored: " + (
-                _why_no_keys(unique_targets(_things(targets, context)), context, run,
-                             "no converted rotation is selected", "restore") if not run.gather.skipped else
+                _why_no_keys(targets_, context, run, "no converted rotation is selected", "restore")
+                if not run.gather.skipped else
                 "; ".join(_skipped_lines(run.gather.skipped)))
             return _summary("CANCELLED", message, run, t0)
         # found before any record goes: bones that traded names hold each other's entry names
@@ -1034,8 +1026,8 @@ def _refusal_of_restore(job):
     Players of the same action that are not restored with it would keep the
     converted rotation mode over the source's curves (playing a still pose)."""
     spot, base = job.spot, job.target.base
-    out_kind = "QUATERNION" if job.current_prop.endswith("quaternion") else job.kind
-    baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], out_kind, job.current_prop)
+    baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], job.record.out_kind,
+                        job.current_prop)
     if baked is not None:
         return baked
     if job.current_prop != job.prop:

@@ -92,6 +92,17 @@ def label(kind, prop, i):
     return f"{prop}[{i}] ({CHANNEL_LABELS[kind][i]})"
 
 
+def mode_family(mode):
+    """The rotation kind a rotation mode plays: QUATERNION, AXIS_ANGLE or EULER."""
+    return mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
+
+
+def keys_of_other_modes(rna, fc, mode):
+    """Frames of the keys of a rotation_mode curve (of rna) that key another mode than `mode`."""
+    value = rna.bl_rna.properties["rotation_mode"].enum_items[mode].value
+    return [k.co[0] for k in fc.keyframe_points if round(k.co[1]) != value]
+
+
 def _keyed_mode_changes(job):
     """Why a keyed rotation mode stops the conversion (None: it does not):
     keys of another mode than the target's now, or a driver; the
@@ -102,9 +113,8 @@ def _keyed_mode_changes(job):
     fc = job.spot.find(path, 0)
     if fc is None or not animdata.plays_curve(fc):
         return None
-    now = job.target.rna.bl_rna.properties["rotation_mode"].enum_items[job.target.rna.rotation_mode].value
+    other = keys_of_other_modes(job.target.rna, fc, job.target.rna.rotation_mode)
     values = [k.co[1] for k in fc.keyframe_points]
-    other = [k.co[0] for k in fc.keyframe_points if round(k.co[1]) != now]
     if len(fc.modifiers) or len(fc.sampled_points) or other or any(abs(v - round(v)) > 1e-3 for v in values):
         where = f" (a key of another mode at frame {other[0]:g})" if other else ""
         return (f"its rotation_mode is keyed to change{where}: the conversion reads one mode for the whole motion; "
@@ -218,7 +228,7 @@ class Gatherer:
                                               "convert or restore it there"))
             return []
         mode = target.rna.rotation_mode
-        family = mode if mode in ("QUATERNION", "AXIS_ANGLE") else "EULER"
+        family = mode_family(mode)
         order = mode if family == "EULER" else None
         records = self._records(spot, target)
         jobs, driving = [], set()
@@ -504,8 +514,7 @@ class Gatherer:
         """Why this rotation cannot be converted (None: it can)."""
         curves = [(i, fc) for i, fc in enumerate(job.current if job.record is not None else job.fcurves)
                   if fc is not None]
-        kind, prop = (job.kind, job.prop) if job.record is None else \
-            (("QUATERNION" if job.current_prop.endswith("quaternion") else job.kind), job.current_prop)
+        kind, prop = (job.kind, job.prop) if job.record is None else (job.record.out_kind, job.current_prop)
         baked = baked_curve(curves, kind, prop)
         if baked is not None:
             return baked
