@@ -48,7 +48,7 @@ class Job:
         self.number, self.total = number, total
         self.input = source
         self.output = output
-        self.display = name or os.path.basename(source)   # its path in the folder given: two take.bvh differ
+        self.name = name or os.path.basename(source)   # its path in the folder given: two take.bvh differ
         self.summary = output + ".json"
         self.log = output + ".log"
         self.command = None
@@ -57,10 +57,6 @@ class Job:
         self.error = None
         self.result = {}
         self.seconds = 0.0
-
-    @property
-    def name(self):
-        return self.display
 
 
 def _walk(path, out_dir):
@@ -97,7 +93,7 @@ def expand(inputs, output_dir, usage_error):
         path = os.path.abspath(given)
         if os.path.isdir(path):
             inside = [(full, os.path.splitext(os.path.relpath(full, path))[0]) for full in _walk(path, out_dir)
-                      if not _written_by_batch(full, out_dir)]
+                      if not _written_by_batch(full)]
             if not inside:
                 raise usage_error(f"--input {given!r}: the folder holds no {', '.join(INPUT_EXTENSIONS)} file")
             pairs = inside
@@ -114,7 +110,7 @@ def expand(inputs, output_dir, usage_error):
     return found
 
 
-def _written_by_batch(path, out_dir):
+def _written_by_batch(path):
     """Whether `path`, found in an input folder, is the output of a batch
     (this one's earlier run, or another's kept inside the input folder): its
     JSON beside it names it as the output of another input (finished,
@@ -128,10 +124,10 @@ def mark_running(summary, source, output):
     """Replaces an earlier run's summary JSON by one that says this run is
     under way (status RUNNING): a run that stops half-way leaves no success
     of another run, and its output is still known for the batch's own."""
-    os.makedirs(os.path.dirname(summary) or ".", exist_ok=True)
+    folder = os.path.dirname(summary) or "."
+    os.makedirs(folder, exist_ok=True)
     # written whole, then renamed: a kill leaves one or the other (a name of its own: jobs run side by side)
-    with tempfile.NamedTemporaryFile("w", dir=os.path.dirname(summary) or ".", prefix=".slerp_keys-",
-                                     suffix=".json", delete=False) as fh:
+    with tempfile.NamedTemporaryFile("w", dir=folder, prefix=".slerp_keys-", suffix=".json", delete=False) as fh:
         json.dump({"status": "RUNNING", "input": source, "output": output}, fh, indent=2)
     os.replace(fh.name, summary)
 
@@ -213,9 +209,10 @@ def up_to_date(job, settings):
     the input as it is now into the output as it is now (file_stamp of
     both: the input as it was read, the output as it was written)."""
     data = _load(job.summary)
+    stamp = file_stamp(job.input)
     if (isinstance(data, dict) and data.get("status") == "FINISHED" and data.get("input") == job.input
             and data.get("output") == job.output and data.get("settings") == json.loads(json.dumps(settings))
-            and file_stamp(job.input) is not None and data.get("input_stamp") == file_stamp(job.input)
+            and stamp is not None and data.get("input_stamp") == stamp
             and data.get("output_stamp") == file_stamp(job.output)):
         job.result = data
         return True

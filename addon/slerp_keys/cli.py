@@ -18,6 +18,7 @@ arguments, and 10 + N when N files failed (109: 99 or more).
 """
 import argparse
 import json
+import math
 import os
 import pathlib
 import shlex
@@ -100,7 +101,7 @@ def _frame(text):
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if value != value or value in (float("inf"), float("-inf")):
+    if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite frame")
     return value
 
@@ -265,10 +266,10 @@ def _writable(path, what):
         raise PathError(f"{what} {path!r} cannot be written: {probe!r} is a file, not a folder")
     if not os.access(probe, os.W_OK):
         raise PathError(f"{what} {path!r} cannot be written: no permission to write in {probe!r}")
-    longest = max(len(os.fsencode(part)) for part in path.split(os.sep))
-    if longest > batch.name_max(probe):
+    longest, limit = max(len(os.fsencode(part)) for part in path.split(os.sep)), batch.name_max(probe)
+    if longest > limit:
         raise PathError(f"{what} {path!r} cannot be written: a name in it is {longest} bytes long, more than the "
-                        f"file system takes ({batch.name_max(probe)})")
+                        f"file system takes ({limit})")
     return path
 
 
@@ -452,22 +453,29 @@ def _import(path, ext):
         raise InputError(f"--input {path!r}: Blender's {what} importer did not finish ({', '.join(result)})")
 
 
+#: --input files that Blender's importers read into an empty scene (the others are opened)
+IMPORTED = (".bvh", ".fbx")
+
+
+def _imported(path):
+    return os.path.splitext(path)[1].lower() in IMPORTED
+
+
 def _open_input(given):
-    """Opens or imports an --input: (absolute path, imported, its
-    batch.file_stamp as it was read)."""
+    """Opens or imports an --input: (absolute path, its batch.file_stamp as
+    it was read)."""
     path = os.path.abspath(given)
     if not os.path.isfile(path):
         raise UsageError(f"--input {given!r}: no such file")
     stamp = batch.file_stamp(path)       # before reading: a save during the run makes the output stale
-    ext = os.path.splitext(path)[1].lower()
-    if ext in (".bvh", ".fbx"):
-        _import(path, ext)
-        return path, True, stamp
+    if _imported(path):
+        _import(path, os.path.splitext(path)[1].lower())
+        return path, stamp
     try:
         bpy.ops.wm.open_mainfile(filepath=path)
     except RuntimeError as e:
         raise InputError(f"--input {given!r}: Blender could not open it: {_one_line(e)}") from None
-    return path, False, stamp
+    return path, stamp
 
 
 #: --output extensions of files of other programs (or Blender's backups): refused, not saved as a .blend
@@ -554,7 +562,7 @@ def _run(args):
         raise UsageError(f"--dry-run saves nothing: give it without {'--output' if args.output else '--overwrite'}")
     # every path, before any work (the input is opened or imported only then)
     source = os.path.abspath(args.input[0]) if args.input else bpy.data.filepath
-    imported = bool(args.input) and os.path.splitext(source)[1].lower() in (".bvh", ".fbx")
+    imported = bool(args.input) and _imported(source)
     if args.overwrite and imported:
         raise UsageError(f"--overwrite: {source!r} is imported, not opened: give --output FILE")
     if args.overwrite and not source:
@@ -572,7 +580,7 @@ def _run(args):
         # a run that stops half-way must leave no summary of an earlier one; what it writes stays named
         batch.mark_running(summary_path, source, path)
     if args.input:
-        source, _, input_stamp = _open_input(args.input[0])
+        source, input_stamp = _open_input(args.input[0])
     else:
         input_stamp = batch.file_stamp(source) if source else None
     if imported and not _selection_given(args):
