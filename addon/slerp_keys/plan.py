@@ -427,6 +427,12 @@ def plan(src, opts, curves, out_kind=None, out_order=None, reference=None):
         if reference is None:
             reference = _reference(src, out_kind, out_order, lo)
         frames, forced, merged = candidate_frames(src, seg, opts, lo, hi)
+        if attempt == 0 and opts.density == "ADAPTIVE" and opts.reduction:
+            held = _held(src, truth, seg, frames, forced, out_kind, out_order, reference, opts, (lo, hi, merged))
+            if held is not None:
+                _check_locks(src, held, out_kind)
+                held.write = _channels_to_write(src, held, out_kind)
+                return held
         result = _keys_for(src, truth, frames, forced, out_kind, out_order, reference, opts, strict=attempt == 0)
         if result is not None:
             break
@@ -479,11 +485,12 @@ def _values(src, truth, frames, kind, order, reference):
     return q, omega, values
 
 
-def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=True):
+def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=True, refine=True):
     """Values, slopes and interpolation at `frames`, refined mid-gap where
-    Blender's cubic strays; None if `strict` and the result would not land on
-    an Euler or axis-angle source key's own values (its branch differs: see
-    _follow_...; not strict: such keys get our values, the same orientation)."""
+    Blender's cubic strays (unless not `refine`); None if `strict` and the
+    result would not land on an Euler or axis-angle source key's own values
+    (its branch differs: see _follow_...; not strict: such keys get our
+    values, the same orientation)."""
     seg = truth.segments
     f = src.frames
     anchored = kind == src.kind and kind != "QUATERNION"
@@ -512,7 +519,7 @@ def _keys_for(src, truth, frames, forced, kind, order, reference, opts, strict=T
             values, slopes_left, slopes_right = _with_source_lengths(src, frames, values, slopes_left, slopes_right)
         moving = _moving_gaps(seg, f, frames)
         err = None
-        if depth == REFINE_DEPTH or len(frames) < 2:
+        if depth == REFINE_DEPTH or len(frames) < 2 or not refine:
             break
         err = _midgap_errors(kind, order, frames, values, slopes_left, slopes_right, truth.curve)
         # a kept segment plays an easing, whose curvature may jump inside a gap (CUBIC in-out at its
@@ -993,28 +1000,57 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     p.deviation_cause = _cause(p, truth, seg, src, p.deviation_frame)
 
 
+def _held(src, truth, seg, frames, forced, kind, order, reference, opts, span):
+    """Key reduction of a rotation at rest, without the search: the Plan
+    that _one_key_if_still leaves of the search's two end keys, from those
+    two keys alone (most of a body capture's fingers and end bones: 33 of
+    the 55 bones of data/mocap/freebvh.bvh). None where the truth at the
+    candidates strays past the tolerance from the first, where keys inside
+    are forced or played by their own interpolation, or where the one key
+    would not hold: the search decides there. span: (lo, hi, merged) of
+    candidate_frames."""
+    if (len(frames) <= 2 or seg.moving_ends or truth.closed or src.period is not None
+            or np.any(forced[1:-1]) or np.any(seg.kept()) or np.any(seg.not_cubic())):
+        return None
+    q, omega = truth.curve.evaluate_with_velocity(frames)
+    if np.any(rot.rotation_angle(np.repeat(q[:1], len(q), axis=0), q, unit=True) > opts.tolerance):
+        return None                      # it moves: a sample the one key would miss
+    ends = np.array([0, len(frames) - 1])
+    p = _keys_for(src, truth, frames[ends], forced[ends], kind, order, reference, opts, refine=False)
+    if p is None:
+        return None
+    p.start, p.end, p.merged = span
+    p.candidates = len(frames)
+    p.max_speed = float(np.max(np.linalg.norm(omega, axis=1)))    # as the search's keys would give it
+    p.tolerance = opts.tolerance
+    p.counts = _counts(seg, src.frames, p.start, p.end, truth.closed)
+    return p if _one_key_if_still(p, src, seg, truth) else None
+
+
 def _one_key_if_still(p, src, seg, truth):
     """Key reduction of a rotation that stays within the tolerance of its
     first key over all its keys (a capture's finger at rest): that key
     alone, which Blender holds before and after (constant extrapolation; not
     a cycle, not a range with keys outside it). Measured every SUBFRAME
-    against the curve, as the kept keys are."""
+    against the curve, as the kept keys are. False (p unchanged) where it
+    does not hold."""
     f = src.frames
     if (len(p.frames) != 2 or seg.moving_ends or truth.closed or src.period is not None
             or abs(p.frames[0] - f[0]) > 1e-6 or abs(p.frames[-1] - f[-1]) > 1e-6
             or np.any(p.interpolation != IPO_BEZIER)):
-        return
+        return False
     inner, _ = subframes(p.frames)
     x = union_sorted(p.frames, inner)
     held = rot.to_quats(p.kind, p.order, p.values[:1])
     err = rot.rotation_angle(np.repeat(held, len(x), axis=0), p.curve.evaluate(x), unit=True)
     worst = int(np.argmax(err))
     if err[worst] > p.tolerance:
-        return
+        return False
     p.keep(np.array([0]))
     p.slopes_left[:] = p.slopes_right[:] = 0.0
     p.max_deviation, p.deviation_frame = float(err[worst]), float(x[worst])
     p.deviation_cause = "one key held over a rotation that stays within the tolerance"
+    return True
 
 
 def _fitted_piece(p, src, seg, a, b, tolerance, curves):

@@ -212,3 +212,54 @@ def test_bad_values_are_refused_by_channel_and_frame():
     src = euler(F, [[0, 0, 0], [np.nan, 0.1, 0.4], [0.5, -0.2, 0.9], [0.1, 0.3, 1.2]])
     with pytest.raises(source.SourceError, match=r"ch\[0\] is nan at frame 10"):
         plan.plan(src, plan.PlanOptions(), quatbezier)
+
+
+class _Counting:
+    """A curve module that counts fit_keys calls (the reduction's search)."""
+
+    def __init__(self, module):
+        self.module, self.searches = module, 0
+
+    def Curve(self, *args, **kwargs):
+        return self.module.Curve(*args, **kwargs)
+
+    def fit_keys(self, *args, **kwargs):
+        self.searches += 1
+        return self.module.fit_keys(*args, **kwargs)
+
+
+def _capture(kind, order, wobble_deg, bump_deg=0.0, n=70, seed=4):
+    """A capture-like rotation keyed LINEAR on every frame 1..n: a fixed
+    pose with noise of wobble_deg (a finger at rest), and a bump of bump_deg
+    at the middle sample."""
+    rng = np.random.default_rng(seed)
+    base = {"QUATERNION": np.array([0.9, 0.1, -0.3, 0.2]), "EULER": np.array([0.3, -0.2, 0.5]),
+            "AXIS_ANGLE": np.array([0.7, 0.3, 0.5, -0.2])}[kind]
+    values = np.repeat(base[None], n, axis=0) + math.radians(wobble_deg) * rng.uniform(-0.3, 0.3, (n, len(base)))
+    values[n // 2, -1] += math.radians(bump_deg)
+    frames = np.arange(1.0, n + 1)
+    return make_source(kind, order, [keys(frames, values[:, c], interpolation=1) for c in range(len(base))])
+
+
+@BACKENDS
+@pytest.mark.parametrize("kind, order", [("QUATERNION", None), ("EULER", "ZXY"), ("AXIS_ANGLE", None)])
+@pytest.mark.parametrize("wobble, bump, held", [(1e-4, 0.0, True), (0.1, 0.0, True), (0.1, 4.0, False), (8.0, 0.0, False)])
+def test_a_rotation_at_rest_is_held_without_the_search_and_as_the_search_holds_it(kind, order, wobble, bump,
+                                                                                     held, curves, monkeypatch):
+    # key reduction of a finger at rest: one key, planned without the search
+    # (fit_keys); the same Plan, to the bit, as the search and
+    # _one_key_if_still make of it; a rotation that moves past the tolerance
+    # is searched
+    src = _capture(kind, order, wobble, bump)
+    opts = plan.PlanOptions("BEZIER", density="ADAPTIVE", tolerance=math.radians(0.5), keep_source_keys=False)
+    counting = _Counting(curves)
+    fast = plan.plan(src, opts, counting)
+    assert (len(fast.frames) == 1) == held
+    assert (counting.searches == 0) == held
+    monkeypatch.setattr(plan, "_held", lambda *args: None)
+    searched = plan.plan(src, opts, _Counting(curves))
+    for name in ("frames", "values", "slopes_left", "slopes_right", "interpolation", "source_key", "write"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(searched, name), err_msg=name)
+    for name in ("max_deviation", "deviation_frame", "deviation_cause", "start", "end", "merged", "counts",
+                 "max_speed", "tolerance"):
+        assert getattr(fast, name) == getattr(searched, name), name
