@@ -25,7 +25,7 @@ import numpy as np
 
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                record, rotations as rot, write)
-from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, axis_scale, baked_curve,
+from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, animated_scale, axis_scale, baked_curve,
                      keys_of_other_modes, location_scale, mode_family, mode_label, parent_space_scale, read_location,
                      sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
@@ -149,6 +149,10 @@ def convert(targets=None, options=None, *, context=None, progress=True, **overri
             _tighten_distances(run)
             if run.locations:
                 _resync_locations(run)
+            if run.distance[0] > opts.distance * (1 + 1e-9):
+                run.gather.notes.append(f"{run.distance[1]} will play {run.distance[0]:.4g} scene units off at frame "
+                                        f"{run.distance[2]:g}, more than the distance {opts.distance:g}: a smaller "
+                                        "distance gives more keys")
         _notes_after_planning(run)
         if not run.planned:
             message = "Slerp Keys: nothing converted: " + (
@@ -607,13 +611,16 @@ def _jobs_distance_can_bound(run, jobs):
         hit = next(((t.owner.name, why[t.owner.name]) for t in targets if t.is_bone and why[t.owner.name]), None)
         along = {t.owner.name for t in targets}
         unselected = [(n, strip) for n, strip in job.spot.users_besides(job.target.owner) if n not in along]
-        if hit is None and not unselected:
+        scaled = next((s for s in map(animated_scale, targets) if s is not None), None)
+        if hit is None and not unselected and scaled is None:
             kept.append(job)
             continue
         reason = (f"{hit[0]}'s {hit[1]}, which moves it by other bones or objects: use tolerance_mode ANGLE, "
                   "or mute it" if hit is not None else
                   f"{animdata.players(unselected)} play{'s' if len(unselected) == 1 else ''} these curves too: "
-                  "select them along, or use tolerance_mode ANGLE")
+                  "select them along, or use tolerance_mode ANGLE" if unselected else
+                  f"the scale of {scaled} is animated, and scene units are taken at one frame: key the scale "
+                  "constant, or use tolerance_mode ANGLE")
         run.gather.skipped.append((f"{job.target.name} {job.prop}",
                                    f"tolerance_mode DISTANCE measures through the selected armatures' parent "
                                    f"chains, and {reason}"))
@@ -784,11 +791,11 @@ def _measure_distances(run):
         moved = np.concatenate([dist.displacement(rig, dist.basis(old[i:i + 2048], loc[i:i + 2048], scale[i:i + 2048]),
                                                   dist.basis(new[i:i + 2048], loc_new[i:i + 2048], scale[i:i + 2048]))
                                 for i in range(0, len(t), 2048)])
+        moved *= axis_scale(arm.matrix_world)          # armature space to scene units
         for b, name in enumerate(rig.names):
             if name in converted:
                 p = converted[name][1]
                 p.max_distance, p.distance_frame = float(moved[:, b].max()), float(t[np.argmax(moved[:, b])])
-        moved *= axis_scale(arm.matrix_world)          # armature space to scene units
         b, k = np.unravel_index(np.argmax(moved), moved.shape)
         maxima[arm.name] = float(moved[b, k])
         if moved[b, k] > worst[0]:

@@ -738,8 +738,14 @@ def read_location(gatherer, target, start, end, scale=None):
         curves, settings = fcs, [_settings(fc) for fc in fcs]
     for i, k in enumerate(channels):
         if k is not None and not np.all(np.isfinite(k["co"])):
-            r = int(np.argwhere(~np.isfinite(k["co"]))[0][0])
-            raise LocationRefused(f"{name} location[{i}] ({'xyz'[i]}): the key at row {r} is not finite")
+            r, c = np.argwhere(~np.isfinite(k["co"]))[0]
+            where = f"key {r + 1}'s frame" if c == 0 else f"the key at frame {k['co'][r, 0]:g}"
+            raise LocationRefused(f"{name} location[{i}] ({'xyz'[i]}): {where} is {k['co'][r, c]}: fix or delete "
+                                  "that key")
+    moved = animated_scale(target, location=True)
+    if moved is not None:
+        raise LocationRefused(f"{name} location: the scale of {moved} is animated, and the distance tolerance is "
+                              "measured in scene units at one frame: key the scale constant, or use location KEEP")
     reason = loc_mod.plain_refusal(name, channels)
     if reason is not None:
         raise LocationRefused(reason)
@@ -790,6 +796,45 @@ def parent_space_scale(ob):
     if ob.parent is None:
         return 1.0
     return axis_scale(ob.parent.matrix_world @ ob.matrix_parent_inverse)
+
+
+SCALES = ("scale", "delta_scale")
+
+
+def _animated(id_data, paths):
+    """Whether one of `paths` (data paths of 3-vectors) of id_data plays an
+    animation: a curve of its action that plays, a driver, or an NLA strip
+    of another action."""
+    spot = animdata.PlayedAction(id_data)
+    for path in paths:
+        for i in range(3):
+            fc = spot.find(path, i)
+            if (fc is not None and animdata.plays_curve(fc)) or spot.driver(path, i) is not None:
+                return True
+    return bool(spot.other_strips_animating(paths))
+
+
+def animated_scale(target, location=False):
+    """What animates a scale that turns the target's distances into scene
+    units ("object 'Rig'", "bone 'Hips'"), or None. axis_scale,
+    location_scale and parent_space_scale read it at the current frame only:
+    a scale keyed 1 to 3 played 2.7x the distance claimed. location: for its
+    location, which its own object's scale does not scale (its parents' and
+    parent bones' do)."""
+    ob = target.owner
+    if location and target.is_bone:
+        b = target.rna.parent
+        while b is not None:
+            if _animated(ob, [b.path_from_id("scale")]):
+                return f"bone '{b.name}'"
+            b = b.parent
+    elif location:
+        ob = ob.parent
+    while ob is not None:
+        if _animated(ob, SCALES):
+            return f"object '{ob.name}'"
+        ob = ob.parent
+    return None
 
 
 def location_scale(target):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import api, scenes
-from slerp_keys import distance, options
+from slerp_keys import animdata, distance, options
 
 DEG = math.pi / 180
 
@@ -134,6 +134,36 @@ def test_the_distance_is_in_scene_units_through_the_armature_objects_scale():
     worst = 2 * max(displacement_at(arm, twin, np.arange(f0, f1 + 1, 3)).values())   # armature space to the scene
     assert worst <= d * (1 + 1e-4) and s["max_distance"] <= d * (1 + 1e-4)
     assert worst > 0.3 * d and worst <= s["max_distance"] * (1 + 1e-3) + 1e-6
+    # each bone's figure in scene units too (they were in armature space: half the scene's here)
+    assert max(r["max_distance"] for r in s["converted"]) == pytest.approx(s["max_distance"], rel=1e-12)
+
+
+def _keyed_scale(ob, frames_values):
+    for f, v in frames_values:
+        ob.scale = (v, v, v)
+        ob.keyframe_insert("scale", frame=f)
+
+
+@pytest.mark.parametrize("on", ["armature", "parent"])
+def test_distance_refuses_a_rig_whose_scale_is_animated(on):
+    """Scene units are taken at one frame: an armature scale keyed 1 to 3
+    played shell points 2.7x the distance the summary gave. Refused by name,
+    nothing written."""
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    scaled = arm
+    if on == "parent":
+        scaled = bpy.data.objects.new("Stage", None)
+        bpy.context.scene.collection.objects.link(scaled)
+        arm.parent = scaled
+    _keyed_scale(scaled, [(1, 1.0), (200, 3.0), (400, 1.0)])
+    fcs = [fc for fc in animdata.PlayedAction(arm).fcurves if "rotation" in fc.data_path]
+    before = [np.array([k.co[1] for k in fc.keyframe_points]) for fc in fcs]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.3,
+                    location="KEEP")
+    assert s["status"] == "CANCELLED" and s["rotations"] == 0
+    assert all(f"the scale of object '{scaled.name}' is animated" in why for _, why in s["skipped"])
+    for fc, b in zip(fcs, before):
+        np.testing.assert_array_equal([k.co[1] for k in fc.keyframe_points], b)
 
 
 def _chain(name, x=0.0):

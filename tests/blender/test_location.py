@@ -252,6 +252,43 @@ def test_keys_that_mean_more_than_samples_are_left_alone_by_name(spoil, words):
         np.testing.assert_array_equal(keys_of(f)["co"], b)
 
 
+def _scale_keyed_on(arm, on):
+    scaled = arm
+    if on == "parent object":
+        scaled = bpy.data.objects.new("Stage", None)
+        bpy.context.scene.collection.objects.link(scaled)
+        arm.parent = scaled
+    for f, v in ((1, 1.0), (200, 3.0), (400, 1.0)):
+        scaled.scale = (v, v, v)
+        scaled.keyframe_insert("scale", frame=f)
+    return scaled
+
+
+@pytest.mark.parametrize("on", ["armature", "parent object"])
+def test_a_location_under_an_animated_scale_is_left_alone_by_name(on):
+    # the tolerance is in scene units, which an animated scale changes frame
+    # by frame (keyed 1 to 3: the root played 2.8x the distance off)
+    arm, root, base = mocap()
+    scaled = _scale_keyed_on(arm, on)
+    before = [keys_of(f)["co"].copy() for f in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    assert s["status"] == "FINISHED" and s["rotations"] == len(arm.pose.bones) and s["locations"] == 0
+    note = next(w for w in s["warnings"] if "location left as it is" in w)
+    assert f"{root.name} location: the scale of object '{scaled.name}' is animated" in note
+    for b, f in zip(before, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(f)["co"], b)
+
+
+def test_a_location_key_that_is_not_finite_is_named_by_its_frame():
+    arm, root, base = mocap()
+    fc = location_curves(arm, base)[2]
+    frame = fc.keyframe_points[50].co[0]
+    fc.keyframe_points[50].co[1] = float("nan")
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    note = next(w for w in s["warnings"] if "location left as it is" in w)
+    assert f"{root.name} location[2] (z): the key at frame {frame:g} is nan: fix or delete that key" in note
+
+
 def test_an_objects_location_is_reduced_with_its_rotation():
     """An object keyed on every frame (a thrown prop): location and rotation together."""
     ob = bpy.data.objects.new("Prop", None)
