@@ -809,9 +809,19 @@ def _animated(id_data, paths):
     for path in paths:
         for i in range(3):
             fc = spot.find(path, i)
-            if (fc is not None and animdata.plays_curve(fc)) or spot.driver(path, i) is not None:
+            if (fc is not None and animdata.plays_curve(fc) and _varies(fc)) or spot.driver(path, i) is not None:
                 return True
     return bool(spot.other_strips_animating(paths))
+
+
+def _varies(fc):
+    """Whether an F-curve plays more than one value: keys, handles or
+    modifiers (a scale keyed the same on every key is constant)."""
+    if len(fc.modifiers) or len(fc.sampled_points) or not len(fc.keyframe_points):
+        return True
+    k = animdata.read_keys(fc, ("co", "handle_left", "handle_right"))
+    y = np.concatenate([k["co"][:, 1], k["handle_left"][:, 1], k["handle_right"][:, 1]])
+    return bool(np.any(y != y[0]))
 
 
 def animated_scale(target, location=False):

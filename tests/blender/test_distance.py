@@ -164,6 +164,11 @@ def test_distance_refuses_a_rig_whose_scale_is_animated(on):
     assert all(f"the scale of object '{scaled.name}' is animated" in why for _, why in s["skipped"])
     for fc, b in zip(fcs, before):
         np.testing.assert_array_equal([k.co[1] for k in fc.keyframe_points], b)
+    # keyed the same on every key, it is constant: converted
+    _keyed_scale(scaled, [(1, 1.0), (200, 1.0), (400, 1.0)])
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.3,
+                    location="KEEP")
+    assert s["status"] == "FINISHED" and s["rotations"] == len(arm.pose.bones), s["message"]
 
 
 def _chain(name, x=0.0):
