@@ -39,6 +39,7 @@ REFINE_ABOVE = math.radians(0.008)   # 80% of the 0.01 degree EVERY_STEP promise
 REFINE_DEPTH = 12                     # gaps are never split below 2 * SAME_FRAME anyway
 FAST_TURN = math.radians(10.0)        # a gap turning further is measured FAR_SAMPLES times, not at its middle
 FAR_SAMPLES = 16                      # samples in a far-turning gap at least: its worst is off its middle
+FINE_WIDTH = FAR_SAMPLES * SUBFRAME    # frames: a gap this wide holds FAR_SAMPLES samples SUBFRAME apart
 # Source key values the conversion writes back exactly (Euler and
 # axis-angle: they carry the turns); ours must land on them within this.
 ANCHOR = 1e-4
@@ -989,8 +990,8 @@ def _adapt(p, truth, seg, src, curves, fitted=False):
     p.keep(idx)
     p.max_deviation = float(worst)
     q = p.curve.evaluate(p.frames)
-    if len(p.frames) > 1 and np.any(_fine_gaps(q, p.frames)):
-        measured = False                              # the search's 0.05-frame samples miss short far turns
+    if len(p.frames) > 1 and np.any(_fine_gaps(q, p.frames) & (np.diff(p.frames) < FINE_WIDTH)):
+        measured = False       # the search's 0.05-frame samples miss short far turns (longer ones it sampled so)
     if measured and worst > 0:
         p.deviation_frame = where                     # fit_keys measured every sample of the kept keys
     else:
