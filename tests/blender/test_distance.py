@@ -312,3 +312,18 @@ def test_one_constraint_refuses_a_rig_in_one_line():
     lines = [w for w in s["warnings"] if "skipped" in w]
     assert len(lines) == 1 and "and 10 more skipped" in lines[0] and "'Bone05' has a constraint" in lines[0], lines
     assert len(s["message"]) < 2 * len(lines[0]), s["message"]
+
+
+def test_a_run_that_ends_past_the_distance_says_so(monkeypatch):
+    """The budgets are a bound and the measurement exact: should the keys
+    still end past the distance (here: budgets made 20x too wide), the
+    summary says so by bone and frame instead of passing in silence."""
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    budget = distance.budget
+    monkeypatch.setattr(distance, "budget", lambda rig, d, *a: np.minimum(20 * budget(rig, d, *a), distance.MAX_ANGLE))
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, tolerance_mode="DISTANCE", distance=0.3,
+                    location="KEEP")
+    assert s["status"] == "FINISHED" and s["max_distance"] > 0.3
+    note = next(w for w in s["warnings"] if "more than the distance 0.3" in w)
+    assert note.startswith(f"{s['distance_where']} will play {s['max_distance']:.4g} scene units off at frame "
+                           f"{s['distance_frame']:g}")
