@@ -605,6 +605,9 @@ def _run(args):
             print(f"Warning: {line}")
     print(summary["message"])
     status = 0 if summary["status"] == "FINISHED" else 1
+    if status:                                   # the one line on stderr every failure gives
+        sys.stderr.write(f"slerp_keys: error: {_one_line(summary['message']).removeprefix('Slerp Keys: ')}; "
+                         "nothing saved\n")
     if status == 0:
         text = report_table(summary, args.table_rows)
         if text:

@@ -773,7 +773,9 @@ def _location_record(gatherer, spot, target, key):
         return None
     try:
         rec = record.decode_location(spot.action[record.PROPERTY][key])
-    except (KeyError, ValueError, TypeError):
+    except (KeyError, ValueError, TypeError) as e:
+        gatherer.notes.append(f"{target.name}: an unreadable Slerp Keys location record ({e}) was ignored: its "
+                              "keys as they are now are the source")
         return None
     current = gatherer.keys_co(spot, target.base + "location", 3)
     rec = record.location_retimed(rec, current)

@@ -96,7 +96,10 @@ def played_before(thing, frames):
     entry = status._entry(animdata.PlayedAction(owner), base, status.playing_prop(thing.rotation_mode))
     if entry is None:
         return None
-    rec = record.decode(entry)
+    try:
+        rec = record.decode(entry)
+    except ValueError:            # a damaged record: nothing to compare with (gather says so on a run)
+        return None
     scratch = animdata.Scratch()
     try:
         values = np.empty((len(frames), len(rec.static)))

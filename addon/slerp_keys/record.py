@@ -113,6 +113,23 @@ def _f32(x):
     return np.asarray(x, np.float32)
 
 
+#: values a record may hold at most: what gather.HUGE_VALUE refuses in live curves
+HUGE = 1e18
+
+
+def _readable(decoder):
+    """decoder, raising ValueError (naming the damage) for any entry it
+    cannot read: a field of another type ("statics" a string) raised
+    AttributeError through every conversion of the selection."""
+    def decode_entry(entry):
+        try:
+            return decoder(entry)
+        except (KeyError, TypeError, AttributeError, IndexError) as e:     # a field of another type or shape
+            raise ValueError(f"{type(e).__name__}: {e}") from e
+    decode_entry.__doc__, decode_entry.__name__ = decoder.__doc__, decoder.__name__
+    return decode_entry
+
+
 def encode(info, src, written):
     """The ID-property dict of one conversion. info: slot, base, prop, mode,
     out_prop, out_mode, start, end, options (dict), summary (dict), group,
@@ -228,6 +245,7 @@ def encode_location(slot, base, src, written, summary, rest=None, slot_handle=No
     return out
 
 
+@_readable
 def decode_location(entry):
     """{"slot", "base", "channels" (per channel keys or None), "settings",
     "written" (per channel co or None), "summary"} from a location entry;
@@ -242,6 +260,9 @@ def decode_location(entry):
                         if ch is not None else None)
         w = entry.get(f"w{c}")
         written.append(_array(w, np.float32).reshape(-1, 2) if w is not None else None)
+    for c, keys in enumerate(channels):
+        if keys is not None and not all(np.all(np.abs(keys[n]) <= HUGE) for n in ("co", "handle_left", "handle_right")):
+            raise ValueError(f"channel {c}: a key is not finite or beyond {HUGE:g}")
     return {"slot": str(entry["slot"]), "base": str(entry["base"]), "channels": channels, "settings": settings,
             "written": written, "summary": json.loads(entry["summary"])}
 
@@ -287,6 +308,7 @@ def location_retimed(rec, current):
                          for w, c in zip(rec["written"], current)])
 
 
+@_readable
 def decode(entry):
     """A Record from an entry as Blender hands it back (mapping-like).
     Raises ValueError for an entry this version cannot read."""
@@ -357,6 +379,8 @@ def _check(rec):
                                  ("mode", rec.mode, _MODES), ("out_mode", rec.out_mode, _MODES)):
         if value not in allowed:
             raise ValueError(f"its {name} is {value!r}, not a rotation's")
+    if not isinstance(rec.options, dict) or not isinstance(rec.summary, dict):
+        raise ValueError("its options or summary are not a record's")
     if rec.added_type not in (None, 2, 5):
         raise ValueError(f"its added key type is {rec.added_type}, not BREAKDOWN or GENERATED")
     width = len(rec.static)
@@ -374,8 +398,8 @@ def _check(rec):
             if np.any((keys[name] < 0) | (keys[name] > top)):
                 raise ValueError(f"channel {c}: a key's {name} is {int(keys[name].max())}, past {top}")
         for name in ("co", "handle_left", "handle_right"):
-            if not np.all(np.isfinite(keys[name])):
-                raise ValueError(f"channel {c}: a key's {name} is not finite")
+            if not np.all(np.abs(keys[name]) <= HUGE):
+                raise ValueError(f"channel {c}: a key's {name} is not finite or beyond {HUGE:g}")
         for name, allowed in _SETTINGS.items():
             if settings[name] not in allowed:
                 raise ValueError(f"channel {c}: its {name} is {settings[name]!r}")

@@ -80,8 +80,11 @@ def status_of(thing):
             st.summary = json.loads(entry.get("summary", "{}"))
         except (TypeError, ValueError):
             st.summary = {}
+        if not isinstance(st.summary, dict):          # a damaged entry: drawn without its figures
+            st.summary = {}
         st.options = str(st.summary.get("options", ""))
-        st.source_keys = len(entry.get("frames", ()))
+        frames = entry.get("frames", ())
+        st.source_keys = len(frames) if hasattr(frames, "__len__") else 0
     return st
 
 

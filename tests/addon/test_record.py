@@ -1,6 +1,9 @@
 """record.py without Blender: a source survives encoding, and the source is
 found again in curves a conversion wrote, with the animator's edits."""
+from types import SimpleNamespace
+
 import numpy as np
+import pytest
 
 from fcurve_model import keys, make_source
 from slerp_keys import record
@@ -52,6 +55,33 @@ def test_a_record_decodes_to_what_was_encoded():
     np.testing.assert_array_equal(rec.values, src.values)
     assert record.entry_key("OBCube", "", "rotation_euler") == record.entry_key("OBCube", "", "rotation_euler")
     assert len(record.entry_key("OB" + "x" * 60, 'pose.bones["' + "y" * 63 + '"].', "rotation_euler")) <= 63
+
+
+@pytest.mark.parametrize("field, value, words", [
+    ("statics", "abc", "AttributeError"),            # raised through every conversion of the selection
+    ("statics", 5, "AttributeError"),
+    ("ch0", 7, "TypeError"),
+    ("frames", None, "TypeError"),
+    ("summary", "{", "Expecting property name"),
+    ("w1", {"co": [1.0, 2.0]}, "KeyError"),
+])
+def test_a_damaged_entry_is_a_value_error_naming_the_damage(field, value, words):
+    _, entry, _, _ = source_and_entry()
+    entry[field] = value
+    with pytest.raises(ValueError, match=words):
+        record.decode(entry)
+
+
+def test_values_beyond_the_live_curves_limit_are_refused():
+    # a record holds what a conversion read, and that is refused past 1e18 (gather.HUGE_VALUE)
+    _, entry, _, _ = source_and_entry()
+    entry["ch1"]["co"][3] = 1e30
+    with pytest.raises(ValueError, match="channel 1: a key's co is not finite or beyond 1e"):
+        record.decode(entry)
+    src = SimpleNamespace(channels=[keys(F, [0.0, 1e30, 2.0, 3.0]), None, None], settings=[None] * 3)
+    loc = record.encode_location("OBCube", "", src, [None] * 3, {})
+    with pytest.raises(ValueError, match="channel 0: a key is not finite or beyond 1e"):
+        record.decode_location(loc)
 
 
 def test_without_edits_the_source_comes_back_exactly():

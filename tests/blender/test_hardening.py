@@ -479,9 +479,14 @@ def _corrupt(entry, how):
         entry["prop"] = "rotation_bogus"
     elif how == "statics":
         entry["statics"] = {"scale": [0.0, 0.0, 0.0]}
+    elif how == "statics_type":
+        entry["statics"] = "abc"
+    elif how == "summary_type":
+        entry["summary"] = "[]"
 
 
-@pytest.mark.parametrize("how", ["enum", "index", "width", "setting", "prop", "statics"])
+@pytest.mark.parametrize("how", ["enum", "index", "width", "setting", "prop", "statics", "statics_type",
+                                 "summary_type"])
 def test_a_damaged_record_is_named_and_ignored(how):
     """A record whose values decode but that no conversion writes (an enum
     out of range, a key index past the keys, a property that is not a
@@ -504,6 +509,20 @@ def test_a_damaged_record_is_named_and_ignored(how):
     assert any("an unreadable Slerp Keys record (" in w and "was ignored" in w for w in s["warnings"]), s["warnings"]
     paths = {fc.data_path for fc in scenes.fcurves_of(ob)}
     assert paths == {"rotation_quaternion"} and tuple(ob.scale) == scale, (paths, tuple(ob.scale))
+
+
+@pytest.mark.parametrize("how", ["statics_type", "summary_type", "index"])
+def test_the_panel_and_the_overlay_read_a_damaged_record_without_raising(how):
+    """What the sidebar draws and the speed overlay compares with: a field
+    of another type raised AttributeError in every redraw."""
+    from slerp_keys import overlay, status
+    ob = scenes.tumbler()
+    assert api.convert([ob])["status"] == "FINISHED"
+    entries = ob.animation_data.action["slerp_keys"]
+    _corrupt(entries[next(iter(entries.keys()))], how)
+    st = status.status_of(ob)
+    assert st.converted and isinstance(st.summary, dict)
+    assert overlay.played_before(ob, np.array([1.0, 5.0])) is None
 
 
 @pytest.mark.parametrize("bad", [5, "junk"])

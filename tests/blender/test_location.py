@@ -523,3 +523,16 @@ def test_a_renamed_bone_keeps_its_location_record(rest):
         np.testing.assert_array_equal(keys_of(fc)["co"], want)
     entries = arm.animation_data.action["slerp_keys"]
     assert sorted(entries[k]["base"] for k in entries.keys()) == ['pose.bones["hand.R"].'] * 2
+
+
+def test_a_damaged_location_record_is_named_when_a_rerun_takes_the_keys_as_they_are():
+    # it was dropped in silence, and the reduced keys reduced again as if they were the capture
+    arm, root, base = mocap()
+    assert api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)["locations"] == 1
+    entries = arm.animation_data.action["slerp_keys"]
+    name = next(n for n in entries.keys() if entries[n].get("kind") == "location")
+    entries[name]["ch0"]["co"] = "junk"
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    assert s["status"] == "FINISHED"
+    assert any(w.startswith(f"{arm.name}: {root.name}: an unreadable Slerp Keys location record (") and
+               "its keys as they are now are the source" in w for w in s["warnings"]), s["warnings"]

@@ -172,6 +172,11 @@ def test_nothing_converted_exits_1_and_saves_nothing(blender, tmp_path):
     assert res.returncode == 1
     assert "Slerp Keys: nothing converted: the selection has no rotation keys" in res.stdout
     assert not out.exists()
+    # the one line on stderr that every failure gives (it was empty)
+    errors = [line for line in res.stderr.splitlines() if line.startswith("slerp_keys: error:")]
+    assert len(errors) == 1, res.stderr
+    assert errors[0].startswith("slerp_keys: error: nothing converted: the selection has no rotation keys")
+    assert errors[0].endswith("; nothing saved")
 
 
 def test_paths_that_cannot_be_written_exit_1_before_any_work(blender, tmp_path):
