@@ -646,6 +646,12 @@ class Gatherer:
                               f"{'are' if stray > 1 else 'is'} no longer where it wrote {'them' if stray > 1 else 'it'}"
                               " (moved in time, and not every key together): taken as the animator's, so a restore "
                               "keeps them; undo the move first to have them removed")
+        deleted = record.deleted_of(rec, keys)
+        if len(deleted):
+            n, shown = len(deleted), ", ".join(f"{f:g}" for f in deleted[:5]) + (", ..." if len(deleted) > 5 else "")
+            self.notes.append(f"{job.name}: {n} source key{'s' if n > 1 else ''} deleted since the conversion "
+                              f"(frame{'s' if n > 1 else ''} {shown}) stay{'' if n > 1 else 's'} deleted: the "
+                              "source as it is now leaves them out; undo the deletion to have them back")
         moved = record.moved_of(rec, keys)
         channels, curves = [], []
         for c, k in enumerate(keys):

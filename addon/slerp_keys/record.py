@@ -883,6 +883,19 @@ def _stack(rows, like):
     return out
 
 
+def deleted_of(rec, channels):
+    """(n,) recorded source key frames that the source as it is now
+    (reconstruct's channels) holds no key for, on any channel: keys the
+    animator deleted since the conversion (a moved key is paired as
+    reconstruct pairs it, not deleted)."""
+    rec_f = np.asarray(rec.frames, np.float32).astype(float)
+    frames = [k["co"][:, 0].astype(float) for k in channels if k is not None]
+    pairs, _ = _match(rec_f, np.unique(np.concatenate(frames)) if frames else np.zeros(0))
+    paired = np.zeros(len(rec_f), bool)
+    paired[[i for i, _ in pairs]] = True
+    return rec_f[~paired]
+
+
 def moved_of(rec, channels):
     """Per channel: which reconstructed keys keep hand-moved automatic handles."""
     out = []

@@ -113,6 +113,7 @@ def test_edited_moved_added_and_dropped_keys():
             cur[c][name][at10, 0] += 2.0
     got = record.reconstruct(rec, cur, ADDED)
     np.testing.assert_array_equal(got[0]["co"][:, 0], [1, 12, 20, 30])
+    assert not len(record.deleted_of(rec, got))                 # moved, not deleted
     assert got[2]["co"][2, 1] == np.float32(2.5) and got[1]["co"][2, 1] == np.float32(-0.2)
     np.testing.assert_allclose(got[0]["handle_left"][1] - got[0]["co"][1],
                                src.channels[0].keys["handle_left"][1] - src.channels[0].keys["co"][1], atol=1e-6)
@@ -133,6 +134,8 @@ def test_edited_moved_added_and_dropped_keys():
     cur = [_take(k, slice(1, None)) for k in cur]          # the first key deleted
     got = record.reconstruct(rec, cur, ADDED)
     np.testing.assert_array_equal(got[1]["co"][:, 0], [10, 20, 30])
+    np.testing.assert_array_equal(record.deleted_of(rec, got), [1.0])     # and named (gather says so)
+    assert not len(record.deleted_of(rec, record.reconstruct(rec, current_from(wf, wv), ADDED)))
 
 
 def test_keyed_over_added_keys_and_edited_attributes_are_the_animators():

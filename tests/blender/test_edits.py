@@ -698,3 +698,21 @@ def test_a_bone_keyed_anew_after_a_conversion_replaces_the_record_its_curves_no_
     assert r["status"] == "FINISHED", r["message"]
     assert worst(rotation_at(pb, "rotation_euler", g), source) < 1e-4
     assert "slerp_keys" not in arm.animation_data.action
+
+
+@pytest.mark.parametrize("then", ["restore", "re-run"])
+def test_source_keys_deleted_after_a_conversion_stay_deleted_and_are_named(then):
+    """A deleted key is the animator's edit, as before; now the summary says
+    which source keys it leaves out (a restore gave 454 of a capture's 455
+    samples back without a word)."""
+    ob = euler_poses()
+    api.convert([ob])
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        k = next(i for i, k in enumerate(fc.keyframe_points) if k.co[0] == 20.0)
+        fc.keyframe_points.remove(fc.keyframe_points[k])
+    s = api.restore([ob]) if then == "restore" else api.convert([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert any("1 source key deleted since the conversion (frame 20) stays deleted" in w for w in s["warnings"]), \
+        s["warnings"]
+    if then == "restore":
+        assert [k.co[0] for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == [1, 10, 30, 40]
