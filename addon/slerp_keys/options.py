@@ -122,7 +122,9 @@ class ConvertOptions:
             if value not in names(choices):
                 raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in names(choices))}, "
                                  f"got {value!r}")
-        if not (_real(self.frame_step) and math.isfinite(self.frame_step) and self.frame_step >= MIN_FRAME_STEP):
+        # the UI's float property stores 0.01 as float32 0.0099999998: not a step below the floor
+        if not (_real(self.frame_step) and math.isfinite(self.frame_step)
+                and self.frame_step >= MIN_FRAME_STEP * (1 - 1e-6)):
             raise ValueError(f"frame_step must be a number of frames of at least {MIN_FRAME_STEP}, "
                              f"got {self.frame_step!r}")
         if not (_real(self.tolerance) and math.isfinite(self.tolerance) and self.tolerance > 0):

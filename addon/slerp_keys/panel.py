@@ -4,6 +4,8 @@ whether it was converted and how, the last run's summary, the options, and
 buttons for Convert, Restore Source Keys and Reduce Motion Capture. The
 options live in the scene (`scene.slerp_keys`), made from options.py as the
 operator's are; the buttons run the operators with them."""
+import numbers
+
 import bpy
 from bpy.props import BoolProperty, PointerProperty
 
@@ -45,6 +47,11 @@ def _run_buttons(layout, settings, st):
         setattr(op, name, getattr(preset if name in PRESET_FIELDS else settings, name))
 
 
+def _number(value):
+    """Whether a record's figure is a number the panel can format."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _pair(col, name, value):
     """A label and its value side by side (short lines: the sidebar is narrow)."""
     split = col.split(factor=0.38)
@@ -71,10 +78,11 @@ def _status_box(layout, st):
     _pair(col, "Written", f"{s.get('keys_written', st.keys)} keys")
     if st.keys != s.get("keys_written", st.keys):
         _pair(col, "", f"{st.keys} now")
-    deviation = s.get("max_deviation_deg")
-    if deviation is not None:
+    deviation, frame = s.get("max_deviation_deg"), s.get("deviation_frame", 0)
+    if _number(deviation):                            # a damaged record's figure is not drawn (nor raised on)
         _pair(col, "Deviation", f"{deviation:.2g}°")
-        _pair(col, "", f"at frame {s.get('deviation_frame', 0):g}")
+        if _number(frame):
+            _pair(col, "", f"at frame {frame:g}")
     kept = [f"{s[name]} {name}" for name in ("steps", "holds", "cuts", "shaped", "spins", "cycles") if s.get(name)]
     for i, text in enumerate(kept):
         _pair(col, "Kept" if i == 0 else "", text)

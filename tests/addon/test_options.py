@@ -28,3 +28,14 @@ def test_bad_numpy_scalars_are_refused_by_name(name, value, message):
     with pytest.raises(ValueError) as e:
         options.build(None, **{name: value})
     assert str(e.value) == message
+
+
+def test_the_smallest_frame_step_the_ui_offers_is_accepted():
+    """The operator's and the panel's float property stores its minimum 0.01
+    as float32 0.0099999998: it was refused as below 0.01, so the UI's own
+    minimum cancelled every run. A step truly below the floor still is."""
+    ui_min = float(np.float32(options.MIN_FRAME_STEP))
+    assert ui_min < options.MIN_FRAME_STEP
+    assert options.build(None, frame_step=ui_min).frame_step == ui_min
+    with pytest.raises(ValueError, match="frame_step must be a number of frames of at least 0.01, got 0.0099"):
+        options.build(None, frame_step=0.0099)

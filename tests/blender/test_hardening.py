@@ -525,6 +525,45 @@ def test_the_panel_and_the_overlay_read_a_damaged_record_without_raising(how):
     assert overlay.played_before(ob, np.array([1.0, 5.0])) is None
 
 
+class _Lines:
+    """Records what the sidebar would draw: the panel's layout calls (box,
+    column, split, label) without a window."""
+    def __init__(self, lines=None):
+        self.lines = [] if lines is None else lines
+
+    def box(self):
+        return self
+
+    def column(self, **_):
+        return self
+
+    def split(self, **_):
+        return self
+
+    def label(self, text="", **_):
+        self.lines.append(text)
+
+
+@pytest.mark.parametrize("figure", ["deviation", "frame"])
+def test_the_panel_draws_a_record_whose_figures_are_not_numbers(figure):
+    """A summary whose deviation or its frame is a string (a hand-edited or
+    damaged record) raised ValueError in the sidebar's every redraw: the
+    figure is left out and the rest is drawn."""
+    import json
+    from slerp_keys import panel, status
+    ob = scenes.tumbler()
+    assert api.convert([ob])["status"] == "FINISHED"
+    entries = ob.animation_data.action["slerp_keys"]
+    entry = entries[next(iter(entries.keys()))]
+    summary = json.loads(entry["summary"])
+    summary["max_deviation_deg" if figure == "deviation" else "deviation_frame"] = "junk"
+    entry["summary"] = json.dumps(summary)
+    layout = _Lines()
+    panel._status_box(layout, status.status_of(ob))
+    assert "Converted" in layout.lines and "junk" not in " ".join(layout.lines), layout.lines
+    assert any(t.endswith("°") for t in layout.lines) == (figure == "frame"), layout.lines
+
+
 @pytest.mark.parametrize("bad", [5, "junk"])
 def test_a_foreign_slerp_keys_property_is_never_overwritten(bad):
     ob = scenes.tumbler()
