@@ -26,8 +26,8 @@ import numpy as np
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                record, rotations as rot, write)
 from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, animated_scale, axis_scale, baked_curve,
-                     keys_of_other_modes, location_scale, mode_family, mode_label, parent_space_scale, read_location,
-                     sampler, targets_from_context, unique_targets)
+                     deleted_curves, keys_of_other_modes, location_scale, mode_family, mode_label, parent_space_scale,
+                     read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -864,21 +864,31 @@ def _played_now(owner, base, pb, frames):
     return rot.to_quats(kind, mode if kind == "EULER" else None, values)
 
 
-def _notes_after_planning(run):
+def _note_players(run, jobs, verb="converted"):
+    """Notes, once per target and action, what else a change of these jobs'
+    curves reaches: the NLA strip being tweaked, and other objects playing
+    the action (each of them plays the change too)."""
     g = run.gather
     seen = set()
-    for job, *_ in run.planned:
+    for job in jobs:
         spot, target = job.spot, job.target
         key = (target.owner.as_pointer(), spot.action.as_pointer())
         if key in seen:
             continue
         seen.add(key)
         if spot.tweak:
-            g.notes.append(f"{target.name}: converted {spot.describe()}, the action of the NLA strip being tweaked")
-        others = [(n, s) for n, s in spot.users_besides(target.owner) if _plays(_player_mode(n, target.base), job.prop)]
+            g.notes.append(f"{target.name}: {verb} {spot.describe()}, the action of the NLA strip being tweaked")
+        props = {job.prop, job.current_prop or job.prop}
+        others = [(n, s) for n, s in spot.users_besides(target.owner)
+                  if any(_plays(_player_mode(n, target.base), p) for p in props)]
         if others:
             g.notes.append(f"{target.name}: {spot.describe()} is also played by {animdata.players(others)}, which "
                            "changes too")
+
+
+def _notes_after_planning(run):
+    g = run.gather
+    _note_players(run, [job for job, *_ in run.planned])
     if g.no_keys:
         g.notes.append(f"{len(g.no_keys)} target{'s' if len(g.no_keys) > 1 else ''} without rotation keys: "
                        + ", ".join(g.no_keys))
@@ -893,6 +903,7 @@ def _write_all(run):
     # records no bone's curves claim, from the curves as gathered (before any key is written)
     stale = {id(job): (run.gather.unclaimed(job.spot, job.target),
                        run.gather.unclaimed(job.spot, job.target, location=True)) for job, *_ in run.planned}
+    unreduced = _unreduced_locations(run)
     written = {}
     try:
         for job, p, out_prop, out_kind in run.planned:
@@ -920,6 +931,14 @@ def _write_all(run):
             if lp is not None:
                 keys = write.write_location(job.target, job.spot, lp, tx)
                 write.save_location_record(job.target, job.spot, lp, keys, _location_summary(job, lp), tx)
+        for job, entry in unreduced:
+            n = write.restore_location(job.target, job.spot, entry, tx)
+            if n is None:
+                run.gather.notes.append(f"{job.target.name}: its location was edited since an earlier run reduced "
+                                        "it: kept as it is (its record stays)")
+            elif n:
+                run.gather.notes.append(f"{job.target.name}: its location, reduced by an earlier run, has its "
+                                        f"{n:,} source keys back: this run does not reduce it")
         # last: a rollback can only add a removed curve at the end of the channel list, so nothing
         # that may fail comes after the removals
         for job, p, out_prop, out_kind in run.planned:
@@ -935,6 +954,26 @@ def _write_all(run):
                            "every curve was restored") from e
     finally:
         tx.close()
+
+
+def _unreduced_locations(run):
+    """[(job, location record entry)] of the converted targets whose location
+    an earlier run reduced and this one does not (location KEEP, or refused
+    this time): a re-run converts the source, so the location's source comes
+    back with it. Found before any record goes (bones that traded names hold
+    each other's entry names)."""
+    located = {(job.target.owner.as_pointer(), job.target.base) for job, *_ in run.planned
+               if id(job) in run.locations}
+    out, seen = [], set(located)
+    for job, *_ in run.planned:
+        key = (job.target.owner.as_pointer(), job.target.base)
+        if key in seen:
+            continue
+        seen.add(key)
+        entry = run.gather.location_entry(job.spot, job.target)
+        if entry is not None:
+            out.append((job, entry))
+    return out
 
 
 def _context(context):
@@ -990,6 +1029,7 @@ def restore(targets=None, *, context=None):
                 if not run.gather.skipped else
                 "; ".join(_skipped_lines(run.gather.skipped)))
             return _summary("CANCELLED", message, run, t0)
+        _note_players(run, restored, "restored")
         # found before any record goes: bones that traded names hold each other's entry names
         location_entries = {id(job): run.gather.location_entry(job.spot, job.target) for job in restored}
         tx = write.Transaction()
@@ -1034,7 +1074,7 @@ def _refusal_of_restore(job):
     converted rotation mode over the source's curves (playing a still pose)."""
     spot, base = job.spot, job.target.base
     baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], job.record.out_kind,
-                        job.current_prop)
+                        job.current_prop) or deleted_curves(job, restoring=True)
     if baked is not None:
         return baked
     if job.current_prop != job.prop:

@@ -133,6 +133,30 @@ def baked_curve(curves, kind, prop):
     return None
 
 
+def deleted_curves(job, restoring=False):
+    """Why a converted rotation cannot be read back after curves its
+    conversion wrote were deleted (None: none was). The source is rebuilt from each written channel's curve as
+    it is now (record.reconstruct); a channel without its curve plays its
+    static value, so what is left is not a rotation anyone keyed."""
+    rec = job.record
+    if rec is None:
+        return None
+    wrote = [c for c, w in enumerate(rec.written) if w is not None and len(w["co"])]
+    gone = [c for c in wrote if c >= len(job.current) or job.current[c] is None
+            or not len(job.current[c].keyframe_points)]
+    if not gone:
+        return None
+    verb, doing = ("restore", "restoring") if restoring else ("convert", "converting")
+    if len(gone) == len(wrote):
+        return (f"its {job.current_prop} F-curves were deleted since the conversion: no keys are left to {verb} "
+                "(its record stays: undo the deletion to have them back)")
+    names = ", ".join(label(rec.out_kind, job.current_prop, c) for c in gone)
+    return (f"F-curve{'s' if len(gone) > 1 else ''} {names} of its conversion "
+            f"{'were' if len(gone) > 1 else 'was'} deleted since: the other channels alone are not a rotation "
+            f"anyone keyed, and {doing} would take the deleted ones at their static values: undo the deletion "
+            "first, or key those channels again")
+
+
 def targets_from_context(context=None):
     """Selected pose bones in Pose Mode, else the selected objects."""
     context = context or bpy.context
@@ -348,6 +372,10 @@ class Gatherer:
                 self._taken.add(rec.entry)
                 rec.base = target.base
                 out[rec.out_prop] = rec
+            elif rec.base == target.base and not any(c is not None and len(c["co"]) for c in current):
+                self.notes.append(f"{target.name}: its {rec.out_prop} F-curves were deleted since the conversion: "
+                                  "no keys are left to restore or convert (its record stays: undo the deletion to "
+                                  "have them back)")
             elif rec.base == target.base:
                 self.notes.append(f"{target.name}: its {rec.out_prop} curves hold none of the keys its conversion "
                                   "wrote (all moved or keyed anew): the keys as they are now are its source (a "
@@ -515,7 +543,7 @@ class Gatherer:
         curves = [(i, fc) for i, fc in enumerate(job.current if job.record is not None else job.fcurves)
                   if fc is not None]
         kind, prop = (job.kind, job.prop) if job.record is None else (job.record.out_kind, job.current_prop)
-        baked = baked_curve(curves, kind, prop)
+        baked = baked_curve(curves, kind, prop) or deleted_curves(job)
         if baked is not None:
             return baked
         for i, fc in curves:

@@ -336,6 +336,8 @@ def test_curves_of_an_inactive_rotation_mode_are_left_alone_and_named():
 
 
 def test_a_shared_action_is_named():
+    """By a conversion, and by a restore through either player (a restore
+    said nothing of the other object it changed too)."""
     a = quat_object("A")
     b = scenes.add_empty("B", "QUATERNION")
     b.animation_data_create().action = a.animation_data.action
@@ -344,6 +346,9 @@ def test_a_shared_action_is_named():
     summary = api.convert([a])
     assert summary["status"] == "FINISHED"
     assert any("is also played by B, which changes too" in w for w in summary["warnings"]), summary["warnings"]
+    summary = api.restore([b])
+    assert summary["status"] == "FINISHED", summary["message"]
+    assert any("is also played by A, which changes too" in w for w in summary["warnings"]), summary["warnings"]
 
 
 def test_the_same_target_twice_is_converted_once():

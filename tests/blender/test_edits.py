@@ -11,7 +11,7 @@ import mathutils
 import numpy as np
 import pytest
 
-from conftest import angle_between, api, rotation_at, scenes
+from conftest import angle_between, api, assert_unchanged, rotation_at, scenes, snapshot
 from slerp_keys import animdata
 
 DEG = math.pi / 180
@@ -716,3 +716,62 @@ def test_source_keys_deleted_after_a_conversion_stay_deleted_and_are_named(then)
         s["warnings"]
     if then == "restore":
         assert [k.co[0] for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == [1, 10, 30, 40]
+
+
+def _converted_then_deleted(owner_kind, which):
+    """A converted rotation, then curves its conversion wrote deleted (as the
+    Graph Editor's X on channels does): all four, or X and Z."""
+    if owner_kind == "object":
+        ob = scenes.tumbler()
+        target, owner = ob, ob
+    else:
+        owner = scenes.armature("Rig", ["A", "B"])
+        target = owner.pose.bones["A"]
+        for f, q in ((1, (1, 0, 0, 0)), (20, (0.7, 0.7, 0, 0)), (40, (0, 0, 1, 0))):
+            scenes.key(target, "rotation_quaternion", f, q)
+        for f, q in ((1, (1, 0, 0, 0)), (30, (0.7, 0, 0.7, 0))):
+            scenes.key(owner.pose.bones["B"], "rotation_quaternion", f, q)
+    assert api.convert([target])["status"] == "FINISHED"
+    spot = animdata.PlayedAction(owner)
+    for fc in scenes.curves_of(target, "rotation_quaternion"):
+        if fc is not None and (which == "all" or fc.array_index in (1, 3)):
+            spot.fcurves.remove(fc)
+    return target, owner
+
+
+@pytest.mark.parametrize("then", ["restore", "re-run"])
+@pytest.mark.parametrize("which", ["all", "X and Z"])
+@pytest.mark.parametrize("owner_kind", ["object", "bone"])
+def test_deleted_curves_of_a_conversion_are_refused_by_name_and_the_record_stays(owner_kind, which, then):
+    """Curves the conversion wrote deleted since. All of an object's: a
+    restore 'succeeded' with 0 keys and dropped the record (the source gone
+    for good), a re-run raised IndexError; a bone's were called 'all moved or
+    keyed anew'. Two of four: both wrote a rotation from the other two
+    channels and the deleted ones' static values, and the restore dropped
+    the record. Now each is refused naming what was deleted, and nothing
+    changes (the record stays, for an undo of the deletion)."""
+    target, owner = _converted_then_deleted(owner_kind, which)
+    before = snapshot()
+    s = api.restore([target]) if then == "restore" else api.convert([target])
+    assert s["status"] == "CANCELLED", s["message"]
+    said = " ".join(s["warnings"])
+    if which == "all":
+        assert "rotation_quaternion F-curves were deleted since the conversion: no keys are left to" in said, said
+    else:
+        assert ("F-curves rotation_quaternion[1] (X), rotation_quaternion[3] (Z) of its conversion were deleted "
+                "since" in said), said
+    assert "moved or keyed anew" not in said, said
+    assert_unchanged(before, snapshot())
+    assert len(owner.animation_data.action["slerp_keys"].keys()) == 1
+
+
+def test_channels_keyed_again_after_a_deletion_are_restored_as_the_source():
+    """What the refusal above says to do: the deleted channels keyed again
+    are source keys, and the restore takes them."""
+    target, owner = _converted_then_deleted("object", "X and Z")
+    for f in (1, 140):
+        target.keyframe_insert("rotation_quaternion", index=1, frame=f)
+        target.keyframe_insert("rotation_quaternion", index=3, frame=f)
+    s = api.restore([target])
+    assert s["status"] == "FINISHED", s["message"]
+    assert "slerp_keys" not in owner.animation_data.action or not owner.animation_data.action["slerp_keys"].keys()

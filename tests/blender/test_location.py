@@ -105,6 +105,33 @@ def test_rotation_only_leaves_the_location_alone():
             np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
+@pytest.mark.parametrize("why", ["KEEP", "refused"])
+def test_a_rerun_that_does_not_reduce_the_location_gives_its_capture_back(why):
+    """REDUCE_MOCAP, then a re-run that leaves location alone (location KEEP,
+    or a location this run refuses: lock_location set since): the root kept its reduced
+    location (131 of mocapbank's 455 keys) though a re-run is the conversion
+    of the original. Now the capture's location keys come back, with a note,
+    and its record goes."""
+    arm, root, base = mocap()
+    original = [keys_of(fc) for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    assert len(location_curves(arm, base)[0].keyframe_points) < len(original[0]["co"])
+    if why == "KEEP":
+        s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, location="KEEP")
+    else:
+        root.lock_location[1] = True                 # a location that means more than samples: left alone
+        s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+        assert any("location left as it is" in w and "lock_location[1]" in w for w in s["warnings"])
+    assert s["status"] == "FINISHED", s["message"]
+    n = sum(len(k["co"]) for k in original)
+    assert any(f"{root.name}: its location, reduced by an earlier run, has its {n:,} source keys back" in w
+               for w in s["warnings"]), s["warnings"]
+    for b, fc in zip(original, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(fc)["co"], b["co"])
+    entries = arm.animation_data.action["slerp_keys"]
+    assert not any(entries[k].get("kind") == "location" for k in entries.keys())
+
+
 def test_restore_gives_the_capture_back_and_a_rerun_reduces_the_capture():
     arm, root, base = mocap()
     twin = copy_of(arm)
