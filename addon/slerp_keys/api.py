@@ -26,8 +26,9 @@ import numpy as np
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                record, rotations as rot, write)
 from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, animated_scale, axis_scale, baked_curve,
-                     deleted_curves, keys_of_other_modes, location_scale, mode_family, mode_label, parent_space_scale,
-                     read_location, sampler, targets_from_context, unique_targets)
+                     deleted_curves, keys_of_other_modes, label, location_channels, location_held, location_scale,
+                     locked_or_muted, mode_family, mode_label, parent_space_scale, read_location, sampler,
+                     targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -870,6 +871,8 @@ def _note_players(run, jobs, verb="converted"):
     the action (each of them plays the change too)."""
     g = run.gather
     seen = set()
+    # converted in this run (as their action, with the job or as its sharer): not "also"
+    along = {t.owner.name for j in jobs for t in [j.target] + j.sharers}
     for job in jobs:
         spot, target = job.spot, job.target
         key = (target.owner.as_pointer(), spot.action.as_pointer())
@@ -880,7 +883,7 @@ def _note_players(run, jobs, verb="converted"):
             g.notes.append(f"{target.name}: {verb} {spot.describe()}, the action of the NLA strip being tweaked")
         props = {job.prop, job.current_prop or job.prop}
         others = [(n, s) for n, s in spot.users_besides(target.owner)
-                  if any(_plays(_player_mode(n, target.base), p) for p in props)]
+                  if not (n in along and s is None) and any(_plays(_player_mode(n, target.base), p) for p in props)]
         if others:
             g.notes.append(f"{target.name}: {spot.describe()} is also played by {animdata.players(others)}, which "
                            "changes too")
@@ -932,11 +935,8 @@ def _write_all(run):
                 keys = write.write_location(job.target, job.spot, lp, tx)
                 write.save_location_record(job.target, job.spot, lp, keys, _location_summary(job, lp), tx)
         for job, entry in unreduced:
-            n = write.restore_location(job.target, job.spot, entry, tx)
-            if n is None:
-                run.gather.notes.append(f"{job.target.name}: its location was edited since an earlier run reduced "
-                                        "it: kept as it is (its record stays)")
-            elif n:
+            n = _location_back(run, job, entry, tx)
+            if n:
                 run.gather.notes.append(f"{job.target.name}: its location, reduced by an earlier run, has its "
                                         f"{n:,} source keys back: this run does not reduce it")
         # last: a rollback can only add a removed curve at the end of the channel list, so nothing
@@ -956,6 +956,23 @@ def _write_all(run):
         tx.close()
 
 
+def _location_back(run, job, entry, tx):
+    """Gives a reduced location its capture back (write.restore_location),
+    noting the channels edited since, which stay as they are. Returns the
+    keys restored."""
+    n, edited = write.restore_location(job.target, job.spot, entry, tx)
+    if n is None:
+        run.gather.notes.append(f"{job.target.name}: its location was edited since it was reduced: kept as it is "
+                                "(its record stays)")
+        return 0
+    if edited:
+        which = location_channels(edited)
+        run.gather.notes.append(f"{job.target.name}: {which} edited since it was reduced: kept as "
+                                f"{'they are' if ' and ' in which else 'it is'}, the other channels have the capture "
+                                "back")
+    return n
+
+
 def _unreduced_locations(run):
     """[(job, location record entry)] of the converted targets whose location
     an earlier run reduced and this one does not (location KEEP, or refused
@@ -971,7 +988,11 @@ def _unreduced_locations(run):
             continue
         seen.add(key)
         entry = run.gather.location_entry(job.spot, job.target)
-        if entry is not None:
+        held = location_held(job.spot, job.target) if entry is not None else None
+        if held:
+            run.gather.notes.append(f"{job.target.name}: its location, reduced by an earlier run, stays reduced: "
+                                    f"{held} (its record stays)")
+        elif entry is not None:
             out.append((job, entry))
     return out
 
@@ -1036,12 +1057,13 @@ def restore(targets=None, *, context=None):
         try:
             for job in restored:
                 write.restore_job(job, tx)
-                n = write.restore_location(job.target, job.spot, location_entries[id(job)], tx)
-                if n is None:
-                    run.gather.notes.append(f"{job.target.name}: its location was edited since it was reduced: "
-                                            "kept as it is (its record stays)")
-                elif n:
-                    located_keys += n
+                entry = location_entries[id(job)]
+                held = location_held(job.spot, job.target) if entry else None
+                if held:
+                    run.gather.notes.append(f"{job.target.name}: its reduced location was not given back: {held} "
+                                            "(its record stays)")
+                else:
+                    located_keys += _location_back(run, job, entry, tx)
         except Exception as e:
             tx.rollback()
             raise ConvertError(f"Slerp Keys: restoring failed ({type(e).__name__}: {e}); "
@@ -1074,7 +1096,9 @@ def _refusal_of_restore(job):
     converted rotation mode over the source's curves (playing a still pose)."""
     spot, base = job.spot, job.target.base
     baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], job.record.out_kind,
-                        job.current_prop) or deleted_curves(job, restoring=True)
+                        job.current_prop) or deleted_curves(job, restoring=True) or locked_or_muted(
+        [(i, fc) for i, fc in enumerate(job.current) if fc is not None],
+        lambda i: label(job.record.out_kind, job.current_prop, i))
     if baked is not None:
         return baked
     if job.current_prop != job.prop:
@@ -1125,7 +1149,7 @@ def _location_summary(job, lp):
 
 
 def _kept_text(kept):
-    parts = [f"{kept[name]} {label if kept[name] == 1 else plural}" for name, label, plural in (
+    parts = [f"{kept[name]} {one if kept[name] == 1 else plural}" for name, one, plural in (
         ("steps", "step", "steps"), ("holds", "hold", "holds"), ("cuts", "cut", "cuts"),
         ("shaped", "shaped segment", "shaped segments"), ("spins", "spin", "spins"),
         ("cycles", "cycle", "cycles")) if kept[name]]

@@ -133,6 +133,23 @@ def baked_curve(curves, kind, prop):
     return None
 
 
+def locked_or_muted(curves, name_of):
+    """Why curves [(channel, F-curve)] may not be written (None: they may):
+    one locked, or muted, itself or by its group. name_of(channel): its name."""
+    for i, fc in curves:
+        if fc.lock or (fc.group is not None and fc.group.lock):
+            return f"F-curve {name_of(i)} is locked"
+        if fc.mute or (fc.group is not None and fc.group.mute):
+            return f"F-curve {name_of(i)} is muted"
+    return None
+
+
+def location_held(spot, target):
+    """Why a target's location curves may not be written back (None: they may)."""
+    curves = [(i, fc) for i, fc in ((i, spot.find(target.base + "location", i)) for i in range(3)) if fc is not None]
+    return locked_or_muted(curves, lambda i: f"location[{i}] ({'xyz'[i]})")
+
+
 def deleted_curves(job, restoring=False):
     """Why a converted rotation cannot be read back after curves its
     conversion wrote were deleted (None: none was). The source is rebuilt from each written channel's curve as
@@ -144,6 +161,15 @@ def deleted_curves(job, restoring=False):
     wrote = [c for c, w in enumerate(rec.written) if w is not None and len(w["co"])]
     gone = [c for c in wrote if c >= len(job.current) or job.current[c] is None
             or not len(job.current[c].keyframe_points)]
+    static = np.asarray(getattr(job.target.rna, job.current_prop), np.float32)
+    same = job.current_prop == job.prop
+
+    def harmless(c):
+        # a curve the source had none for (the source plays without it), or one that only ever
+        # held the static value (Clean Channels deletes those: the channel plays the same)
+        return ((same and (c >= len(rec.channels) or rec.channels[c] is None))
+                or (c < len(static) and np.all(np.float32(rec.written[c]["co"][:, 1]) == static[c])))
+    gone = [c for c in gone if not harmless(c)]
     if not gone:
         return None
     verb, doing = ("restore", "restoring") if restoring else ("convert", "converting")
@@ -546,12 +572,11 @@ class Gatherer:
         baked = baked_curve(curves, kind, prop) or deleted_curves(job)
         if baked is not None:
             return baked
+        held = locked_or_muted(curves, lambda i: label(kind, prop, i))
+        if held is not None:
+            return held
         for i, fc in curves:
             name = label(kind, prop, i)
-            if fc.lock or (fc.group is not None and fc.group.lock):
-                return f"F-curve {name} is locked"
-            if fc.mute or (fc.group is not None and fc.group.mute):
-                return f"F-curve {name} is muted"
             cycles = animdata.cycles_setting(fc)
             if cycles not in (None, "CYCLES"):
                 return (f"F-curve {name} has {cycles}: the keys alone are not what plays; apply or remove "
@@ -682,12 +707,18 @@ class Gatherer:
                               "source as it is now leaves them out; undo the deletion to have them back")
         moved = record.moved_of(rec, keys)
         channels, curves = [], []
+        same = job.current_prop == job.prop
+        # a channel the source had no curve for, keyed by the animator since: its live curve's settings
+        settings = [s if s is not None else
+                    _settings(job.current[c]) if same and c < len(job.current) and job.current[c] is not None
+                    else next((t for t in rec.settings if t is not None), None)
+                    for c, s in enumerate(rec.settings)]
         for c, k in enumerate(keys):
             if k is None or not len(k["co"]):
                 channels.append(None)
                 curves.append(None)
                 continue
-            s = rec.settings[c]
+            s = settings[c]
             m = moved[c] if moved[c] is not None else np.zeros(len(k["co"]), bool)
             fc = self.scratch.curve(k, s["extrapolation"], s["cyclic"], s["auto_smoothing"],
                                     handles=(m, k["handle_left"], k["handle_right"]))
@@ -702,7 +733,7 @@ class Gatherer:
                     full[name][unplayed] = k[name][unplayed]
             channels.append(Channel(full, s["extrapolation"], s["cyclic"], m))
             curves.append(fc)
-        job.settings = [dict(s) if s is not None else None for s in rec.settings]
+        job.settings = [dict(s) if s is not None and k is not None else None for s, k in zip(settings, keys)]
         return channels, rec.static.copy(), curves
 
     def _period(self, job, channels):
@@ -761,12 +792,21 @@ def read_location(gatherer, target, start, end, scale=None):
             raise LocationRefused(f"{what}: it extrapolates {fc.extrapolation} past its keys, and new end keys "
                                   "would change its slope there")
     entry = gatherer.location_entry(spot, target)
-    rec = _location_record(gatherer, spot, target, entry)
+    rec, unedited = _location_record(gatherer, spot, target, entry)
     if rec is not None:
-        channels = rec["channels"]
-        curves = [gatherer.scratch.curve(k, s["extrapolation"], False, s["auto_smoothing"])
-                  if k is not None else None for k, s in zip(channels, rec["settings"])]
-        settings = rec["settings"]
+        # each channel as the capture had it where its curve is still what the reduction wrote, else
+        # as the animator left it (so an edit of one channel does not reduce the others' result again)
+        channels, curves, settings = [], [], []
+        for c, (k, s, kept) in enumerate(zip(rec["channels"], rec["settings"], unedited)):
+            if kept:
+                channels.append(k)
+                curves.append(gatherer.scratch.curve(k, s["extrapolation"], False, s["auto_smoothing"])
+                              if k is not None else None)
+                settings.append(s)
+            else:
+                channels.append(animdata.read_keys(fcs[c]) if fcs[c] is not None else None)
+                curves.append(fcs[c])
+                settings.append(_settings(fcs[c]))
     else:
         channels = [animdata.read_keys(fc) if fc is not None else None for fc in fcs]
         curves, settings = fcs, [_settings(fc) for fc in fcs]
@@ -800,24 +840,39 @@ def read_location(gatherer, target, start, end, scale=None):
 
 
 def _location_record(gatherer, spot, target, key):
-    """The decoded location record (entry `key`, or None) of this target
-    whose written keys are still in its curves; None: none, or the animator
-    has edited the keys since (then they are the source)."""
+    """(record, unedited) of this target's location record entry `key`:
+    the decoded record and per channel whether its curve is still what the
+    reduction wrote (record.location_unedited); (None, None): no record,
+    or every channel edited since (then the keys as they are are the
+    source)."""
     if key is None:
-        return None
+        return None, None
     try:
         rec = record.decode_location(spot.action[record.PROPERTY][key])
     except (KeyError, ValueError, TypeError) as e:
         gatherer.notes.append(f"{target.name}: an unreadable Slerp Keys location record ({e}) was ignored: its "
                               "keys as they are now are the source")
-        return None
+        return None, None
     current = gatherer.keys_co(spot, target.base + "location", 3)
     rec = record.location_retimed(rec, current)
-    if record.location_matches(rec, current):
-        return rec
+    unedited = record.location_unedited(rec, current)
+    if all(unedited):
+        return rec, unedited
+    edited = location_channels([c for c, u in enumerate(unedited) if not u])
+    if any(u and w is not None for u, w in zip(unedited, rec["written"])):
+        gatherer.notes.append(f"{target.name}: {edited} edited since it was reduced: taken as "
+                              f"{'they are' if ' and ' in edited else 'it is'}, the other channels from the capture")
+        return rec, unedited
     gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
                           "are its source")
-    return None
+    return None, None
+
+
+def location_channels(channels):
+    """'location[1] (y) was' / 'location[0] (x) and location[2] (z) were', for a message."""
+    names = [f"location[{c}] ({'xyz'[c]})" for c in channels]
+    return (" and ".join(names) + (" were" if len(names) > 1 else " was")) if len(names) < 3 else \
+        ", ".join(names[:-1]) + " and " + names[-1] + " were"
 
 
 def axis_scale(matrix):

@@ -267,17 +267,24 @@ def decode_location(entry):
             "written": written, "summary": json.loads(entry["summary"])}
 
 
-def location_matches(rec, current):
-    """Whether the curves' keys (per channel co or None) are what the
+def location_unedited(rec, current):
+    """Per channel, whether its curve's keys (co or None) are what the
     reduction wrote: the same count and frames and values to float32 (a
     record location_retimed moved with keys retimed together matches
-    them)."""
+    them). A channel the reduction did not write is unedited while it has
+    no curve or the same keys as before."""
+    out = []
     for w, cur in zip(rec["written"], current):
-        if (w is None) != (cur is None):
-            return False
-        if w is not None and (w.shape != cur.shape or not np.array_equal(_f32(w), _f32(cur))):
-            return False
-    return True
+        if w is None or cur is None:
+            out.append((w is None) == (cur is None))
+        else:
+            out.append(w.shape == cur.shape and bool(np.array_equal(_f32(w), _f32(cur))))
+    return out
+
+
+def location_matches(rec, current):
+    """Whether every channel is what the reduction wrote (location_unedited)."""
+    return all(location_unedited(rec, current))
 
 
 def location_retimed(rec, current):
@@ -643,11 +650,21 @@ def reconstruct(rec, current, added_type, shortcut=True):
         values[now[j]] = _values_now(rec, current, now[j], ref, out_kind, edited=True, new=True)
 
     channels = []
+    template = _first(rec.channels)
     for c, keys in enumerate(rec.channels):
-        if keys is None:
-            channels.append(None)
-            continue
         mine = like[c] if same else np.array([f for f in now if f in per_channel[c] or f not in recorded_all])
+        if keys is None:
+            # a channel the source had no curve for: the animator's keys on it since are its source
+            # (as if keyed before the conversion), the conversion's own keys are not
+            mine = np.array([f for f in mine if f not in recorded_all]) if not same else mine
+            if not len(mine) or template is None:
+                channels.append(None)
+                continue
+            cur = current[c] if same and c < len(current) else _first(current)
+            w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
+            rows = [_animators_key(template, f, values[f][c], cur, added_type, w) for f in mine]
+            channels.append(_stack(rows, template))
+            continue
         cur = current[c] if same and c < len(current) else _first(current)
         w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
         cpairs, cnew = _match(keys["co"][:, 0].astype(float), mine)

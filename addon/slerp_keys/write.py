@@ -419,7 +419,7 @@ def restore_job(job, tx):
                 tx.remove(job.spot, fc)      # made by the conversion: the source had none
             continue
         if fc is None:
-            fc = tx.create(job.spot, path, c, rec.group, ch.cyclic, rec.settings[c])
+            fc = tx.create(job.spot, path, c, rec.group, ch.cyclic, job.settings[c] if c < len(job.settings) else None)
         else:
             tx.touch(job.spot, fc)
         keys = {name: ch.keys[name] for name in animdata.ALL_ATTRS if name in ch.keys}
@@ -500,25 +500,30 @@ def drop_entry(spot, key, tx):
 
 
 def restore_location(target, spot, key, tx):
-    """Gives a reduced location its source keys back, if its curves still
-    hold what the reduction wrote. key: its record entry
-    (gather.Gatherer.location_entry; None: there is none). Returns the keys
-    restored (0: nothing to restore), or None when the animator has edited
-    them since (they stay, and so does the record)."""
+    """Gives a reduced location its source keys back, channel by channel
+    where its curve still holds what the reduction wrote. key: its record
+    entry (gather.Gatherer.location_entry; None: there is none). Returns
+    (keys restored, edited channels): (0, []) when there is nothing to
+    restore; (None, edited) when the animator has edited every channel
+    since (they stay, and so does the record); else the channels edited
+    stay as the animator left them, the others get the capture back, and
+    the record goes."""
     action = spot.action
     entries = action.get(record.PROPERTY) if action is not None else None
     if key is None or not entries or not hasattr(entries, "get") or entries.get(key) is None:
-        return 0
+        return 0, []
     rec = record.decode_location(entries[key])
     path = target.base + "location"
     fcs = [spot.find(path, c) for c in range(3)]
     current = [animdata.read_keys(fc, ("co",))["co"] if fc is not None else None for fc in fcs]
     rec = record.location_retimed(rec, current)
-    if not record.location_matches(rec, current):
-        return None
+    unedited = record.location_unedited(rec, current)
+    edited = [c for c, u in enumerate(unedited) if not u]
+    if not any(u and keys is not None for u, keys in zip(unedited, rec["channels"])):
+        return None, edited
     restored = 0
-    for fc, keys in zip(fcs, rec["channels"]):
-        if keys is None:
+    for fc, keys, kept in zip(fcs, rec["channels"], unedited):
+        if keys is None or not kept:
             continue
         tx.touch(spot, fc)
         animdata.write_keys(fc, animdata.with_selection_of(fc, {name: keys[name] for name in animdata.ALL_ATTRS
@@ -532,7 +537,7 @@ def restore_location(target, spot, key, tx):
     del entries[key]
     if not len(entries):
         del action[record.PROPERTY]
-    return restored
+    return restored, edited
 
 
 def rec_types(rec, c, ch):

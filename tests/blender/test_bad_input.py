@@ -349,6 +349,11 @@ def test_a_shared_action_is_named():
     summary = api.restore([b])
     assert summary["status"] == "FINISHED", summary["message"]
     assert any("is also played by A, which changes too" in w for w in summary["warnings"]), summary["warnings"]
+    # both selected: each is converted (once), neither is "also" played
+    for run in (api.convert, api.restore):
+        summary = run([a, b])
+        assert summary["status"] == "FINISHED", summary["message"]
+        assert not any("is also played by" in w for w in summary["warnings"]), summary["warnings"]
 
 
 def test_the_same_target_twice_is_converted_once():

@@ -727,7 +727,8 @@ def _converted_then_deleted(owner_kind, which):
     else:
         owner = scenes.armature("Rig", ["A", "B"])
         target = owner.pose.bones["A"]
-        for f, q in ((1, (1, 0, 0, 0)), (20, (0.7, 0.7, 0, 0)), (40, (0, 0, 1, 0))):
+        # every channel moves (a channel only ever at its static value plays the same without its curve)
+        for f, q in ((1, (1, 0, 0, 0)), (20, (0.7, 0.7, 0, 0)), (40, (0, 0, 0.6, 0.8))):
             scenes.key(target, "rotation_quaternion", f, q)
         for f, q in ((1, (1, 0, 0, 0)), (30, (0.7, 0, 0.7, 0))):
             scenes.key(owner.pose.bones["B"], "rotation_quaternion", f, q)
@@ -775,3 +776,97 @@ def test_channels_keyed_again_after_a_deletion_are_restored_as_the_source():
     s = api.restore([target])
     assert s["status"] == "FINISHED", s["message"]
     assert "slerp_keys" not in owner.animation_data.action or not owner.animation_data.action["slerp_keys"].keys()
+
+
+def _two_channel_source(kind):
+    """A rotation keyed in two channels only (the others static): Euler X and
+    Z, or quaternion W and Y. The conversion writes curves for the others."""
+    if kind == "EULER":
+        ob = scenes.add_empty("E", "XYZ")
+        ob.rotation_euler[1] = 0.4
+        for f, v in ((1, 0.0), (30, 1.5), (60, 3.0)):
+            ob.rotation_euler[0], ob.rotation_euler[2] = v, -v
+            ob.keyframe_insert("rotation_euler", index=0, frame=f)
+            ob.keyframe_insert("rotation_euler", index=2, frame=f)
+        return ob, "rotation_euler", (0.5, 1.0, -0.5)
+    ob = scenes.add_empty("Q", "QUATERNION")
+    for f, (w, y) in ((1, (1.0, 0.0)), (30, (0.7071, 0.7071)), (60, (0.0, 1.0))):
+        ob.rotation_quaternion = (w, 0.0, y, 0.0)
+        ob.keyframe_insert("rotation_quaternion", index=0, frame=f)
+        ob.keyframe_insert("rotation_quaternion", index=2, frame=f)
+    return ob, "rotation_quaternion", (0.6, 0.5, 0.5, 0.3)
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("kind", ["EULER", "QUATERNION"])
+def test_a_pose_keyed_on_channels_the_source_had_no_curve_for_is_kept(kind, then):
+    """Hostile pass N: the whole rotation keyed at frame 30 after converting
+    a source keyed in two channels. The key on the other channels was dropped
+    with the curves the conversion made (the source had none): frame 30
+    played 34.4 deg (Euler) and 73.5 deg (quaternion) from the pose keyed.
+    Now those keys are source keys, as if keyed before the conversion."""
+    ob, prop, pose = _two_channel_source(kind)
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    setattr(ob, prop, pose)
+    ob.keyframe_insert(prop, frame=30)
+    keyed = rotation_at(ob, prop, [30.0])
+    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, prop, [30.0]), keyed) < 1e-3
+    frames = [[k.co[0] for k in fc.keyframe_points] if fc else None for fc in scenes.curves_of(ob, prop)]
+    # (keying set the static values to the pose too: frame 30 alone cannot tell a dropped curve)
+    assert all(f is not None for f in frames), frames
+    if then == "restore":
+        keyed_before = [1.0, 30.0, 60.0]
+        assert frames == ([keyed_before, [30.0], keyed_before] if kind == "EULER" else
+                          [keyed_before, [30.0], keyed_before, [30.0]]), frames
+
+
+@pytest.mark.parametrize("how", ["a curve the source had none for", "a curve only ever at its static value"])
+def test_deleting_a_curve_that_plays_nothing_of_the_conversion_is_no_refusal(how):
+    """Hostile pass N: the refusal of deleted curves took every written
+    channel for one that matters. A curve the conversion made where the
+    source had none (the source plays without it), or a channel output
+    QUATERNION wrote flat at its static value (Graph Editor > Clean Channels
+    deletes those), plays the same without its curve: restore goes on."""
+    if how == "a curve the source had none for":
+        ob, prop, _ = _two_channel_source("EULER")
+        assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+        gone = scenes.curves_of(ob, prop)[1]
+    else:
+        ob = scenes.add_empty("E", "XYZ")
+        for f, v in ((1, 0.0), (30, 1.0), (60, 2.0)):
+            ob.rotation_euler[0] = v
+            ob.keyframe_insert("rotation_euler", index=0, frame=f)
+        assert api.convert([ob], output="QUATERNION")["status"] == "FINISHED"
+        gone = scenes.curves_of(ob, "rotation_quaternion")[2]          # y: 0 on every key
+        assert all(k.co[1] == 0.0 for k in gone.keyframe_points) and ob.rotation_quaternion[2] == 0.0
+    path = gone.data_path
+    played = rotation_at(ob, path, grid(1, 60, 0.5))
+    animdata.PlayedAction(ob).fcurves.remove(gone)
+    if path == "rotation_quaternion":                   # flat at its static value: plays the same without it
+        assert worst(rotation_at(ob, path, grid(1, 60, 0.5)), played) < 1e-6
+    s = api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert ob.rotation_mode == "XYZ" and scenes.curves_of(ob, "rotation_euler")[1] is None
+
+
+@pytest.mark.parametrize("hold", ["lock", "group lock", "mute"])
+def test_a_restore_leaves_a_locked_or_muted_curve_alone_by_name(hold):
+    """Hostile pass N: a restore rewrote a locked curve (13 to 5 keys), one
+    in a locked group and a muted one, which a conversion refuses."""
+    ob = scenes.tumbler()
+    assert api.convert([ob])["status"] == "FINISHED"
+    fc = scenes.curves_of(ob, "rotation_quaternion")[0]
+    if hold == "lock":
+        fc.lock = True
+    elif hold == "mute":
+        fc.mute = True
+    else:
+        fc.group.lock = True
+    before = snapshot()
+    s = api.restore([ob])
+    assert s["status"] == "CANCELLED", s["message"]
+    word = "muted" if hold == "mute" else "locked"
+    assert f"F-curve rotation_quaternion[0] (W) is {word}" in s["message"], s["message"]
+    assert_unchanged(before, snapshot())

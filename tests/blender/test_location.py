@@ -215,21 +215,48 @@ def test_a_reduced_location_retimed_and_edited_is_the_animators():
     np.testing.assert_array_equal(keys_of(location_curves(arm, base)[0])["co"], edited)
 
 
-def test_an_edited_reduction_is_the_animators():
-    """A key of the reduced location moved by hand: restore keeps it (and
-    says so); a re-run reduces the edited curves."""
-    arm, root, base = mocap()
-    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
-    fc = location_curves(arm, base)[2]
+def _edit_reduced(owner, fc, how):
+    if how == "deleted":
+        animdata.PlayedAction(owner).fcurves.remove(fc)
+        return None
     kp = fc.keyframe_points[3]
     kp.co[1] += 5.0
     kp.handle_left[1] += 5.0
     kp.handle_right[1] += 5.0
     fc.update()
-    edited = keys_of(fc)["co"].copy()
+    return keys_of(fc)["co"].copy()
+
+
+@pytest.mark.parametrize("how", ["edited", "deleted"])
+def test_an_edited_reduction_is_the_animators_channel_by_channel(how):
+    """A channel of the reduced location edited by hand (a key moved) or
+    deleted: a re-run reduces the capture of the others (not their reduction
+    again) and the channel as it is, and a restore gives the others the
+    capture back and the channel as the animator left it. Hostile pass N: one edited channel made the
+    whole location the animator's, so a re-run reduced the reduced x and z
+    again and replaced the capture's record (a restore then gave 131
+    reduced keys, 0.0092 units off the capture, for x and z untouched)."""
+    arm, root, base = mocap()
+    original = [keys_of(fc)["co"].copy() for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    edited = _edit_reduced(arm, location_curves(arm, base)[2], how)
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    assert any(f"{root.name}: location[2] (z) was edited since it was reduced: taken as it is, the other "
+               "channels from the capture" in w for w in s["warnings"]), s["warnings"]
+    assert s["converted"][0]["location"]["keys_read"] == len(original[0]) + len(original[1]) + \
+        (0 if edited is None else len(edited))
     r = api.restore(list(arm.pose.bones))
-    assert any("location was edited" in w for w in r["warnings"])
-    np.testing.assert_array_equal(keys_of(fc)["co"], edited)
+    assert r["status"] == "FINISHED", r["message"]
+    # z's source is the animator's (the re-run reduced it): the restore gives that back
+    assert r["location_keys_restored"] == len(original[0]) + len(original[1]) + \
+        (0 if edited is None else len(edited))
+    for b, fc in zip(original[:2], location_curves(arm, base)[:2]):
+        np.testing.assert_array_equal(keys_of(fc)["co"], b)
+    z = location_curves(arm, base)[2]
+    if edited is None:
+        assert z is None
+    else:
+        np.testing.assert_array_equal(keys_of(z)["co"], edited)
 
 
 def test_a_failed_run_leaves_the_location_as_it_was(monkeypatch):
@@ -563,3 +590,39 @@ def test_a_damaged_location_record_is_named_when_a_rerun_takes_the_keys_as_they_
     assert s["status"] == "FINISHED"
     assert any(w.startswith(f"{arm.name}: {root.name}: an unreadable Slerp Keys location record (") and
                "its keys as they are now are the source" in w for w in s["warnings"]), s["warnings"]
+
+
+def test_a_restore_gives_the_capture_back_to_the_channels_not_edited():
+    """A key of z moved after REDUCE_MOCAP: the restore kept the whole
+    reduced location (x and y too) and its record; now z stays as the
+    animator left it, x and y get the capture back, with a note."""
+    arm, root, base = mocap()
+    original = [keys_of(fc)["co"].copy() for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    edited = _edit_reduced(arm, location_curves(arm, base)[2], "edited")
+    r = api.restore(list(arm.pose.bones))
+    assert any(f"{root.name}: location[2] (z) was edited since it was reduced: kept as it is, the other channels "
+               "have the capture back" in w for w in r["warnings"]), r["warnings"]
+    for b, fc in zip(original[:2], location_curves(arm, base)[:2]):
+        np.testing.assert_array_equal(keys_of(fc)["co"], b)
+    np.testing.assert_array_equal(keys_of(location_curves(arm, base)[2])["co"], edited)
+    assert "slerp_keys" not in arm.animation_data.action
+
+
+def test_a_locked_location_curve_keeps_its_reduction_by_name():
+    """Hostile pass N: a KEEP re-run gave a locked location curve its
+    capture back (131 to 455 keys), and a restore rewrote it, while the
+    same runs refused a locked rotation curve. Now it stays, named."""
+    arm, root, base = mocap()
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    fc = location_curves(arm, base)[0]
+    fc.lock = True
+    reduced = [keys_of(f)["co"].copy() for f in location_curves(arm, base)]
+    s = api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, location="KEEP")
+    assert any(f"{root.name}: its location, reduced by an earlier run, stays reduced: F-curve location[0] (x) is "
+               "locked" in w for w in s["warnings"]), s["warnings"]
+    r = api.restore(list(arm.pose.bones))
+    assert any(f"{root.name}: its reduced location was not given back: F-curve location[0] (x) is locked" in w
+               for w in r["warnings"]), r["warnings"]
+    for b, f in zip(reduced, location_curves(arm, base)):
+        np.testing.assert_array_equal(keys_of(f)["co"], b)
