@@ -292,9 +292,11 @@ def location_retimed(rec, current):
     the reduction wrote to the current ones), or the record as it is: the
     capture's keys at their new frames, handles carried along."""
     found = time_map(rec["written"], current)
-    if found is None or not all(np.array_equal(_f32(w)[:, 1], _f32(c)[:, 1])
-                                for w, c in zip(rec["written"], current) if w is not None and c is not None):
-        return rec                             # not retimed, or edited too: the animator's (location_matches)
+    # channels whose values are as written: retimed, not edited (an edited one stays so: location_unedited)
+    same = [w is not None and c is not None and np.array_equal(_f32(w)[:, 1], _f32(c)[:, 1])
+            for w, c in zip(rec["written"], current)]
+    if found is None or not any(same):
+        return rec                             # not retimed, or every channel edited too: the animator's
     a, b = found
     now = {}
     for w, cur in zip(rec["written"], current):
@@ -311,8 +313,7 @@ def location_retimed(rec, current):
         return out
 
     return dict(rec, channels=[moved(k) if k is not None else None for k in rec["channels"]],
-                written=[np.asarray(c, np.float32) if w is not None and c is not None else w
-                         for w, c in zip(rec["written"], current)])
+                written=[np.asarray(c, np.float32) if kept else w for w, c, kept in zip(rec["written"], current, same)])
 
 
 @_readable
@@ -662,7 +663,7 @@ def reconstruct(rec, current, added_type, shortcut=True):
                 continue
             cur = current[c] if same and c < len(current) else _first(current)
             w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
-            rows = [_animators_key(template, f, values[f][c], cur, added_type, w) for f in mine]
+            rows = [_animators_key(template, f, values[f][c], cur, added_type, w, sourceless=same) for f in mine]
             channels.append(_stack(rows, template))
             continue
         cur = current[c] if same and c < len(current) else _first(current)
@@ -839,7 +840,7 @@ def _source_key(keys, i, frame, value, cur, w, same):
     return row
 
 
-def _animators_key(keys, frame, value, cur, added_type, w=None):
+def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False):
     """A key the animator made (or keyed over an added one): its own
     attributes where its channel has it, else Blender's defaults. An added
     key keyed over (or dragged, or given another type) whose handles are
@@ -857,7 +858,7 @@ def _animators_key(keys, frame, value, cur, added_type, w=None):
         row["handle_right"] = np.array([cur["handle_right"][k, 0], cur["handle_right"][k, 1] + shift], np.float32)
         if int(row["type"]) == added_type:
             row["type"] = KEY_TYPE_KEYFRAME
-        if _handles_as_written(cur, k, w):
+        if _handles_as_written(cur, k, w, sourceless):
             row["handle_left_type"] = row["handle_right_type"] = _NEW_KEY_HANDLES
         return row
     row["handle_left"] = np.array([frame - 1.0, value], np.float32)
@@ -866,7 +867,7 @@ def _animators_key(keys, frame, value, cur, added_type, w=None):
     return row
 
 
-def _handles_as_written(cur, k, w):
+def _handles_as_written(cur, k, w, sourceless=False):
     """Whether key k of a current curve sits where the conversion added a
     key (not a source key), with the handle types it wrote there (FREE or
     ALIGNED) and both handles still a third of the way to the keys written
@@ -876,7 +877,8 @@ def _handles_as_written(cur, k, w):
     if w is None or cur is None:
         return False
     m = _written_at(w, float(cur["co"][k, 0]))
-    if m is None or np.any(np.asarray(w["at"]) == m):
+    # sourceless: a channel the source had no curve for holds no source key, at any frame
+    if m is None or (not sourceless and np.any(np.asarray(w["at"]) == m)):
         return False
     if not all(int(cur[name][k]) in _WRITTEN_HANDLES for name in ("handle_left_type", "handle_right_type")):
         return False

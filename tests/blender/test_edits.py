@@ -870,3 +870,25 @@ def test_a_restore_leaves_a_locked_or_muted_curve_alone_by_name(hold):
     word = "muted" if hold == "mute" else "locked"
     assert f"F-curve rotation_quaternion[0] (W) is {word}" in s["message"], s["message"]
     assert_unchanged(before, snapshot())
+
+
+def test_keys_at_source_frames_on_a_channel_the_source_had_no_curve_for_take_new_key_handles():
+    """Hostile pass O: Y keyed at frames 1 and 30 (where X and Z have source
+    keys) after converting an X-and-Z-keyed Euler source. The restored keys
+    kept the conversion's short FREE handles (keying over a key keeps its
+    handle types): 8.75 deg off the same keys made before converting. Now
+    they play as keyed before the conversion."""
+    def keyed_y(ob):
+        for f, v in ((1, 0.2), (30, 1.1)):
+            ob.rotation_euler[1] = v
+            ob.keyframe_insert("rotation_euler", index=1, frame=f)
+    control, _, _ = _two_channel_source("EULER")
+    keyed_y(control)
+    x = grid(1, 60, 0.05)
+    want = rotation_at(control, "rotation_euler", x)
+    ob, prop, _ = _two_channel_source("EULER")
+    ob.name = "Converted"
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    keyed_y(ob)
+    assert api.restore([ob])["status"] == "FINISHED"
+    assert worst(rotation_at(ob, prop, x), want) < 1e-4

@@ -200,7 +200,8 @@ def test_a_reduced_location_retimed_with_its_rotation_keeps_its_record(then):
 
 def test_a_reduced_location_retimed_and_edited_is_the_animators():
     """Retimed, then one location key moved up: the edit is the animator's
-    (restore gave the retimed capture back, the edit lost without a word)."""
+    (restore gave the retimed capture back, the edit lost without a word);
+    the other channels get the retimed capture back."""
     arm, root, base = mocap()
     api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
     _retime_all(arm, 2.0, 1.0)
@@ -211,7 +212,8 @@ def test_a_reduced_location_retimed_and_edited_is_the_animators():
     edited = keys_of(fc)["co"].copy()
     s = api.restore(list(arm.pose.bones))
     assert s["status"] == "FINISHED", s["message"]
-    assert any("its location was edited since it was reduced" in w for w in s["warnings"]), s["warnings"]
+    assert any("location[0] (x) was edited since it was reduced: kept as it is, the other channels have the "
+               "capture back" in w for w in s["warnings"]), s["warnings"]
     np.testing.assert_array_equal(keys_of(location_curves(arm, base)[0])["co"], edited)
 
 
@@ -626,3 +628,19 @@ def test_a_locked_location_curve_keeps_its_reduction_by_name():
                for w in r["warnings"]), r["warnings"]
     for b, f in zip(reduced, location_curves(arm, base)):
         np.testing.assert_array_equal(keys_of(f)["co"], b)
+
+
+def test_a_location_retimed_and_edited_in_one_channel_keeps_the_others_capture():
+    """Hostile pass O: every key scaled in time after REDUCE_MOCAP and one
+    y key moved: the retime was found only if no channel was edited, so x
+    and z were taken as edited too and a restore gave their reduction
+    (0.00924 units off the capture). Now they get the retimed capture."""
+    arm, root, base = mocap()
+    n = [len(fc.keyframe_points) for fc in location_curves(arm, base)]
+    api.convert(list(arm.pose.bones), options.REDUCE_MOCAP, distance=0.5)
+    _retime_all(arm, 1.25, 1.0)
+    edited = _edit_reduced(arm, location_curves(arm, base)[1], "edited")
+    r = api.restore(list(arm.pose.bones))
+    assert r["status"] == "FINISHED", r["message"]
+    assert [len(fc.keyframe_points) for fc in location_curves(arm, base)] == [n[0], len(edited), n[2]]
+    np.testing.assert_array_equal(keys_of(location_curves(arm, base)[1])["co"], edited)
