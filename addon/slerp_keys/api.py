@@ -25,10 +25,9 @@ import numpy as np
 
 from . import (animdata, distance as dist, location as loc_mod, native, options as opts_mod, plan as planner,
                record, rotations as rot, write)
-from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, animated_scale, axis_scale, baked_curve,
-                     deleted_curves, keys_of_other_modes, label, location_channels, location_held, location_scale,
-                     locked_or_muted, mode_family, mode_label, parent_space_scale, read_location, sampler,
-                     targets_from_context, unique_targets)
+from .gather import (DRIVING, QUATERNION_TWIN, Gatherer, LocationRefused, animated_scale, axis_scale, curves_refusal,
+                     keys_of_other_modes, location_channels, location_held, location_scale, mode_family, mode_label,
+                     parent_space_scale, read_location, sampler, targets_from_context, unique_targets)
 from .options import ConvertOptions
 from .source import SourceError
 
@@ -966,9 +965,8 @@ def _location_back(run, job, entry, tx):
                                 "(its record stays)")
         return 0
     if edited:
-        which = location_channels(edited)
-        run.gather.notes.append(f"{job.target.name}: {which} edited since it was reduced: kept as "
-                                f"{'they are' if ' and ' in which else 'it is'}, the other channels have the capture "
+        run.gather.notes.append(f"{job.target.name}: {location_channels(edited)} edited since it was reduced: kept as "
+                                f"{'it is' if len(edited) == 1 else 'they are'}, the other channels have the capture "
                                 "back")
     return n
 
@@ -1095,12 +1093,9 @@ def _refusal_of_restore(job):
     Players of the same action that are not restored with it would keep the
     converted rotation mode over the source's curves (playing a still pose)."""
     spot, base = job.spot, job.target.base
-    baked = baked_curve([(i, fc) for i, fc in enumerate(job.current) if fc is not None], job.record.out_kind,
-                        job.current_prop) or deleted_curves(job, restoring=True) or locked_or_muted(
-        [(i, fc) for i, fc in enumerate(job.current) if fc is not None],
-        lambda i: label(job.record.out_kind, job.current_prop, i))
-    if baked is not None:
-        return baked
+    reason = curves_refusal(job, restoring=True)
+    if reason is not None:
+        return reason
     if job.current_prop != job.prop:
         fcs = [fc for fc in (spot.find(base + job.prop, i) for i in range(4)) if fc is not None]
         frames = [k.co[0] for fc in fcs for k in fc.keyframe_points]
@@ -1149,7 +1144,7 @@ def _location_summary(job, lp):
 
 
 def _kept_text(kept):
-    parts = [f"{kept[name]} {one if kept[name] == 1 else plural}" for name, one, plural in (
+    parts = [f"{kept[name]} {label if kept[name] == 1 else plural}" for name, label, plural in (
         ("steps", "step", "steps"), ("holds", "hold", "holds"), ("cuts", "cut", "cuts"),
         ("shaped", "shaped segment", "shaped segments"), ("spins", "spin", "spins"),
         ("cycles", "cycle", "cycles")) if kept[name]]

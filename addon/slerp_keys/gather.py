@@ -133,6 +133,28 @@ def baked_curve(curves, kind, prop):
     return None
 
 
+def job_curves(job):
+    """([(channel, F-curve)], kind, property) of the curves a job reads and
+    writes now: a re-run's or restore's are those its conversion wrote."""
+    live = job.current if job.record is not None else job.fcurves
+    kind, prop = (job.kind, job.prop) if job.record is None else (job.record.out_kind, job.current_prop)
+    return [(i, fc) for i, fc in enumerate(live) if fc is not None], kind, prop
+
+
+def curves_refusal(job, restoring=False):
+    """Why a job's curves (job_curves) cannot be converted or restored
+    (None: they can): baked samples, curves of its conversion deleted
+    since, a locked or muted curve."""
+    curves, kind, prop = job_curves(job)
+    return (baked_curve(curves, kind, prop) or deleted_curves(job, restoring)
+            or locked_or_muted(curves, lambda i: label(kind, prop, i)))
+
+
+def location_label(i):
+    """How messages name location channel i: 'location[1] (y)'."""
+    return f"location[{i}] ({'xyz'[i]})"
+
+
 def locked_or_muted(curves, name_of):
     """Why curves [(channel, F-curve)] may not be written (None: they may):
     one locked, or muted, itself or by its group. name_of(channel): its name."""
@@ -146,21 +168,24 @@ def locked_or_muted(curves, name_of):
 
 def location_held(spot, target):
     """Why a target's location curves may not be written back (None: they may)."""
-    curves = [(i, fc) for i, fc in ((i, spot.find(target.base + "location", i)) for i in range(3)) if fc is not None]
-    return locked_or_muted(curves, lambda i: f"location[{i}] ({'xyz'[i]})")
+    fcs = [spot.find(target.base + "location", i) for i in range(3)]
+    return locked_or_muted([(i, fc) for i, fc in enumerate(fcs) if fc is not None], location_label)
 
 
 def deleted_curves(job, restoring=False):
     """Why a converted rotation cannot be read back after curves its
-    conversion wrote were deleted (None: none was). The source is rebuilt from each written channel's curve as
-    it is now (record.reconstruct); a channel without its curve plays its
-    static value, so what is left is not a rotation anyone keyed."""
+    conversion wrote were deleted (None: none was). The source is rebuilt
+    from each written channel's curve as it is now (record.reconstruct); a
+    channel without its curve plays its static value, so what is left is
+    not a rotation anyone keyed."""
     rec = job.record
     if rec is None:
         return None
     wrote = [c for c, w in enumerate(rec.written) if w is not None and len(w["co"])]
     gone = [c for c in wrote if c >= len(job.current) or job.current[c] is None
             or not len(job.current[c].keyframe_points)]
+    if not gone:
+        return None
     static = np.asarray(getattr(job.target.rna, job.current_prop), np.float32)
     same = job.current_prop == job.prop
 
@@ -566,15 +591,10 @@ class Gatherer:
 
     def refusal(self, job, output):
         """Why this rotation cannot be converted (None: it can)."""
-        curves = [(i, fc) for i, fc in enumerate(job.current if job.record is not None else job.fcurves)
-                  if fc is not None]
-        kind, prop = (job.kind, job.prop) if job.record is None else (job.record.out_kind, job.current_prop)
-        baked = baked_curve(curves, kind, prop) or deleted_curves(job)
-        if baked is not None:
-            return baked
-        held = locked_or_muted(curves, lambda i: label(kind, prop, i))
-        if held is not None:
-            return held
+        reason = curves_refusal(job)
+        if reason is not None:
+            return reason
+        curves, kind, prop = job_curves(job)
         for i, fc in curves:
             name = label(kind, prop, i)
             cycles = animdata.cycles_setting(fc)
@@ -774,7 +794,7 @@ def read_location(gatherer, target, start, end, scale=None):
     for i, fc in enumerate(fcs):
         if fc is None:
             continue
-        what = f"{name} location[{i}] ({'xyz'[i]})"
+        what = f"{name} {location_label(i)}"
         if fc.lock or (fc.group is not None and fc.group.lock):
             raise LocationRefused(f"{what}: the F-curve is locked")
         if fc.mute or (fc.group is not None and fc.group.mute):
@@ -814,7 +834,7 @@ def read_location(gatherer, target, start, end, scale=None):
         if k is not None and not np.all(np.isfinite(k["co"])):
             r, c = np.argwhere(~np.isfinite(k["co"]))[0]
             where = f"key {r + 1}'s frame" if c == 0 else f"the key at frame {k['co'][r, 0]:g}"
-            raise LocationRefused(f"{name} location[{i}] ({'xyz'[i]}): {where} is {k['co'][r, c]}: fix or delete "
+            raise LocationRefused(f"{name} {location_label(i)}: {where} is {k['co'][r, c]}: fix or delete "
                                   "that key")
     moved = animated_scale(target, location=True)
     if moved is not None:
@@ -858,10 +878,10 @@ def _location_record(gatherer, spot, target, key):
     unedited = record.location_unedited(rec, current)
     if all(unedited):
         return rec, unedited
-    edited = location_channels([c for c, u in enumerate(unedited) if not u])
+    edited = [c for c, u in enumerate(unedited) if not u]
     if any(u and w is not None for u, w in zip(unedited, rec["written"])):
-        gatherer.notes.append(f"{target.name}: {edited} edited since it was reduced: taken as "
-                              f"{'they are' if ' and ' in edited else 'it is'}, the other channels from the capture")
+        gatherer.notes.append(f"{target.name}: {location_channels(edited)} edited since it was reduced: taken as "
+                              f"{'it is' if len(edited) == 1 else 'they are'}, the other channels from the capture")
         return rec, unedited
     gatherer.notes.append(f"{target.name}: its location was edited since it was reduced: the keys as they are now "
                           "are its source")
@@ -870,9 +890,10 @@ def _location_record(gatherer, spot, target, key):
 
 def location_channels(channels):
     """'location[1] (y) was' / 'location[0] (x) and location[2] (z) were', for a message."""
-    names = [f"location[{c}] ({'xyz'[c]})" for c in channels]
-    return (" and ".join(names) + (" were" if len(names) > 1 else " was")) if len(names) < 3 else \
-        ", ".join(names[:-1]) + " and " + names[-1] + " were"
+    names = [location_label(c) for c in channels]
+    if len(names) == 1:
+        return names[0] + " was"
+    return ", ".join(names[:-1]) + " and " + names[-1] + " were"
 
 
 def axis_scale(matrix):
