@@ -654,25 +654,21 @@ def reconstruct(rec, current, added_type, shortcut=True):
     template = _first(rec.channels)
     for c, keys in enumerate(rec.channels):
         mine = like[c] if same else np.array([f for f in now if f in per_channel[c] or f not in recorded_all])
-        if keys is None:
-            # a channel the source had no curve for: the animator's keys on it since are its source
-            # (as if keyed before the conversion), the conversion's own keys are not
-            mine = np.array([f for f in mine if f not in recorded_all]) if not same else mine
-            if not len(mine) or template is None:
-                channels.append(None)
-                continue
-            cur = current[c] if same and c < len(current) else _first(current)
-            w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
-            rows = [_animators_key(template, f, values[f][c], cur, added_type, w, sourceless=same) for f in mine]
-            channels.append(_stack(rows, template))
+        # a channel the source had no curve for: the animator's keys on it since are its source (as if
+        # keyed before the conversion), none of them a source key; the conversion's own keys are not
+        sourceless = keys is None
+        if sourceless and (not len(mine) or template is None):
+            channels.append(None)
             continue
+        shape = template if sourceless else keys
         cur = current[c] if same and c < len(current) else _first(current)
         w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
-        cpairs, cnew = _match(keys["co"][:, 0].astype(float), mine)
+        cpairs, cnew = ([], range(len(mine))) if sourceless else _match(keys["co"][:, 0].astype(float), mine)
         rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same) for i, j in cpairs]
-        rows += [_animators_key(keys, mine[j], values[mine[j]][c], cur, added_type, w) for j in cnew]
+        rows += [_animators_key(shape, mine[j], values[mine[j]][c], cur, added_type, w, sourceless and same)
+                 for j in cnew]
         rows.sort(key=lambda r: float(r["co"][0]))
-        channels.append(_stack(rows, keys))
+        channels.append(_stack(rows, shape))
     return channels
 
 
