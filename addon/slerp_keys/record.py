@@ -41,6 +41,8 @@ KEY_TYPE_KEYFRAME = 0
 _AUTOMATIC = (1, 2, 4)        # HD_AUTO, HD_VECT, HD_AUTO_ANIM (AUTO_CLAMPED): DNA_curve_types.h
 _WRITTEN_HANDLES = (0, 3)     # HD_FREE, HD_ALIGN: the types the conversion writes
 _NEW_KEY_HANDLES = 4          # AUTO_CLAMPED: what Blender gives a new key (its default preference)
+_ALIGNED = 3
+_BEZIER = 2                   # BEZT_IPO_BEZ
 
 
 def entry_key(slot, base, out_prop):
@@ -664,9 +666,10 @@ def reconstruct(rec, current, added_type, shortcut=True):
         cur = current[c] if same and c < len(current) else _first(current)
         w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
         cpairs, cnew = ([], range(len(mine))) if sourceless else _match(keys["co"][:, 0].astype(float), mine)
-        rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same) for i, j in cpairs]
-        rows += [_animators_key(shape, mine[j], values[mine[j]][c], cur, added_type, w, sourceless and same)
-                 for j in cnew]
+        blenders = _insertions(cur, w)
+        rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same, blenders[1]) for i, j in cpairs]
+        rows += [_animators_key(shape, mine[j], values[mine[j]][c], cur, added_type, w, sourceless and same,
+                                blenders) for j in cnew]
         rows.sort(key=lambda r: float(r["co"][0]))
         channels.append(_stack(rows, shape))
     return channels
@@ -791,10 +794,11 @@ def _current_key(cur, frame):
     return int(hit[0]) if len(hit) else None
 
 
-def _source_key(keys, i, frame, value, cur, w, same):
+def _source_key(keys, i, frame, value, cur, w, same, facing=()):
     """Recorded source key i, at `frame` with `value`, with what the animator
     changed since in the output: an attribute that differs from what the
-    conversion wrote there is the animator's."""
+    conversion wrote there is the animator's (not a handle in `facing`,
+    which a key inserted next to it moved: _insertions)."""
     row = {name: keys[name][i].copy() if np.ndim(keys[name][i]) else keys[name][i] for name in keys}
     shift = np.array([frame - float(keys["co"][i, 0]), value - float(keys["co"][i, 1])], np.float32)
     row["co"] = np.array([frame, value], np.float32)
@@ -825,7 +829,7 @@ def _source_key(keys, i, frame, value, cur, w, same):
             # a handle is the animator's if it is neither where it was written nor carried
             # along with its key (a grab moves handles, a Python co edit does not); automatic
             # handles are Blender's, dragging one makes it ALIGNED or FREE
-            if int(cur[name + "_type"][k]) in _AUTOMATIC:
+            if int(cur[name + "_type"][k]) in _AUTOMATIC or (k, name) in facing:
                 continue
             off = [np.any(np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))) and
                    not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d, w[_OTHER[name]][a] + d)[0]
@@ -836,12 +840,14 @@ def _source_key(keys, i, frame, value, cur, w, same):
     return row
 
 
-def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False):
+def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False, blenders=((), ())):
     """A key the animator made (or keyed over an added one): its own
     attributes where its channel has it, else Blender's defaults. An added
     key keyed over (or dragged, or given another type) whose handles are
     still the conversion's takes a new key's automatic handles: they reached
-    a third of the way to the keys written around it, which are gone."""
+    a third of the way to the keys written around it, which are gone. So
+    does a key inserted into the output whose handles are still the ones
+    Blender's insertion gave it (blenders: _insertions of this curve)."""
     row = {name: (keys[name][0].copy() if np.ndim(keys[name][0]) else keys[name][0]) for name in keys}
     row["co"] = np.array([frame, value], np.float32)
     k = _current_key(cur, frame)
@@ -854,7 +860,7 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
         row["handle_right"] = np.array([cur["handle_right"][k, 0], cur["handle_right"][k, 1] + shift], np.float32)
         if int(row["type"]) == added_type:
             row["type"] = KEY_TYPE_KEYFRAME
-        if _handles_as_written(cur, k, w, sourceless):
+        if k in blenders[0] or _handles_as_written(cur, k, w, sourceless, blenders[1]):
             row["handle_left_type"] = row["handle_right_type"] = _NEW_KEY_HANDLES
         return row
     row["handle_left"] = np.array([frame - 1.0, value], np.float32)
@@ -863,13 +869,15 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
     return row
 
 
-def _handles_as_written(cur, k, w, sourceless=False):
+def _handles_as_written(cur, k, w, sourceless=False, facing=()):
     """Whether key k of a current curve sits where the conversion added a
     key (not a source key), with the handle types it wrote there (FREE or
     ALIGNED) and both handles still a third of the way to the keys written
     before and after it (plan.Plan.channel_arrays), at the values written
     (where the record has them), carried along with its value
-    (keying over a key moves its handles with it): never dragged."""
+    (keying over a key moves its handles with it): never dragged. A handle
+    in `facing` was moved by a key inserted next to it (_insertions), and
+    is the conversion's as well."""
     if w is None or cur is None:
         return False
     m = _written_at(w, float(cur["co"][k, 0]))
@@ -880,14 +888,125 @@ def _handles_as_written(cur, k, w, sourceless=False):
         return False
     wf = w["co"][:, 0].astype(float)
     f = wf[m]
-    at = [(cur["handle_left"][k, 0], f - (f - wf[m - 1]) / 3.0)] if m > 0 else []
-    at += [(cur["handle_right"][k, 0], f + (wf[m + 1] - f) / 3.0)] if m + 1 < len(wf) else []
+    left, right = (k, "handle_left") not in facing, (k, "handle_right") not in facing
+    at = [(cur["handle_left"][k, 0], f - (f - wf[m - 1]) / 3.0)] if m > 0 and left else []
+    at += [(cur["handle_right"][k, 0], f + (wf[m + 1] - f) / 3.0)] if m + 1 < len(wf) and right else []
     if "handle_values" in w:           # and their values, carried by as much as the key's (keying over moves them so)
         shift = float(cur["co"][k, 1]) - float(w["co"][m, 1])
         at += [(cur[name][k, 1], float(w["handle_values"][m, i]) + shift)
-               for i, name in enumerate(("handle_left", "handle_right"))]
+               for i, name in enumerate(("handle_left", "handle_right")) if (left, right)[i]]
+        at = at or [(0.0, 0.0)]        # both sides moved by insertions only: as written
     # float32 storage, and Blender's re-aligning of an ALIGNED pair, move them by far less
     return bool(at) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in at)
+
+
+def _insertions(cur, w):
+    """What Blender's own insertion of keys did to a current output curve:
+    (inserted, facing). Keying a frame between two keys of a Bezier segment
+    that are not all automatic (the conversion writes FREE and ALIGNED)
+    splits the segment where the new key falls, de Casteljau, so that the
+    curve keeps its shape (animrig fcurve.cc subdivide_nonauto_handles,
+    BKE_fcurve_bezt_subdivide_handles): the new key gets ALIGNED handles on
+    the converted curve's tangent, shifted by the value keyed, and the keys
+    either side have their facing handle shortened along its own line.
+    Those handles follow the conversion's shape, not the animator's: a key
+    keyed into the source would have had a new key's automatic handles.
+
+    inserted: current key indices that such insertions made (their handles
+    untouched since); facing: (index, "handle_left" | "handle_right") of
+    written keys whose handle only such an insertion moved. Found by
+    undoing the insertions of each written segment, the last one first (the
+    written x handles sit at a third of the way to their neighbours, and a
+    split keeps that), until the segment is the one written, handle offsets
+    from their keys equal (keying over a key moves its handles with it). A
+    segment that does not undo so (a handle dragged, a written key moved)
+    is left as it is: all of it the animator's."""
+    inserted, facing = set(), set()
+    if w is None or cur is None or "handle_values" not in w or len(cur["co"]) < 3:
+        return inserted, facing
+    cf = np.asarray(cur["co"][:, 0], np.float32)
+    wco = np.asarray(w["co"], float)
+    wf = np.asarray(w["co"][:, 0], np.float32)
+    pos = np.searchsorted(wf, cf)
+    hit = (pos < len(wf)) & (wf[np.minimum(pos, len(wf) - 1)] == cf)
+    written = np.flatnonzero(hit)                       # current keys at written frames
+    co, hl, hr = (np.asarray(cur[n], float).copy() for n in ("co", "handle_left", "handle_right"))
+    for p, n in zip(written[:-1], written[1:]):
+        m = int(pos[p])
+        if n - p < 2 or int(pos[n]) != m + 1 or int(cur["interpolation"][p]) != _BEZIER:
+            continue
+        inner = list(range(p + 1, n))
+        if any(int(cur[t][i]) != _ALIGNED or int(cur["interpolation"][i]) != _BEZIER
+               for i in inner for t in ("handle_left_type", "handle_right_type")):
+            continue
+        seq = [p] + inner + [n]
+        right, left = hr[p].copy(), hl[n].copy()            # the segment ends' facing handles, as undone
+        hands = {i: (hl[i], hr[i]) for i in inner}
+        while len(seq) > 2:
+            for j in range(1, len(seq) - 1):
+                a, k, b = seq[j - 1], seq[j], seq[j + 1]
+                undone = _undo_split(co[a], right if a == p else hands[a][1], hands[k], co[k],
+                                     left if b == n else hands[b][0], co[b])
+                if undone is not None:
+                    break
+            else:
+                break
+            if a == p:
+                right = undone[0]
+            else:
+                hands[a] = (hands[a][0], undone[0])
+            if b == n:
+                left = undone[1]
+            else:
+                hands[b] = (undone[1], hands[b][1])
+            del seq[j]
+        if len(seq) > 2:
+            continue
+        third = (wco[m + 1, 0] - wco[m, 0]) / 3.0
+        was_right = np.array([third, float(w["handle_values"][m, 1]) - wco[m, 1]])
+        was_left = np.array([-third, float(w["handle_values"][m + 1, 0]) - wco[m + 1, 1]])
+        if _close(right - co[p], was_right, co[p]) and _close(left - co[n], was_left, co[n]):
+            inserted.update(inner)
+            facing.update({(int(p), "handle_right"), (int(n), "handle_left")})
+    return inserted, facing
+
+
+def _undo_split(a, a_right, k_hands, k, b_left, b):
+    """The facing handles of keys a and b (2,) before key k (between them)
+    was inserted by a split, if k's handles `k_hands` (left, right) and
+    theirs are what that split gives (None if not): the handles' x at a
+    third of the way to their neighbours, k's handles the split's middle
+    points moved by the value keyed off the curve."""
+    t = (k[0] - a[0]) / (b[0] - a[0])
+    if not 0.0 < t < 1.0:
+        return None
+    thirds = ((a_right[0], a[0] + (k[0] - a[0]) / 3.0), (k_hands[0][0], k[0] - (k[0] - a[0]) / 3.0),
+              (k_hands[1][0], k[0] + (b[0] - k[0]) / 3.0), (b_left[0], b[0] - (b[0] - k[0]) / 3.0))
+    if not all(abs(x - want) <= _tolerance(want, b[0] - a[0]) for x, want in thirds):
+        return None
+    old_right = a + (a_right - a) / t                  # split1[0] = lerp(a, a's right handle, t)
+    old_left = b + (b_left - b) / (1.0 - t)            # split1[2] = lerp(b's left handle, b, t)
+    mid = old_right + t * (old_left - old_right)       # split1[1]
+    s0 = a_right + t * (mid - a_right)
+    s1 = mid + t * (b_left - mid)
+    off = k - (s0 + t * (s1 - s0))                      # the value keyed minus the curve's there
+    if not (_close(k_hands[0] - k, s0 + off - k, k) and _close(k_hands[1] - k, s1 + off - k, k)):
+        return None
+    return old_right, old_left
+
+
+def _tolerance(x, span):
+    """Float32 storage of a handle coordinate around x (and a split's
+    rounding over a segment `span` long): far below any hand edit."""
+    return 4.0 * float(np.spacing(np.float32(abs(x) + abs(span)))) + 1e-6 * abs(span)
+
+
+def _close(offset, want, key):
+    """Whether a handle's offset from its key (2,) is `want`, to float32
+    (a frame's rounding tilts the value by the handle's slope)."""
+    ex = _tolerance(key[0], want[0])
+    ey = _tolerance(key[1], want[1]) + ex * abs(want[1]) / max(abs(want[0]), ex)
+    return abs(offset[0] - want[0]) <= ex and abs(offset[1] - want[1]) <= ey
 
 
 def _stack(rows, like):

@@ -892,3 +892,95 @@ def test_keys_at_source_frames_on_a_channel_the_source_had_no_curve_for_take_new
     keyed_y(ob)
     assert api.restore([ob])["status"] == "FINISHED"
     assert worst(rotation_at(ob, prop, x), want) < 1e-4
+
+
+def _euler_three(name):
+    ob = scenes.add_empty(name, "XYZ")
+    for f, v in ((1, 0.0), (30, 1.5), (60, 3.0)):
+        scenes.key(ob, "rotation_euler", f, (v, 0.3 * v, -v))
+    return ob
+
+
+def _insert(ob, frames):
+    """Poses keyed at frames between the keys (all three channels), in the order given."""
+    for j, f in enumerate(frames):
+        ob.rotation_euler = (0.8 + 0.1 * j, 1.0 - 0.2 * j, -0.8)
+        ob.keyframe_insert("rotation_euler", frame=f)
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("frames", [(38,), (52, 38, 42, 33)])
+@pytest.mark.parametrize("interpolation", ["SLERP", "BEZIER"])
+def test_keys_inserted_between_converted_keys_play_as_if_keyed_into_the_source(interpolation, frames, then):
+    """Keying a frame between the conversion's FREE and ALIGNED keys makes
+    Blender split the segment to keep the converted curve's shape: the new
+    key ALIGNED on its tangent, the keys either side with a shortened handle
+    (animrig subdivide_nonauto_handles). Those handles were taken for the
+    animator's: the restored key stayed ALIGNED, the source key at 30 took a
+    FREE handle, 38.3 deg (SLERP, key at 38) and 38.6 deg (BEZIER, key at
+    45) off the same keys made before converting; a re-run as far off the
+    conversion of those. Now they play as keyed into the source."""
+    control = _euler_three("Control")
+    _insert(control, frames)
+    x = grid(-5, 70, 0.05)
+    edited = rotation_at(control, "rotation_euler", x)
+    assert api.convert([control], interpolation=interpolation)["status"] == "FINISHED"
+    converted = rotation_at(control, "rotation_euler", x)
+    ob = _euler_three("E")
+    assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
+    fc = scenes.curves_of(ob, "rotation_euler")[1]
+    _insert(ob, frames)
+    assert key_at(fc, frames[0]).handle_left_type == "ALIGNED"     # what Blender gives a key inserted there
+    s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+    if then == "restore":
+        for f in (30,) + frames:
+            k = key_at(fc, f)
+            assert (k.handle_left_type, k.handle_right_type) == ("AUTO_CLAMPED", "AUTO_CLAMPED"), f
+
+
+def test_a_key_inserted_into_a_quaternion_output_restores_as_keyed_into_the_euler_source():
+    """Hostile pass O: output QUATERNION from an X-and-Z-keyed Euler source,
+    then the quaternion keyed at 45: the restored Euler key at 45 took the
+    ALIGNED handles Blender gave the inserted quaternion key, 1.59 deg off."""
+    pose = (0.8, 1.0, -0.8)
+    control, _, _ = _two_channel_source("EULER")
+    control.rotation_euler = pose
+    control.keyframe_insert("rotation_euler", frame=45)
+    x = grid(-5, 70, 0.05)
+    want = rotation_at(control, "rotation_euler", x)
+    ob, _, _ = _two_channel_source("EULER")
+    ob.name = "Converted"
+    assert api.convert([ob], interpolation="SLERP", output="QUATERNION")["status"] == "FINISHED"
+    ob.rotation_quaternion = mathutils.Euler(pose).to_quaternion()
+    ob.keyframe_insert("rotation_quaternion", frame=45)
+    assert api.restore([ob])["status"] == "FINISHED"
+    assert worst(rotation_at(ob, "rotation_euler", x), want) < 1e-3
+
+
+@pytest.mark.parametrize("drag", ["the inserted key's handle", "the neighbour's handle"])
+def test_handles_dragged_after_an_insertion_stay_the_animators(drag):
+    """The other side of the rule above: a handle the animator dragged after
+    inserting a key is not Blender's split any more, and is kept as set."""
+    ob = _euler_three("E")
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    fc = scenes.curves_of(ob, "rotation_euler")[1]
+    _insert(ob, (38,))
+    frame = 38 if drag == "the inserted key's handle" else 30
+    k = key_at(fc, frame)
+    (lx, _), (rx, _), (x, y) = k.handle_left, k.handle_right, k.co
+    if frame == 38:       # turned about the key along the value axis, still aligned
+        k.handle_left, k.handle_right = (lx, y - 0.12 * (x - lx)), (rx, y + 0.12 * (rx - x))
+    else:
+        k.handle_right = (rx, k.handle_right[1] + 0.3)
+    fc.update()
+    dragged = (tuple(k.handle_left), tuple(k.handle_right), k.handle_left_type, k.handle_right_type)
+    assert api.restore([ob])["status"] == "FINISHED"
+    k = key_at(fc, frame)
+    if frame == 38:
+        assert (k.handle_left_type, k.handle_right_type) == dragged[2:] == ("ALIGNED", "ALIGNED")
+        np.testing.assert_allclose([tuple(k.handle_left), tuple(k.handle_right)], dragged[:2], atol=1e-5)
+    else:
+        assert k.handle_right_type == dragged[3] == "FREE"
+        np.testing.assert_allclose(tuple(k.handle_right), dragged[1], atol=1e-5)
