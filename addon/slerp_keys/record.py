@@ -671,6 +671,11 @@ def reconstruct(rec, current, added_type, shortcut=True):
         rows += [_animators_key(shape, mine[j], values[mine[j]][c], cur, added_type, w, sourceless and same,
                                 blenders) for j in cnew]
         rows.sort(key=lambda r: float(r["co"][0]))
+        for i, r in enumerate(rows):
+            # a key keyed between others takes its left neighbour's interpolation (the right one's
+            # when first: insert_vert_fcurve): the source's there, not the conversion's
+            if r.pop("inherited", False) and len(rows) > 1:
+                r["interpolation"] = rows[i - 1 if i else 1]["interpolation"]
         channels.append(_stack(rows, shape))
     return channels
 
@@ -847,7 +852,10 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
     still the conversion's takes a new key's automatic handles: they reached
     a third of the way to the keys written around it, which are gone. So
     does a key inserted into the output whose handles are still the ones
-    Blender's insertion gave it (blenders: _insertions of this curve)."""
+    Blender's insertion gave it (blenders: _insertions of this curve).
+    "inherited": its interpolation is its neighbour's in the output, which
+    Blender gives a key keyed between others (reconstruct gives it the
+    source neighbour's instead)."""
     row = {name: (keys[name][0].copy() if np.ndim(keys[name][0]) else keys[name][0]) for name in keys}
     row["co"] = np.array([frame, value], np.float32)
     k = _current_key(cur, frame)
@@ -862,6 +870,8 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
             row["type"] = KEY_TYPE_KEYFRAME
         if k in blenders[0] or _handles_as_written(cur, k, w, sourceless, blenders[1]):
             row["handle_left_type"] = row["handle_right_type"] = _NEW_KEY_HANDLES
+        near = k - 1 if k else k + 1
+        row["inherited"] = near < len(cur["co"]) and int(cur["interpolation"][near]) == int(row["interpolation"])
         return row
     row["handle_left"] = np.array([frame - 1.0, value], np.float32)
     row["handle_right"] = np.array([frame + 1.0, value], np.float32)

@@ -894,10 +894,13 @@ def test_keys_at_source_frames_on_a_channel_the_source_had_no_curve_for_take_new
     assert worst(rotation_at(ob, prop, x), want) < 1e-4
 
 
-def _euler_three(name):
+def _euler_three(name, interpolation="BEZIER"):
     ob = scenes.add_empty(name, "XYZ")
     for f, v in ((1, 0.0), (30, 1.5), (60, 3.0)):
         scenes.key(ob, "rotation_euler", f, (v, 0.3 * v, -v))
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        for k in fc.keyframe_points:
+            k.interpolation = interpolation
     return ob
 
 
@@ -984,3 +987,41 @@ def test_handles_dragged_after_an_insertion_stay_the_animators(drag):
     else:
         assert k.handle_right_type == dragged[3] == "FREE"
         np.testing.assert_allclose(tuple(k.handle_right), dragged[1], atol=1e-5)
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("frames", [(38,), (52, 38, 42)])
+def test_keys_inserted_between_linear_source_keys_are_linear_as_if_keyed_into_the_source(frames, then):
+    """A key keyed between others takes its left neighbour's interpolation
+    (insert_vert_fcurve): between the conversion's Bezier keys it was
+    BEZIER, and a restore kept that where a key keyed into the LINEAR source
+    is LINEAR: 23.2 deg off. Now it takes the source neighbour's."""
+    control = _euler_three("Control", "LINEAR")
+    _insert(control, frames)
+    x = grid(-5, 70, 0.05)
+    edited = rotation_at(control, "rotation_euler", x)
+    assert api.convert([control], interpolation="SLERP")["status"] == "FINISHED"
+    converted = rotation_at(control, "rotation_euler", x)
+    ob = _euler_three("E", "LINEAR")
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    _insert(ob, frames)
+    fc = scenes.curves_of(ob, "rotation_euler")[0]
+    assert key_at(fc, frames[0]).interpolation == "BEZIER"         # what Blender gives it between Bezier keys
+    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+    if then == "restore":
+        assert [k.interpolation for k in fc.keyframe_points] == ["LINEAR"] * (3 + len(frames))
+
+
+def test_an_interpolation_set_on_an_inserted_key_is_kept():
+    """The other side: an inserted key given another interpolation than its
+    neighbour's is the animator's choice, kept."""
+    ob = _euler_three("E", "LINEAR")
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    _insert(ob, (38,))
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        key_at(fc, 38).interpolation = "CONSTANT"
+    assert api.restore([ob])["status"] == "FINISHED"
+    assert [k.interpolation for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == \
+        ["LINEAR", "LINEAR", "CONSTANT", "LINEAR"]
