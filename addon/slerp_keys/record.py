@@ -425,11 +425,12 @@ def _check(rec):
 
 # --- the source as it is now -----------------------------------------------------------
 
-def _match(recorded, current):
+def _match(recorded, current, new=()):
     """Pairs recorded key frames with current ones: the same frames first;
     then, if as many are left on both sides, the rest in order (keys the
-    animator moved). Returns (pairs [(recorded index, current index)], new
-    current indices)."""
+    animator moved), not counting current indices `new` (keys known to be
+    made since: _insertions). Returns (pairs [(recorded index, current
+    index)], new current indices)."""
     rec_left = list(range(len(recorded)))
     cur_left = list(range(len(current)))
     pairs = []
@@ -440,9 +441,10 @@ def _match(recorded, current):
             pairs.append((i, j))
             rec_left.remove(i)
             cur_left.remove(j)
-    if len(rec_left) == len(cur_left):
-        pairs += list(zip(rec_left, cur_left))
-        cur_left = []
+    movable = [j for j in cur_left if j not in set(new)]
+    if len(rec_left) == len(movable):
+        pairs += list(zip(rec_left, movable))
+        cur_left = [j for j in cur_left if j not in set(movable)]
     return sorted(pairs, key=lambda p: p[1]), cur_left
 
 
@@ -642,8 +644,13 @@ def reconstruct(rec, current, added_type, shortcut=True):
     dropped = np.array([f for f in rec_f[inside] if f not in written_source])
     like = [np.union1d(f, [d for d in dropped if not same or d in per_channel[c]]) for c, f in enumerate(like)]
     now = np.unique(np.concatenate(like)) if like else np.zeros(0)
-    # the rotation's values at each source key frame now
-    pairs, new = _match(rec_f, now)
+    outputs = (list(zip(current, rec.written)) if same else [(_first(current), _first(rec.written))])
+    # keys Blender inserted into a written segment are new keys: never a source key moved there
+    split = set()
+    for cur, w in outputs:
+        split |= {float(cur["co"][i, 0]) for i in _insertions(cur, w)[0]}
+    pairs, new = _match(rec_f, now, [j for j, f in enumerate(now.tolist()) if f in split])
+    moved = {float(rec_f[i]): float(now[j]) for i, j in pairs if rec_f[i] != now[j]}
     values = {}
     for i, j in pairs:
         values[now[j]] = _values_now(rec, current, now[j], rec.values[i], out_kind, edited=rec_f[i] != now[j])
@@ -665,8 +672,9 @@ def reconstruct(rec, current, added_type, shortcut=True):
         shape = template if sourceless else keys
         cur = current[c] if same and c < len(current) else _first(current)
         w = rec.written[c] if same and c < len(rec.written) else _first(rec.written)
-        cpairs, cnew = ([], range(len(mine))) if sourceless else _match(keys["co"][:, 0].astype(float), mine)
-        blenders = _insertions(cur, w)
+        cpairs, cnew = (([], range(len(mine))) if sourceless else
+                        _match(keys["co"][:, 0].astype(float), mine, [j for j, f in enumerate(mine) if f in split]))
+        blenders = _insertions(cur, w, _moved_written(cur, w, moved))
         rows = [_source_key(keys, i, mine[j], values[mine[j]][c], cur, w, same, blenders[1]) for i, j in cpairs]
         rows += [_animators_key(shape, mine[j], values[mine[j]][c], cur, added_type, w, sourceless and same,
                                 blenders) for j in cnew]
@@ -910,7 +918,18 @@ def _handles_as_written(cur, k, w, sourceless=False, facing=()):
     return bool(at) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in at)
 
 
-def _insertions(cur, w):
+def _moved_written(cur, w, moved):
+    """{current key index: written key index} of written keys the animator
+    moved since: moved maps recorded frames to their frames now."""
+    out = {}
+    for was, now in moved.items():
+        m, k = _written_at(w, was), _current_key(cur, now)
+        if m is not None and k is not None:
+            out[k] = m
+    return out
+
+
+def _insertions(cur, w, moved=None):
     """What Blender's own insertion of keys did to a current output curve:
     (inserted, facing). Keying a frame between two keys of a Bezier segment
     that are not all automatic (the conversion writes FREE and ALIGNED)
@@ -922,15 +941,14 @@ def _insertions(cur, w):
     Those handles follow the conversion's shape, not the animator's: a key
     keyed into the source would have had a new key's automatic handles.
 
-    inserted: current key indices that such insertions made (their handles
-    untouched since); facing: (index, "handle_left" | "handle_right") of
-    written keys whose handle only such an insertion moved. Found by
-    undoing the insertions of each written segment, the last one first (the
-    written x handles sit at a third of the way to their neighbours, and a
-    split keeps that), until the segment is the one written, handle offsets
-    from their keys equal (keying over a key moves its handles with it). A
-    segment that does not undo so (a handle dragged, a written key moved)
-    is left as it is: all of it the animator's."""
+    inserted: current key indices that such insertions made, their handles
+    untouched since (a grab carries them: still untouched); facing: (index,
+    "handle_left" | "handle_right") of written keys whose handle only such
+    insertions moved. Found by undoing the insertions of each written
+    segment (_undo_segment) until it is the segment written; moved:
+    {current index: written index} of written keys moved since (their
+    handles moved with them). A segment that does not undo so (a handle
+    dragged at its ends) is left as it is: all of it the animator's."""
     inserted, facing = set(), set()
     if w is None or cur is None or "handle_values" not in w or len(cur["co"]) < 3:
         return inserted, facing
@@ -939,84 +957,170 @@ def _insertions(cur, w):
     wf = np.asarray(w["co"][:, 0], np.float32)
     pos = np.searchsorted(wf, cf)
     hit = (pos < len(wf)) & (wf[np.minimum(pos, len(wf) - 1)] == cf)
-    written = np.flatnonzero(hit)                       # current keys at written frames
-    co, hl, hr = (np.asarray(cur[n], float).copy() for n in ("co", "handle_left", "handle_right"))
-    for p, n in zip(written[:-1], written[1:]):
-        m = int(pos[p])
-        if n - p < 2 or int(pos[n]) != m + 1 or int(cur["interpolation"][p]) != _BEZIER:
+    index = {int(i): int(pos[i]) for i in np.flatnonzero(hit)}      # current keys of written ones
+    index.update(moved or {})
+    co, hl, hr = (np.asarray(cur[n], float) for n in ("co", "handle_left", "handle_right"))
+    index.update(_carried(co, hl, hr, wco, np.asarray(w["handle_values"], float), index))
+    ends = sorted(index)
+    automatic = (one_of(np.asarray(cur["handle_left_type"]), _AUTOMATIC) |
+                 one_of(np.asarray(cur["handle_right_type"]), _AUTOMATIC))
+    aligned = (np.asarray(cur["handle_left_type"]) == _ALIGNED) & (np.asarray(cur["handle_right_type"]) == _ALIGNED)
+    for p, n in zip(ends[:-1], ends[1:]):
+        m = index[p]
+        if not 2 <= n - p <= _MOST_UNDONE + 1 or index[n] != m + 1:
             continue
-        inner = list(range(p + 1, n))
-        if any(int(cur[t][i]) != _ALIGNED or int(cur["interpolation"][i]) != _BEZIER
-               for i in inner for t in ("handle_left_type", "handle_right_type")):
-            continue
-        seq = [p] + inner + [n]
-        right, left = hr[p].copy(), hl[n].copy()            # the segment ends' facing handles, as undone
-        hands = {i: (hl[i], hr[i]) for i in inner}
-        while len(seq) > 2:
-            for j in range(1, len(seq) - 1):
-                a, k, b = seq[j - 1], seq[j], seq[j + 1]
-                undone = _undo_split(co[a], right if a == p else hands[a][1], hands[k], co[k],
-                                     left if b == n else hands[b][0], co[b])
-                if undone is not None:
-                    break
-            else:
-                break
-            if a == p:
-                right = undone[0]
-            else:
-                hands[a] = (hands[a][0], undone[0])
-            if b == n:
-                left = undone[1]
-            else:
-                hands[b] = (undone[1], hands[b][1])
-            del seq[j]
-        if len(seq) > 2:
-            continue
-        third = (wco[m + 1, 0] - wco[m, 0]) / 3.0
-        was_right = np.array([third, float(w["handle_values"][m, 1]) - wco[m, 1]])
-        was_left = np.array([-third, float(w["handle_values"][m + 1, 0]) - wco[m + 1, 1]])
-        if _close(right - co[p], was_right, co[p]) and _close(left - co[n], was_left, co[n]):
-            inserted.update(inner)
+        third = (wco[m + 1, 0] - wco[m, 0]) / 3.0        # written handles: a third of the way (plan.channel_arrays)
+        want = (np.array([third, float(w["handle_values"][m, 1]) - wco[m, 1]]),
+                np.array([-third, float(w["handle_values"][m + 1, 0]) - wco[m + 1, 1]]))
+        span = slice(p, n + 1)
+        matched = _undo_segment(co[span], hl[span], hr[span], automatic[span], aligned[span], wco[m:m + 2], want)
+        if matched is not None:
+            inserted.update(int(p) + j for j in matched if aligned[p + j])
             facing.update({(int(p), "handle_right"), (int(n), "handle_left")})
     return inserted, facing
 
 
-def _undo_split(a, a_right, k_hands, k, b_left, b):
-    """The facing handles of keys a and b (2,) before key k (between them)
-    was inserted by a split, if k's handles `k_hands` (left, right) and
-    theirs are what that split gives (None if not): the handles' x at a
-    third of the way to their neighbours, k's handles the split's middle
-    points moved by the value keyed off the curve."""
-    t = (k[0] - a[0]) / (b[0] - a[0])
-    if not 0.0 < t < 1.0:
+_MOST_UNDONE = 6      # keys inserted into one segment that _insertions undoes (the search tries their orders)
+
+
+def _carried(co, hl, hr, wco, handle_values, index):
+    """{current index: written index} of written keys moved since that no
+    pairing found (a key inserted beside one leaves more keys than moved):
+    a grab carries a key's handles, so one of them keeps its written offset
+    from the key, to float32 (the other may be one an insertion shortened).
+    Looked for between the current keys of its written neighbours."""
+    out = {}
+    by_written = {m: k for k, m in index.items()}
+    for m in range(1, len(wco) - 1):
+        lo, hi = by_written.get(m - 1), by_written.get(m + 1)
+        if m in by_written or lo is None or hi is None or hi - lo < 2:
+            continue
+        q = np.arange(lo + 1, hi)
+        err = 4.0 * np.spacing(np.abs(co[q]).astype(np.float32)).astype(float)
+        for h, want in ((hl, [-(wco[m, 0] - wco[m - 1, 0]) / 3.0, handle_values[m, 0] - wco[m, 1]]),
+                        (hr, [(wco[m + 1, 0] - wco[m, 0]) / 3.0, handle_values[m, 1] - wco[m, 1]])):
+            want = np.asarray(want)
+            ok = np.all(np.abs(h[q] - co[q] - want) <= 2.0 * err + 4.0 * np.spacing(np.abs(want).astype(np.float32)),
+                        axis=1)
+            if np.any(ok):
+                out[int(q[np.argmax(ok)])] = m
+                break
+    return out
+
+
+def _undo_segment(co, hl, hr, automatic, aligned, written, want):
+    """Undoes the splits of one written segment: co, hl, hr (s, 2) its keys
+    now, ends first and last, keys inserted between; automatic (s,) whose
+    handles Blender recomputes, aligned (s,) which are ALIGNED; written (2, 2) the ends' frames and values
+    as written; want: the ends' facing handle offsets as written. The set
+    of inner keys whose handles are their split's, or None if the segment
+    does not undo to the one written. An end keyed over or moved since
+    moved its handles with it, before the insertions or after: both are
+    tried, and the one that finds more keys split is taken."""
+    last = len(co) - 1
+    best = None
+    ulp = np.vectorize(lambda v: 4.0 * float(np.spacing(np.float32(abs(v)))))
+    for a_at in dict.fromkeys((tuple(co[0]), tuple(written[0]))):
+        for b_at in dict.fromkeys((tuple(co[last]), tuple(written[1]))):
+            pts, left, right = co.copy(), {i: hl[i].copy() for i in range(last + 1)}, \
+                {i: hr[i].copy() for i in range(last + 1)}
+            for i, at, handles in ((0, a_at, right), (last, b_at, left)):
+                handles[i] += np.asarray(at) - pts[i]
+                pts[i] = at
+            err_l = {i: ulp(left[i]) + ulp(pts[i]) + (_tilt(right[i], left[i], pts[i], ulp) if aligned[i] else 0.0)
+                     for i in left}
+            err_r = {i: ulp(right[i]) + ulp(pts[i]) + (_tilt(left[i], right[i], pts[i], ulp) if aligned[i] else 0.0)
+                     for i in right}
+            found = _undo(list(range(last + 1)), pts, left, right, err_l, err_r, automatic, want, ulp)
+            if found is not None and (best is None or len(found) > len(best)):
+                best = found
+    return best
+
+
+def _tilt(other, handle, key, ulp):
+    """(2,) how far Blender's re-aligning of an ALIGNED pair may have moved
+    `handle`: the longer handle turns to the shorter one's direction, whose
+    rounding (its value's and, through its slope, its frame's) it scales up
+    by their ratio."""
+    short, long = abs(other[0] - key[0]), abs(handle[0] - key[0])
+    if short >= long:
+        return np.zeros(2)
+    short = max(short, 1e-12)
+    slope = abs(other[1] - key[1]) / short
+    turn = (ulp(other[1]) + ulp(key[1]) + slope * (ulp(other[0]) + ulp(key[0]))) / short
+    return np.array([0.0, turn * long])
+
+
+def _undo(seq, pts, left, right, err_l, err_r, automatic, want, ulp):
+    """Depth-first over which inserted key went in last (the split's
+    neighbours' facing handles tell where it fell, and its own handles,
+    unless automatic, confirm it): the most inner keys any order that
+    undoes to the written segment matches, or None."""
+    if len(seq) == 2:
+        a, b = seq
+        ok = _near(right[a] - pts[a], want[0], err_r[a]) and _near(left[b] - pts[b], want[1], err_l[b])
+        return set() if ok else None
+    steps = []
+    for j in range(1, len(seq) - 1):
+        a, k, b = seq[j - 1], seq[j], seq[j + 1]
+        step = _split_undone(pts[a], right[a], err_r[a], left[k], right[k], pts[k], left[b], err_l[b], pts[b],
+                             automatic[k], ulp)
+        if step is not None:
+            steps.append((j, step))
+    best, most = None, sum(1 for k in seq[1:-1] if not automatic[k])
+    for j, (old_right, e_right, old_left, e_left, matched) in sorted(steps, key=lambda s: not s[1][-1]):
+        a, k, b = seq[j - 1], seq[j], seq[j + 1]
+        found = _undo(seq[:j] + seq[j + 1:], pts, {**left, b: old_left}, {**right, a: old_right},
+                      {**err_l, b: e_left}, {**err_r, a: e_right}, automatic, want, ulp)
+        if found is not None and (best is None or len(found) + matched > len(best)):
+            best = found | ({k} if matched else set())
+            if len(best) == most:         # every key's handles are a split's: no order explains more
+                break
+    return best
+
+
+def _split_undone(a, a_right, e_a, k_left, k_right, k, b_left, e_b, b, automatic, ulp):
+    """The facing handles of keys a and b (2,) before a key between them
+    went in by a split, with their error bounds, and whether that key's
+    handles are the split's: (a's right, its error, b's left, its error,
+    matched), or None if a's and b's handles are not a split's. Where the
+    split fell (t) comes from a's and b's handles alone (x at a third of the
+    way to the new key, on both sides), so a key grabbed since is found."""
+    span = b[0] - a[0]
+    if span <= 0.0 or not a[0] < k[0] < b[0]:
         return None
-    thirds = ((a_right[0], a[0] + (k[0] - a[0]) / 3.0), (k_hands[0][0], k[0] - (k[0] - a[0]) / 3.0),
-              (k_hands[1][0], k[0] + (b[0] - k[0]) / 3.0), (b_left[0], b[0] - (b[0] - k[0]) / 3.0))
-    if not all(abs(x - want) <= _tolerance(want, b[0] - a[0]) for x, want in thirds):
+    t_a = 3.0 * (a_right[0] - a[0]) / span
+    t_b = 1.0 - 3.0 * (b[0] - b_left[0]) / span
+    t = 0.5 * (t_a + t_b)
+    tol = 3.0 * (e_a[0] + e_b[0]) / span
+    if not 0.0 < t < 1.0 or abs(t_a - t_b) > tol:
         return None
+    t_k = (k[0] - a[0]) / span          # the key's own frame is the sharper (handle frames round far off 0)
+    t = t_k if abs(t_k - t) <= tol else t
     old_right = a + (a_right - a) / t                  # split1[0] = lerp(a, a's right handle, t)
     old_left = b + (b_left - b) / (1.0 - t)            # split1[2] = lerp(b's left handle, b, t)
-    mid = old_right + t * (old_left - old_right)       # split1[1]
-    s0 = a_right + t * (mid - a_right)
-    s1 = mid + t * (b_left - mid)
-    off = k - (s0 + t * (s1 - s0))                      # the value keyed minus the curve's there
-    if not (_close(k_hands[0] - k, s0 + off - k, k) and _close(k_hands[1] - k, s1 + off - k, k)):
-        return None
-    return old_right, old_left
+    e_right, e_left = e_a / t, e_b / (1.0 - t)
+    matched = False
+    if not automatic:
+        mid = old_right + t * (old_left - old_right)   # split1[1]
+        s0 = a_right + t * (mid - a_right)
+        s1 = mid + t * (b_left - mid)
+        at = s0 + t * (s1 - s0)                        # the curve there: k's handles are offset from it
+        e = 2.0 * (e_right + e_left) + ulp(k_left) + ulp(k_right) + ulp(k)
+        # Blender re-aligns an ALIGNED pair after the insertion, the longer handle along the shorter's
+        # direction: the shorter's rounding tilts the longer by their ratio
+        lengths = sorted((abs(s0[0] - at[0]), abs(s1[0] - at[0])))
+        e = e + np.array([0.0, (e[1] + ulp(k[1])) * lengths[1] / max(lengths[0], 1e-12)])
+        matched = _near(k_left - k, s0 - at, e) and _near(k_right - k, s1 - at, e)
+    return old_right, e_right, old_left, e_left, matched
 
 
-def _tolerance(x, span):
-    """Float32 storage of a handle coordinate around x (and a split's
-    rounding over a segment `span` long): far below any hand edit."""
-    return 4.0 * float(np.spacing(np.float32(abs(x) + abs(span)))) + 1e-6 * abs(span)
-
-
-def _close(offset, want, key):
-    """Whether a handle's offset from its key (2,) is `want`, to float32
-    (a frame's rounding tilts the value by the handle's slope)."""
-    ex = _tolerance(key[0], want[0])
-    ey = _tolerance(key[1], want[1]) + ex * abs(want[1]) / max(abs(want[0]), ex)
-    return abs(offset[0] - want[0]) <= ex and abs(offset[1] - want[1]) <= ey
+def _near(offset, want, err):
+    """Whether a handle's offset from its key (2,) is `want` within `err`
+    (2,): float32 storage and the undoing's divisions (a frame's rounding
+    tilts the value by the handle's slope)."""
+    ey = err[1] + err[0] * abs(want[1]) / max(abs(want[0]), err[0], 1e-12)
+    return abs(offset[0] - want[0]) <= err[0] and abs(offset[1] - want[1]) <= ey
 
 
 def _stack(rows, like):

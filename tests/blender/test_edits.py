@@ -1025,3 +1025,62 @@ def test_an_interpolation_set_on_an_inserted_key_is_kept():
     assert api.restore([ob])["status"] == "FINISHED"
     assert [k.interpolation for k in scenes.curves_of(ob, "rotation_euler")[0].keyframe_points] == \
         ["LINEAR", "LINEAR", "CONSTANT", "LINEAR"]
+
+
+def _grab(ob, frame, by):
+    """Every channel's key at `frame` moved by `by` frames, handles carried (a grab)."""
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        k = key_at(fc, frame)
+        k.co[0] += by
+        k.handle_left[0] += by
+        k.handle_right[0] += by
+        fc.update()
+
+
+def _handle_types(ob, frame, kind):
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        k = key_at(fc, frame)
+        k.handle_left_type = k.handle_right_type = kind
+        fc.update()
+
+
+AFTER_INSERTING = {
+    # inserted within a frame of a written key: the split's rounding grows as 1/t
+    "next to a key (30.25)": lambda ob: _insert(ob, (30.25,)),
+    "next to the last key (59.9)": lambda ob: _insert(ob, (59.9,)),
+    "next to the first key (1.25)": lambda ob: _insert(ob, (1.25,)),
+    "then the key at 30 keyed again": lambda ob: (_insert(ob, (38,)), scenes.key(ob, "rotation_euler", 30,
+                                                                                (1.2, 0.6, -1.7))),
+    "then grabbed": lambda ob: (_insert(ob, (38,)), _grab(ob, 38, 1.0)),
+    "then the source key at 30 grabbed": lambda ob: (_insert(ob, (38,)), _grab(ob, 30, 3.0)),
+    "then the source key at 60 grabbed": lambda ob: (_insert(ob, (38,)), _grab(ob, 60, 5.0)),
+    "then made VECTOR": lambda ob: (_insert(ob, (38,)), _handle_types(ob, 38, "VECTOR")),
+    "then made AUTO_CLAMPED": lambda ob: (_insert(ob, (38,)), _handle_types(ob, 38, "AUTO_CLAMPED")),
+}
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("edit", sorted(AFTER_INSERTING))
+@pytest.mark.parametrize("interpolation", ["SLERP", "BEZIER"])
+def test_edits_around_an_inserted_key_play_as_if_made_in_the_source(interpolation, edit, then):
+    """Hostile pass P on the rule above, each the same edit made in the
+    source as control: an insertion within a frame of a written key was not
+    undone (its rounding is amplified by 1/t: up to 48.6 deg off); keying
+    over, or grabbing, a key of the split segment left it undone (38-151
+    deg); an inserted key made VECTOR or automatic left the neighbours'
+    shortened handles taken for drags (1.1-17 deg); a source key grabbed
+    in another segment was not paired while an inserted key was about
+    (28-31 deg)."""
+    act = AFTER_INSERTING[edit]
+    control = _euler_three("Control")
+    act(control)
+    x = grid(-5, 70, 0.05)
+    edited = rotation_at(control, "rotation_euler", x)
+    assert api.convert([control], interpolation=interpolation)["status"] == "FINISHED"
+    converted = rotation_at(control, "rotation_euler", x)
+    ob = _euler_three("E")
+    assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
+    act(ob)
+    s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
