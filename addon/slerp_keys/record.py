@@ -844,8 +844,12 @@ def _source_key(keys, i, frame, value, cur, w, same, facing=()):
             # handles are Blender's, dragging one makes it ALIGNED or FREE
             if int(cur[name + "_type"][k]) in _AUTOMATIC or (k, name) in facing:
                 continue
+            # an ALIGNED pair whose other handle an insertion shortened: Blender re-aligned this one
+            # to the shorter, its rounding tilting this one by their ratio
+            shortened = (k, _OTHER[name]) in facing
             off = [np.any(np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))) and
-                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d, w[_OTHER[name]][a] + d)[0]
+                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d,
+                                   cur[_OTHER[name]][k] if shortened else w[_OTHER[name]][a] + d)[0]
                    for d in (moved_by, 0.0)]
             if off[0] and off[1]:
                 row[name] = cur[name][k].copy()
@@ -965,6 +969,7 @@ def _insertions(cur, w, moved=None):
     automatic = (one_of(np.asarray(cur["handle_left_type"]), _AUTOMATIC) |
                  one_of(np.asarray(cur["handle_right_type"]), _AUTOMATIC))
     aligned = (np.asarray(cur["handle_left_type"]) == _ALIGNED) & (np.asarray(cur["handle_right_type"]) == _ALIGNED)
+    budget = [_MOST_STEPS_PER_CURVE]
     for p, n in zip(ends[:-1], ends[1:]):
         m = index[p]
         if not 2 <= n - p <= _MOST_UNDONE + 1 or index[n] != m + 1:
@@ -973,7 +978,8 @@ def _insertions(cur, w, moved=None):
         want = (np.array([third, float(w["handle_values"][m, 1]) - wco[m, 1]]),
                 np.array([-third, float(w["handle_values"][m + 1, 0]) - wco[m + 1, 1]]))
         span = slice(p, n + 1)
-        matched = _undo_segment(co[span], hl[span], hr[span], automatic[span], aligned[span], wco[m:m + 2], want)
+        matched = _undo_segment(co[span], hl[span], hr[span], automatic[span], aligned[span], wco[m:m + 2], want,
+                                budget)
         if matched is not None:
             inserted.update(int(p) + j for j in matched if aligned[p + j])
             facing.update({(int(p), "handle_right"), (int(n), "handle_left")})
@@ -981,6 +987,8 @@ def _insertions(cur, w, moved=None):
 
 
 _MOST_UNDONE = 6      # keys inserted into one segment that _insertions undoes (the search tries their orders)
+_MOST_STEPS = 300     # undo steps tried per segment (a few ms), and per curve:
+_MOST_STEPS_PER_CURVE = 3000
 
 
 def _carried(co, hl, hr, wco, handle_values, index):
@@ -1008,7 +1016,7 @@ def _carried(co, hl, hr, wco, handle_values, index):
     return out
 
 
-def _undo_segment(co, hl, hr, automatic, aligned, written, want):
+def _undo_segment(co, hl, hr, automatic, aligned, written, want, curve_budget):
     """Undoes the splits of one written segment: co, hl, hr (s, 2) its keys
     now, ends first and last, keys inserted between; automatic (s,) whose
     handles Blender recomputes, aligned (s,) which are ALIGNED; written (2, 2) the ends' frames and values
@@ -1019,7 +1027,8 @@ def _undo_segment(co, hl, hr, automatic, aligned, written, want):
     tried, and the one that finds more keys split is taken."""
     last = len(co) - 1
     best = None
-    ulp = np.vectorize(lambda v: 4.0 * float(np.spacing(np.float32(abs(v)))))
+    budget = [min(_MOST_STEPS, curve_budget[0])]
+    ulp = _ulp
     for a_at in dict.fromkeys((tuple(co[0]), tuple(written[0]))):
         for b_at in dict.fromkeys((tuple(co[last]), tuple(written[1]))):
             pts, left, right = co.copy(), {i: hl[i].copy() for i in range(last + 1)}, \
@@ -1031,10 +1040,16 @@ def _undo_segment(co, hl, hr, automatic, aligned, written, want):
                      for i in left}
             err_r = {i: ulp(right[i]) + ulp(pts[i]) + (_tilt(left[i], right[i], pts[i], ulp) if aligned[i] else 0.0)
                      for i in right}
-            found = _undo(list(range(last + 1)), pts, left, right, err_l, err_r, automatic, want, ulp)
+            found = _undo(list(range(last + 1)), pts, left, right, err_l, err_r, automatic, want, ulp, budget)
             if found is not None and (best is None or len(found) > len(best)):
                 best = found
+    curve_budget[0] -= min(_MOST_STEPS, curve_budget[0]) - max(budget[0], 0)
     return best
+
+
+def _ulp(v):
+    """A few float32 steps at v (array or number): how far storing moves it."""
+    return 4.0 * np.spacing(np.abs(np.asarray(v, np.float32))).astype(float)
 
 
 def _tilt(other, handle, key, ulp):
@@ -1051,11 +1066,15 @@ def _tilt(other, handle, key, ulp):
     return np.array([0.0, turn * long])
 
 
-def _undo(seq, pts, left, right, err_l, err_r, automatic, want, ulp):
+def _undo(seq, pts, left, right, err_l, err_r, automatic, want, ulp, budget):
     """Depth-first over which inserted key went in last (the split's
     neighbours' facing handles tell where it fell, and its own handles,
     unless automatic, confirm it): the most inner keys any order that
-    undoes to the written segment matches, or None."""
+    undoes to the written segment matches, or None (also when the search
+    runs past its budget of steps: a segment left as it is)."""
+    budget[0] -= 1
+    if budget[0] < 0:
+        return None
     if len(seq) == 2:
         a, b = seq
         ok = _near(right[a] - pts[a], want[0], err_r[a]) and _near(left[b] - pts[b], want[1], err_l[b])
@@ -1069,12 +1088,14 @@ def _undo(seq, pts, left, right, err_l, err_r, automatic, want, ulp):
             steps.append((j, step))
     best, most = None, sum(1 for k in seq[1:-1] if not automatic[k])
     for j, (old_right, e_right, old_left, e_left, matched) in sorted(steps, key=lambda s: not s[1][-1]):
+        if best is not None and not matched:
+            break                         # a confirmed key undone first explains more than an unconfirmed one
         a, k, b = seq[j - 1], seq[j], seq[j + 1]
         found = _undo(seq[:j] + seq[j + 1:], pts, {**left, b: old_left}, {**right, a: old_right},
-                      {**err_l, b: e_left}, {**err_r, a: e_right}, automatic, want, ulp)
+                      {**err_l, b: e_left}, {**err_r, a: e_right}, automatic, want, ulp, budget)
         if found is not None and (best is None or len(found) + matched > len(best)):
             best = found | ({k} if matched else set())
-            if len(best) == most:         # every key's handles are a split's: no order explains more
+            if len(best) == most:         # every key's handles a split's: no order explains more
                 break
     return best
 

@@ -894,10 +894,10 @@ def test_keys_at_source_frames_on_a_channel_the_source_had_no_curve_for_take_new
     assert worst(rotation_at(ob, prop, x), want) < 1e-4
 
 
-def _euler_three(name, interpolation="BEZIER"):
+def _euler_three(name, interpolation="BEZIER", base=0.0):
     ob = scenes.add_empty(name, "XYZ")
     for f, v in ((1, 0.0), (30, 1.5), (60, 3.0)):
-        scenes.key(ob, "rotation_euler", f, (v, 0.3 * v, -v))
+        scenes.key(ob, "rotation_euler", base + f, (v, 0.3 * v, -v))
     for fc in scenes.curves_of(ob, "rotation_euler"):
         for k in fc.keyframe_points:
             k.interpolation = interpolation
@@ -1082,5 +1082,27 @@ def test_edits_around_an_inserted_key_play_as_if_made_in_the_source(interpolatio
     assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
     act(ob)
     s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("base", [1e5, 1e6])
+def test_keys_inserted_far_from_frame_zero_play_as_if_keyed_into_the_source(base, then):
+    """Hostile pass P: at frame 1e5 and 1e6 float32 frames are 0.008 and
+    0.06 apart, and the handles' frames round that far. Four keys inserted
+    in two segments (51, 37, 41, 32 after the first key) must still undo:
+    a looser bound let a wrong order of them pass, 17 deg off."""
+    frames = tuple(base + f for f in (52, 38, 42, 33))
+    control = _euler_three("Control", base=base)
+    _insert(control, frames)
+    x = base + grid(-5, 70, 0.05)
+    edited = rotation_at(control, "rotation_euler", x)
+    assert api.convert([control], interpolation="SLERP")["status"] == "FINISHED"
+    converted = rotation_at(control, "rotation_euler", x)
+    ob = _euler_three("E", base=base)
+    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
+    _insert(ob, frames)
+    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
     assert s["status"] == "FINISHED", s["message"]
     assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
