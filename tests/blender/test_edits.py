@@ -894,13 +894,13 @@ def test_keys_at_source_frames_on_a_channel_the_source_had_no_curve_for_take_new
     assert worst(rotation_at(ob, prop, x), want) < 1e-4
 
 
-def _euler_three(name, interpolation="BEZIER", base=0.0):
+def _euler_three(name, keys="BEZIER", base=0.0):
     ob = scenes.add_empty(name, "XYZ")
     for f, v in ((1, 0.0), (30, 1.5), (60, 3.0)):
         scenes.key(ob, "rotation_euler", base + f, (v, 0.3 * v, -v))
     for fc in scenes.curves_of(ob, "rotation_euler"):
         for k in fc.keyframe_points:
-            k.interpolation = interpolation
+            k.interpolation = keys
     return ob
 
 
@@ -909,6 +909,28 @@ def _insert(ob, frames):
     for j, f in enumerate(frames):
         ob.rotation_euler = (0.8 + 0.1 * j, 1.0 - 0.2 * j, -0.8)
         ob.keyframe_insert("rotation_euler", frame=f)
+
+
+def _as_if_made_in_the_source(act, then, interpolation="SLERP", check=None, **source):
+    """The edit `act` made after converting _euler_three(**source), then a
+    re-run or a restore, against the control: the same edit made in the
+    source, then (for a re-run) converted. check(ob) runs after the edit.
+    Returns the target."""
+    control = _euler_three("Control", **source)
+    act(control)
+    x = source.get("base", 0.0) + grid(-5, 70, 0.05)
+    edited = rotation_at(control, "rotation_euler", x)
+    assert api.convert([control], interpolation=interpolation)["status"] == "FINISHED"
+    converted = rotation_at(control, "rotation_euler", x)
+    ob = _euler_three("E", **source)
+    assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
+    act(ob)
+    if check is not None:
+        check(ob)
+    s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
+    assert s["status"] == "FINISHED", s["message"]
+    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+    return ob
 
 
 @pytest.mark.parametrize("then", ["re-run", "restore"])
@@ -923,20 +945,10 @@ def test_keys_inserted_between_converted_keys_play_as_if_keyed_into_the_source(i
     FREE handle, 38.3 deg (SLERP, key at 38) and 38.6 deg (BEZIER, key at
     45) off the same keys made before converting; a re-run as far off the
     conversion of those. Now they play as keyed into the source."""
-    control = _euler_three("Control")
-    _insert(control, frames)
-    x = grid(-5, 70, 0.05)
-    edited = rotation_at(control, "rotation_euler", x)
-    assert api.convert([control], interpolation=interpolation)["status"] == "FINISHED"
-    converted = rotation_at(control, "rotation_euler", x)
-    ob = _euler_three("E")
-    assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
+    def aligned(ob):                 # what Blender gives a key inserted there
+        assert key_at(scenes.curves_of(ob, "rotation_euler")[1], frames[0]).handle_left_type == "ALIGNED"
+    ob = _as_if_made_in_the_source(lambda o: _insert(o, frames), then, interpolation, aligned)
     fc = scenes.curves_of(ob, "rotation_euler")[1]
-    _insert(ob, frames)
-    assert key_at(fc, frames[0]).handle_left_type == "ALIGNED"     # what Blender gives a key inserted there
-    s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
-    assert s["status"] == "FINISHED", s["message"]
-    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
     if then == "restore":
         for f in (30,) + frames:
             k = key_at(fc, f)
@@ -996,20 +1008,10 @@ def test_keys_inserted_between_linear_source_keys_are_linear_as_if_keyed_into_th
     (insert_vert_fcurve): between the conversion's Bezier keys it was
     BEZIER, and a restore kept that where a key keyed into the LINEAR source
     is LINEAR: 23.2 deg off. Now it takes the source neighbour's."""
-    control = _euler_three("Control", "LINEAR")
-    _insert(control, frames)
-    x = grid(-5, 70, 0.05)
-    edited = rotation_at(control, "rotation_euler", x)
-    assert api.convert([control], interpolation="SLERP")["status"] == "FINISHED"
-    converted = rotation_at(control, "rotation_euler", x)
-    ob = _euler_three("E", "LINEAR")
-    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
-    _insert(ob, frames)
+    def bezier(ob):                  # what Blender gives it between Bezier keys
+        assert key_at(scenes.curves_of(ob, "rotation_euler")[0], frames[0]).interpolation == "BEZIER"
+    ob = _as_if_made_in_the_source(lambda o: _insert(o, frames), then, check=bezier, keys="LINEAR")
     fc = scenes.curves_of(ob, "rotation_euler")[0]
-    assert key_at(fc, frames[0]).interpolation == "BEZIER"         # what Blender gives it between Bezier keys
-    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
-    assert s["status"] == "FINISHED", s["message"]
-    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
     if then == "restore":
         assert [k.interpolation for k in fc.keyframe_points] == ["LINEAR"] * (3 + len(frames))
 
@@ -1071,19 +1073,7 @@ def test_edits_around_an_inserted_key_play_as_if_made_in_the_source(interpolatio
     shortened handles taken for drags (1.1-17 deg); a source key grabbed
     in another segment was not paired while an inserted key was about
     (28-31 deg)."""
-    act = AFTER_INSERTING[edit]
-    control = _euler_three("Control")
-    act(control)
-    x = grid(-5, 70, 0.05)
-    edited = rotation_at(control, "rotation_euler", x)
-    assert api.convert([control], interpolation=interpolation)["status"] == "FINISHED"
-    converted = rotation_at(control, "rotation_euler", x)
-    ob = _euler_three("E")
-    assert api.convert([ob], interpolation=interpolation)["status"] == "FINISHED"
-    act(ob)
-    s = api.convert([ob], interpolation=interpolation) if then == "re-run" else api.restore([ob])
-    assert s["status"] == "FINISHED", s["message"]
-    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+    _as_if_made_in_the_source(AFTER_INSERTING[edit], then, interpolation)
 
 
 @pytest.mark.parametrize("then", ["re-run", "restore"])
@@ -1093,16 +1083,4 @@ def test_keys_inserted_far_from_frame_zero_play_as_if_keyed_into_the_source(base
     0.06 apart, and the handles' frames round that far. Four keys inserted
     in two segments (51, 37, 41, 32 after the first key) must still undo:
     a looser bound let a wrong order of them pass, 17 deg off."""
-    frames = tuple(base + f for f in (52, 38, 42, 33))
-    control = _euler_three("Control", base=base)
-    _insert(control, frames)
-    x = base + grid(-5, 70, 0.05)
-    edited = rotation_at(control, "rotation_euler", x)
-    assert api.convert([control], interpolation="SLERP")["status"] == "FINISHED"
-    converted = rotation_at(control, "rotation_euler", x)
-    ob = _euler_three("E", base=base)
-    assert api.convert([ob], interpolation="SLERP")["status"] == "FINISHED"
-    _insert(ob, frames)
-    s = api.convert([ob], interpolation="SLERP") if then == "re-run" else api.restore([ob])
-    assert s["status"] == "FINISHED", s["message"]
-    assert worst(rotation_at(ob, "rotation_euler", x), converted if then == "re-run" else edited) < 1e-3
+    _as_if_made_in_the_source(lambda o: _insert(o, tuple(base + f for f in (52, 38, 42, 33))), then, base=base)
