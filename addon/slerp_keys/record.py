@@ -878,9 +878,18 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
         shift = np.float32(value - float(cur["co"][k, 1]))
         row["handle_left"] = np.array([cur["handle_left"][k, 0], cur["handle_left"][k, 1] + shift], np.float32)
         row["handle_right"] = np.array([cur["handle_right"][k, 0], cur["handle_right"][k, 1] + shift], np.float32)
+        copy = None if k in blenders[0] or sourceless else _copy_of(cur, k, w, keys)
+        if copy is not None and copy >= 0:
+            # a copy (pasted, duplicated) of a key the conversion wrote at a source key: a copy of
+            # that source key, as copying it in the source would have made
+            for name in ("interpolation", "easing", "handle_left_type", "handle_right_type", "type") + _FLOATS:
+                row[name] = keys[name][copy]
+            for name in ("handle_left", "handle_right"):
+                row[name] = (keys[name][copy].astype(float) - keys["co"][copy] + row["co"]).astype(np.float32)
+            return row
         if int(row["type"]) == added_type:
             row["type"] = KEY_TYPE_KEYFRAME
-        if k in blenders[0] or _handles_as_written(cur, k, w, sourceless, blenders[1]):
+        if k in blenders[0] or copy is not None or _handles_as_written(cur, k, w, sourceless, blenders[1]):
             row["handle_left_type"] = row["handle_right_type"] = _NEW_KEY_HANDLES
         near = k - 1 if k else k + 1
         row["inherited"] = near < len(cur["co"]) and int(cur["interpolation"][near]) == int(row["interpolation"])
@@ -889,6 +898,42 @@ def _animators_key(keys, frame, value, cur, added_type, w=None, sourceless=False
     row["handle_right"] = np.array([frame + 1.0, value], np.float32)
     row.update(interpolation=2, easing=0, handle_left_type=4, handle_right_type=4, type=KEY_TYPE_KEYFRAME)
     return row
+
+
+def _copy_of(cur, k, w, keys):
+    """Which written key current key k (not at a source key's frame) is a
+    copy of, pasted or duplicated (over an added key, too): both its handles
+    sit where another key's were written, from their key (a copy carries
+    them): the index of its source key in `keys` (the channel's recorded
+    source), -1 for a key the conversion added, None for no copy."""
+    if w is None or "handle_values" not in w or keys is None:
+        return None
+    own = _written_at(w, float(cur["co"][k, 0]))
+    if own is not None and own in set(np.asarray(w["at"]).tolist()):
+        return None
+    if not all(int(cur[n][k]) in _WRITTEN_HANDLES for n in ("handle_left_type", "handle_right_type")):
+        return None
+    wco = np.asarray(w["co"], float)
+    if len(wco) < 2:
+        return None
+    gaps = np.diff(wco[:, 0]) / 3.0
+    want_l = np.stack([-np.r_[gaps[0], gaps], w["handle_values"][:, 0] - wco[:, 1]], 1)
+    want_r = np.stack([np.r_[gaps, gaps[-1]], w["handle_values"][:, 1] - wco[:, 1]], 1)
+    at = np.asarray(w["at"])
+    want_l[at] = w["handle_left"].astype(float) - wco[at]          # source keys: their exact handles
+    want_r[at] = w["handle_right"].astype(float) - wco[at]
+    key = np.asarray(cur["co"][k], float)
+    off_l, off_r = np.asarray(cur["handle_left"][k], float) - key, np.asarray(cur["handle_right"][k], float) - key
+    err = 2.0 * (_ulp(key) + _ulp(cur["handle_left"][k]) + _ulp(cur["handle_right"][k])) + 1e-6 * np.abs(off_r)
+    hits = np.flatnonzero(np.all(np.abs(want_l - off_l) <= err, axis=1) & np.all(np.abs(want_r - off_r) <= err, axis=1))
+    hits = hits[hits != own] if own is not None else hits      # its own written handles: not a copy
+    if not len(hits):
+        return None
+    m = int(hits[0])
+    if m not in set(at.tolist()):
+        return -1
+    src = np.flatnonzero(keys["co"][:, 0] == np.float32(wco[m, 0]))
+    return int(src[0]) if len(src) else -1
 
 
 def _handles_as_written(cur, k, w, sourceless=False, facing=()):

@@ -1084,3 +1084,52 @@ def test_keys_inserted_far_from_frame_zero_play_as_if_keyed_into_the_source(base
     in two segments (51, 37, 41, 32 after the first key) must still undo:
     a looser bound let a wrong order of them pass, 17 deg off."""
     _as_if_made_in_the_source(lambda o: _insert(o, tuple(base + f for f in (52, 38, 42, 33))), then, base=base)
+
+
+def _graph(ob, frames, *ops):
+    """Graph Editor operators (callables) on the keys at `frames` of ob's
+    rotation curves, in the first window's largest area made a Graph Editor
+    showing ob only (headless Blender has a window)."""
+    window = bpy.context.window_manager.windows[0]
+    area = max(window.screen.areas, key=lambda a: a.width * a.height)
+    area.type = "GRAPH_EDITOR"
+    area.spaces.active.dopesheet.show_only_selected = True        # the other object's keys stay out
+    for other in bpy.context.scene.objects:
+        other.select_set(other == ob)
+    bpy.context.view_layer.objects.active = ob
+    for fc in scenes.curves_of(ob, "rotation_euler"):
+        fc.select = True
+        for k in fc.keyframe_points:
+            k.select_control_point = any(abs(k.co[0] - f) < 1e-4 for f in frames)
+            k.select_left_handle = k.select_right_handle = False
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        for op in ops:
+            assert op() == {"FINISHED"}
+
+
+def _paste_at(frame):
+    def act(ob):
+        _graph(ob, (30,), bpy.ops.graph.copy)
+        bpy.context.scene.frame_set(frame)
+        _graph(ob, (30,), lambda: bpy.ops.graph.paste(offset="START", merge="MIX"))
+    return act
+
+
+COPIES = {
+    "copied and pasted at 45": _paste_at(45),
+    "copied and pasted at 41": _paste_at(41),
+    "duplicated and moved 8 frames": lambda ob: _graph(
+        ob, (30,), bpy.ops.graph.duplicate, lambda: bpy.ops.transform.translate(value=(8.0, 0.0, 0.0))),
+}
+
+
+@pytest.mark.parametrize("then", ["re-run", "restore"])
+@pytest.mark.parametrize("copy", sorted(COPIES))
+@pytest.mark.parametrize("interpolation", ["SLERP", "BEZIER"])
+def test_a_copy_of_a_converted_key_is_a_copy_of_its_source_key(interpolation, copy, then):
+    """Hostile pass Q: a source key copied and pasted, or duplicated, after
+    the conversion carried the conversion's short FREE or ALIGNED handles
+    into the source (11.7-17.4 deg off the same copy made in the source; a
+    re-run 18-26 deg). Now it is a copy of the source key it copies."""
+    _as_if_made_in_the_source(COPIES[copy], then, interpolation)
