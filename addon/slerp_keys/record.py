@@ -19,7 +19,13 @@ conversion's output, maybe edited by the animator since):
 - a source key keeps its recorded frame, value and attributes, except what
   the animator changed since: a value, a frame (the key was moved: it keeps
   its handles' offsets), an interpolation, easing or handle type, a handle;
-  a key the animator made has its own attributes.
+  a key the animator made has its own attributes;
+- but not what Blender did to the converted curves on the animator's
+  behalf: a key keyed between the conversion's keys was split into the
+  converted curve (ALIGNED on its tangent, its neighbours' handles
+  shortened) and took its output neighbour's interpolation (_insertions);
+  a copy of a converted key carries its converted handles (_copy_of). Those
+  keys come back as keyed, or copied, in the source.
 """
 import json
 import zlib
