@@ -922,9 +922,7 @@ def _copy_of(cur, k, w, keys):
     wco = np.asarray(w["co"], float)
     if len(wco) < 2:
         return None
-    gaps = np.diff(wco[:, 0]) / 3.0
-    want_l = np.stack([-np.r_[gaps[0], gaps], w["handle_values"][:, 0] - wco[:, 1]], 1)
-    want_r = np.stack([np.r_[gaps, gaps[-1]], w["handle_values"][:, 1] - wco[:, 1]], 1)
+    want_l, want_r = _written_offsets(w)
     at = np.asarray(w["at"])
     want_l[at] = w["handle_left"].astype(float) - wco[at]          # source keys: their exact handles
     want_r[at] = w["handle_right"].astype(float) - wco[at]
@@ -973,6 +971,20 @@ def _handles_as_written(cur, k, w, sourceless=False, facing=()):
     return bool(at) and all(abs(float(h) - x) <= 1e-5 * (1.0 + abs(x)) for h, x in at)
 
 
+def _written_offsets(w):
+    """(left, right): (m, 2) each written key's handle offsets from it,
+    frames a third of the way to its neighbours (plan.Plan.channel_arrays;
+    an end key's outer one as its inner), values as recorded."""
+    wco = np.asarray(w["co"], float)
+    if len(wco) < 2:                    # no neighbour to be a third of the way to
+        return np.zeros((len(wco), 2)), np.zeros((len(wco), 2))
+    gaps = np.diff(wco[:, 0]) / 3.0
+    values = np.asarray(w["handle_values"], float)
+    left = np.stack([-np.r_[gaps[:1], gaps], values[:, 0] - wco[:, 1]], 1)
+    right = np.stack([np.r_[gaps, gaps[-1:]], values[:, 1] - wco[:, 1]], 1)
+    return left, right
+
+
 def _moved_written(cur, w, moved):
     """{current key index: written key index} of written keys the animator
     moved since: moved maps recorded frames to their frames now."""
@@ -1015,7 +1027,8 @@ def _insertions(cur, w, moved=None):
     index = {int(i): int(pos[i]) for i in np.flatnonzero(hit)}      # current keys of written ones
     index.update(moved or {})
     co, hl, hr = (np.asarray(cur[n], float) for n in ("co", "handle_left", "handle_right"))
-    index.update(_carried(co, hl, hr, wco, np.asarray(w["handle_values"], float), index))
+    offsets = _written_offsets(w)
+    index.update(_carried(co, hl, hr, offsets, index))
     ends = sorted(index)
     automatic = (one_of(np.asarray(cur["handle_left_type"]), _AUTOMATIC) |
                  one_of(np.asarray(cur["handle_right_type"]), _AUTOMATIC))
@@ -1025,9 +1038,7 @@ def _insertions(cur, w, moved=None):
         m = index[p]
         if not 2 <= n - p <= _MOST_UNDONE + 1 or index[n] != m + 1:
             continue
-        third = (wco[m + 1, 0] - wco[m, 0]) / 3.0        # written handles: a third of the way (plan.channel_arrays)
-        want = (np.array([third, float(w["handle_values"][m, 1]) - wco[m, 1]]),
-                np.array([-third, float(w["handle_values"][m + 1, 0]) - wco[m + 1, 1]]))
+        want = (offsets[1][m], offsets[0][m + 1])
         span = slice(p, n + 1)
         matched = _undo_segment(co[span], hl[span], hr[span], automatic[span], aligned[span], wco[m:m + 2], want,
                                 budget)
@@ -1042,23 +1053,22 @@ _MOST_STEPS = 300     # undo steps tried per segment (a few ms), and per curve:
 _MOST_STEPS_PER_CURVE = 3000
 
 
-def _carried(co, hl, hr, wco, handle_values, index):
+def _carried(co, hl, hr, offsets, index):
     """{current index: written index} of written keys moved since that no
     pairing found (a key inserted beside one leaves more keys than moved):
     a grab carries a key's handles, so one of them keeps its written offset
     from the key, to float32 (the other may be one an insertion shortened).
-    Looked for between the current keys of its written neighbours."""
+    Looked for between the current keys of its written neighbours;
+    offsets: _written_offsets."""
     out = {}
     by_written = {m: k for k, m in index.items()}
-    for m in range(1, len(wco) - 1):
+    for m in range(1, len(offsets[0]) - 1):
         lo, hi = by_written.get(m - 1), by_written.get(m + 1)
         if m in by_written or lo is None or hi is None or hi - lo < 2:
             continue
         q = np.arange(lo + 1, hi)
         err = 4.0 * np.spacing(np.abs(co[q]).astype(np.float32)).astype(float)
-        for h, want in ((hl, [-(wco[m, 0] - wco[m - 1, 0]) / 3.0, handle_values[m, 0] - wco[m, 1]]),
-                        (hr, [(wco[m + 1, 0] - wco[m, 0]) / 3.0, handle_values[m, 1] - wco[m, 1]])):
-            want = np.asarray(want)
+        for h, want in ((hl, offsets[0][m]), (hr, offsets[1][m])):
             ok = np.all(np.abs(h[q] - co[q] - want) <= 2.0 * err + 4.0 * np.spacing(np.abs(want).astype(np.float32)),
                         axis=1)
             if np.any(ok):
