@@ -437,20 +437,22 @@ def _match(recorded, current, new=()):
     animator moved), not counting current indices `new` (keys known to be
     made since: _insertions). Returns (pairs [(recorded index, current
     index)], new current indices)."""
-    rec_left = list(range(len(recorded)))
-    cur_left = list(range(len(current)))
-    pairs = []
+    pairs, rec_left, taken = [], [], set()
     pos = {float(f): i for i, f in enumerate(current)}
-    for i, f in enumerate(recorded):
+    for i, f in enumerate(recorded):          # sets, not list removals: a capture's 455 keys took 8 ms a channel
         j = pos.get(float(f))
-        if j is not None and j in cur_left:
+        if j is not None and j not in taken:
             pairs.append((i, j))
-            rec_left.remove(i)
-            cur_left.remove(j)
-    movable = [j for j in cur_left if j not in set(new)]
+            taken.add(j)
+        else:
+            rec_left.append(i)
+    cur_left = [j for j in range(len(current)) if j not in taken]
+    new = set(new)
+    movable = [j for j in cur_left if j not in new]
     if len(rec_left) == len(movable):
         pairs += list(zip(rec_left, movable))
-        cur_left = [j for j in cur_left if j not in set(movable)]
+        movable = set(movable)
+        cur_left = [j for j in cur_left if j not in movable]
     return sorted(pairs, key=lambda p: p[1]), cur_left
 
 
@@ -740,11 +742,28 @@ def _untouched(rec, current, added_type):
             return False
         for name, other in _OTHER.items():
             free = ~one_of(np.asarray(cur[name + "_type"])[at], _AUTOMATIC)
-            if not np.all(_as_written(_f32(cur[name])[at][free], w[name][free], w["co"][at][free],
-                                      w[other][free])):
+            if not np.all(_handle_kept(_f32(cur[name])[at][free], w[name][free], w["co"][at][free],
+                                       w[other][free])):
                 return False
     return True
 
+
+
+def _handle_kept(cur, written, key, other):
+    """(n,) whether handles `cur` (n, 2) are still the `written` ones of keys
+    at `key` (n, 2), `other` the written other handle of each: within 1e-5
+    (relative above 1), or within the rounding _as_written bounds. The
+    first covers Blender's re-aligning of an ALIGNED pair whose two written
+    slopes plan.Plan.aligned() took as one (they may differ by 1e-7 per
+    frame, which the rounding bound does not cover: 30 of the 69,160 handles
+    of a Bezier conversion of data/mocap/mocapbank.bvh moved by up to 30
+    times that bound, about 1e-7 of a frame's slope). Both the
+    untouched-curve shortcut and the key-by-key walk of reconstruct decide
+    by this, so that the shortcut returns what the walk would."""
+    cur = np.asarray(cur).reshape(-1, 2)
+    written = np.asarray(written).reshape(-1, 2)
+    near = np.all(np.abs(cur - written) <= 1e-5 * (1 + np.abs(cur)), axis=1)
+    return near | _as_written(cur, written, key, other)
 
 
 def _as_written(cur, written, key, other=None):
@@ -853,11 +872,10 @@ def _source_key(keys, i, frame, value, cur, w, same, facing=()):
             # an ALIGNED pair whose other handle an insertion shortened: Blender re-aligned this one
             # to the shorter, its rounding tilting this one by their ratio
             shortened = (k, _OTHER[name]) in facing
-            off = [np.any(np.abs(cur[name][k] - (w[name][a] + d)) > 1e-5 * (1 + np.abs(cur[name][k]))) and
-                   not _as_written(cur[name][k], w[name][a] + d, w["co"][wi] + d,
-                                   cur[_OTHER[name]][k] if shortened else w[_OTHER[name]][a] + d)[0]
-                   for d in (moved_by, 0.0)]
-            if off[0] and off[1]:
+            kept = [_handle_kept(cur[name][k], w[name][a] + d, w["co"][wi] + d,
+                                 cur[_OTHER[name]][k] if shortened else w[_OTHER[name]][a] + d)[0]
+                    for d in (moved_by, 0.0)]
+            if not (kept[0] or kept[1]):
                 row[name] = cur[name][k].copy()
                 row[name + "_type"] = cur[name + "_type"][k]
     return row
@@ -1232,6 +1250,9 @@ def moved_of(rec, channels):
     for c, keys in enumerate(channels):
         if keys is None or rec.moved[c] is None:
             out.append(None)
+            continue
+        if not np.any(rec.moved[c]):                 # none to pair up
+            out.append(np.zeros(len(keys["co"]), bool))
             continue
         rf = rec.channels[c]["co"][:, 0].astype(float)
         pairs, _ = _match(rf, keys["co"][:, 0].astype(float))

@@ -388,6 +388,25 @@ def test_restore_gives_a_capture_back_exactly_handles_of_linear_keys_included(op
     assert_unchanged(before, snapshot())
 
 
+@pytest.mark.parametrize("options", [dict(), dict(interpolation="SLERP", output="QUATERNION"),
+                                     dict(density="ADAPTIVE", tolerance=0.5, keep_source_keys=False)])
+def test_a_rerun_over_an_untouched_capture_reads_every_source_from_its_record_at_once(monkeypatch, options):
+    """Curves nobody touched since the conversion give their recorded source
+    back without the key-by-key walk (record.reconstruct's shortcut), also
+    where Blender's update re-aligned ALIGNED handles whose two written
+    slopes differ by the 1e-7 that plan.Plan.aligned() takes as one (30 of
+    this capture's 69,160 handles, in 8 of its 19 bones). The walk gives
+    the same source, in 5-10 times the first run's time."""
+    from slerp_keys import record
+    arm = scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION")
+    api.convert(list(arm.pose.bones), **options)
+    untouched, shortcut = [], record._untouched
+    monkeypatch.setattr(record, "_untouched", lambda *a: untouched.append(shortcut(*a)) or untouched[-1])
+    s = api.convert(list(arm.pose.bones), **options)
+    assert s["status"] == "FINISHED", s["message"]
+    assert len(untouched) == 19 and all(untouched), f"{untouched.count(False)} of 19 took the walk"
+
+
 def _rerun_stable_and_restore_exact(ob, why_shaped):
     """Converts `ob` twice and restores it: the re-run finds no shaped
     segment and changes no key, and the restore gives every key back as it
