@@ -34,6 +34,7 @@ MOVED = 1e-4
 # key values beyond this are refused: their squares overflow float32 (1.8e19), in Blender's
 # normalisation and in the handles' arithmetic (an infinite value is stored as 3.4e38)
 HUGE_VALUE = 1e18
+_ASKER = object()       # _rotation_owners: the record belongs to the target asking
 
 
 @dataclass
@@ -266,6 +267,7 @@ class Gatherer:
         self.no_keys = []
         self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
         self._owners = {}            # (armature, action pointer) -> _bone_records
+        self._rotation_entries = {}  # (id(spot), is_bone) -> _rotation_owners
         self._taken = set()          # record entries no bone claimed that a renamed bone took by its curves
         self._co = {}                # (owner, data path, channels) -> keys_co
 
@@ -393,13 +395,11 @@ class Gatherer:
                                   "was ignored")
             return out
         orphans = []
-        for name in entries.keys():
-            entry = entries[name]
-            if not hasattr(entry, "get") or not spot.owns(entry) or entry.get("kind") == record.LOCATION:
-                continue
-            owner = self._owner_of(target, spot, name, entry)
+        for name, owner in self._rotation_owners(spot, target):
+            owner = target.base if owner is _ASKER else owner
             if owner is not None and owner != target.base:
                 continue            # another target's: decoding every entry for every target is quadratic
+            entry = entries[name]
             try:
                 rec = record.decode(entry)
             except (KeyError, ValueError, TypeError) as e:
@@ -432,6 +432,27 @@ class Gatherer:
                                   "wrote (all moved or keyed anew): the keys as they are now are its source (a "
                                   "conversion of it replaces the record of the source before)")
         return out
+
+    def _rotation_owners(self, spot, target):
+        """[(entry name, owner)] of the rotation records of spot's slot, in
+        the action's order, owner as _owner_of gives it, or _ASKER for a
+        record whose base is no string (the target asking: decode() then
+        names what is wrong with it). Found once per spot and run, for its
+        bones and for the object (which _owner_of answers otherwise):
+        reading every entry again for each of an armature's bones took 2 of
+        the 4 ms per bone of a re-run over data/mocap/freebvh.bvh (55 bones)."""
+        key = (id(spot), target.is_bone)
+        if key not in self._rotation_entries:
+            entries = spot.action.get(record.PROPERTY)
+            out = []
+            for name in entries.keys():
+                entry = entries[name]
+                if not hasattr(entry, "get") or not spot.owns(entry) or entry.get("kind") == record.LOCATION:
+                    continue
+                base = entry.get("base")
+                out.append((name, self._owner_of(target, spot, name, entry) if isinstance(base, str) else _ASKER))
+            self._rotation_entries[key] = out
+        return self._rotation_entries[key]
 
     def unclaimed(self, spot, target, location=False):
         """Entry names of this bone's rotation (location) records that no
