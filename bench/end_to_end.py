@@ -8,7 +8,8 @@ It runs on the staged add-on's compiled module for this Blender's Python and
 stops (exit 1) if that would be the NumPy fallback, unless --allow-fallback.
 
 1. the mocap armature (mocapbank.bvh, 19 bones x 455 frames, quaternions):
-   anim.slerp_keys against bpy.ops.nla.bake;
+   anim.slerp_keys against bpy.ops.nla.bake, and a second run over its result
+   (the source read back from the records);
 2. a synthetic rig of 50 bones x 10,000 frames keyed every 10 frames:
    anim.slerp_keys against a pure-Python implementation of the same job, written
    here the way a competent add-on author would (mathutils slerps, bulk
@@ -230,11 +231,15 @@ def key_reading_floor(arm):
 def mocap():
     fresh = lambda: (scenes.empty_scene(), scenes.import_mocap("mocapbank.bvh", "ARMATURE", "QUATERNION"))[1]
     ours, summary = best(run_operator, fresh)
+    # a second run over the converted rig, nothing edited: the source comes back from the records
+    rerun, again = best(run_operator, lambda: (lambda arm: (run_operator(arm), arm)[1])(fresh()))
+    assert again["keys_written"] == summary["keys_written"], (again["keys_written"], summary["keys_written"])
     bake, _ = best(run_bake, fresh)
     # the same keys written with nothing computed: no operator writing them can be faster
     floor = min(key_writing_floor(posed(fresh()), np.arange(1.0, 456.0))[0] for _ in range(REPEAT))
     read_floor = min(key_reading_floor(fresh()) for _ in range(REPEAT))
-    return {"bones": 19, "frames": 455, "ours_s": ours, "bake_s": bake, "ratio": bake / ours, "floor_s": floor,
+    return {"bones": 19, "frames": 455, "ours_s": ours, "rerun_s": rerun, "bake_s": bake, "ratio": bake / ours,
+            "floor_s": floor,
             "read_floor_s": read_floor,
             "bake_channels": "rotation only" if bpy.app.version >= (4, 0, 0) else "location, rotation, scale "
                              "(3.4's nla.bake cannot bake rotation alone)",

@@ -78,6 +78,13 @@ def markdown(kernel, e2e, kernel_md):
             cells += [f"{fmt_s(c['ours_s'])} / {fmt_s(c['floor_s'])} = {c['ours_s'] / c['floor_s']:.2f}×",
                       fmt_s(c["read_floor_s"]), fmt_s(c["ours_s"] - c["floor_s"] - c["read_floor_s"])]
         lines.append(f"| {r['blender']} | " + " | ".join(cells) + " |")
+    reruns = [r for r in e2e if "rerun_s" in r["mocap"]]
+    if reruns:
+        lines += ["", "A second run over the converted mocap rig, nothing edited since (each source read back from "
+                  "its record, then converted again):", "", "| Blender | first run | second run | second / first |",
+                  "| --- | ---: | ---: | ---: |"]
+        lines += [f"| {r['blender']} | {fmt_s(r['mocap']['ours_s'])} | {fmt_s(r['mocap']['rerun_s'])} | "
+                  f"{r['mocap']['rerun_s'] / r['mocap']['ours_s']:.2f}× |" for r in reruns]
     lines += ["", "ADAPTIVE (issue 6's goals):", "",
               "| Blender | sparse tumbler at 0.1°: keys (EVERY_STEP → ADAPTIVE) | share (goal ≤ 25%) | deviation | "
               "mocap at 0.5°, source keys free: keys | share (goal ≤ 30%) | deviation (goal ≤ 0.5°) | time | "

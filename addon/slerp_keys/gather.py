@@ -34,7 +34,7 @@ MOVED = 1e-4
 # key values beyond this are refused: their squares overflow float32 (1.8e19), in Blender's
 # normalisation and in the handles' arithmetic (an infinite value is stored as 3.4e38)
 HUGE_VALUE = 1e18
-_ASKER = object()       # _rotation_owners: the record belongs to the target asking
+_ASKER = object()       # _owners_of_entries: the record belongs to the target asking
 
 
 @dataclass
@@ -267,7 +267,7 @@ class Gatherer:
         self.no_keys = []
         self._rests = {}             # armature pointer -> (bone bases, their bone_rest rows)
         self._owners = {}            # (armature, action pointer) -> _bone_records
-        self._rotation_entries = {}  # (id(spot), is_bone) -> _rotation_owners
+        self._entry_owners = {}      # (id(spot), is_bone, location) -> _owners_of_entries
         self._taken = set()          # record entries no bone claimed that a renamed bone took by its curves
         self._co = {}                # (owner, data path, channels) -> keys_co
 
@@ -395,7 +395,7 @@ class Gatherer:
                                   "was ignored")
             return out
         orphans = []
-        for name, owner in self._rotation_owners(spot, target):
+        for name, owner in self._owners_of_entries(spot, target).items():
             owner = target.base if owner is _ASKER else owner
             if owner is not None and owner != target.base:
                 continue            # another target's: decoding every entry for every target is quadratic
@@ -433,26 +433,28 @@ class Gatherer:
                                   "conversion of it replaces the record of the source before)")
         return out
 
-    def _rotation_owners(self, spot, target):
-        """[(entry name, owner)] of the rotation records of spot's slot, in
-        the action's order, owner as _owner_of gives it, or _ASKER for a
-        record whose base is no string (the target asking: decode() then
-        names what is wrong with it). Found once per spot and run, for its
-        bones and for the object (which _owner_of answers otherwise):
+    def _owners_of_entries(self, spot, target, location=False):
+        """{entry name: owner} of the rotation (location) records of spot's
+        slot, in the action's order, owner as _owner_of gives it, or _ASKER
+        for a record whose base is no string (the target asking: decode()
+        then names what is wrong with it). Found once per spot and run, for
+        its bones and for the object (which _owner_of answers otherwise):
         reading every entry again for each of an armature's bones took 2 of
-        the 4 ms per bone of a re-run over data/mocap/freebvh.bvh (55 bones)."""
-        key = (id(spot), target.is_bone)
-        if key not in self._rotation_entries:
+        the 4 ms per bone of a re-run over data/mocap/freebvh.bvh (55 bones),
+        and grows with the square of the bones."""
+        key = (id(spot), target.is_bone, location)
+        if key not in self._entry_owners:
             entries = spot.action.get(record.PROPERTY)
-            out = []
+            out = {}
             for name in entries.keys():
                 entry = entries[name]
-                if not hasattr(entry, "get") or not spot.owns(entry) or entry.get("kind") == record.LOCATION:
+                if not hasattr(entry, "get") or (entry.get("kind") == record.LOCATION) != location or \
+                        not spot.owns(entry):
                     continue
                 base = entry.get("base")
-                out.append((name, self._owner_of(target, spot, name, entry) if isinstance(base, str) else _ASKER))
-            self._rotation_entries[key] = out
-        return self._rotation_entries[key]
+                out[name] = self._owner_of(target, spot, name, entry) if isinstance(base, str) else _ASKER
+            self._entry_owners[key] = out
+        return self._entry_owners[key]
 
     def unclaimed(self, spot, target, location=False):
         """Entry names of this bone's rotation (location) records that no
@@ -478,12 +480,12 @@ class Gatherer:
         if not entries or not hasattr(entries, "keys"):
             return None
         slots = spot.record_slots()
+        owners = self._owners_of_entries(spot, target, location=True)
 
         def owner(name):
-            entry = entries.get(name)
-            if not hasattr(entry, "get") or entry.get("kind") != record.LOCATION or not spot.owns(entry):
+            if name not in owners:
                 return False
-            return self._owner_of(target, spot, name, entry)
+            return target.base if owners[name] is _ASKER else owners[name]
         key = record.location_key(slots[0], target.base)
         if owner(key) == target.base:
             return key

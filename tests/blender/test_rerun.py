@@ -407,6 +407,26 @@ def test_a_rerun_over_an_untouched_capture_reads_every_source_from_its_record_at
     assert len(untouched) == 19 and all(untouched), f"{untouched.count(False)} of 19 took the walk"
 
 
+def test_a_rerun_finds_whose_record_is_whose_reading_the_entries_once_not_once_per_bone(monkeypatch):
+    """Which record belongs to which bone is found once per run: the record
+    entries read (PlayedAction.owns asked) grow with the bones, not with
+    their square (before: 72 for 8 bones, 1,056 for 32)."""
+    from slerp_keys import animdata
+    owns, asked = animdata.PlayedAction.owns, {}
+    for bones in (8, 32):
+        scenes.empty_scene()
+        arm = scenes.synthetic_rig(bones, 40, 10)
+        api.convert(list(arm.pose.bones))
+        count = [0]
+        monkeypatch.setattr(animdata.PlayedAction, "owns",
+                            lambda self, entry: (count.__setitem__(0, count[0] + 1), owns(self, entry))[1])
+        s = api.convert(list(arm.pose.bones))
+        monkeypatch.undo()
+        assert s["status"] == "FINISHED" and len(s["converted"]) == bones, s["message"]
+        asked[bones] = count[0]
+    assert 0 < asked[32] <= 5 * asked[8], asked
+
+
 def _rerun_stable_and_restore_exact(ob, why_shaped):
     """Converts `ob` twice and restores it: the re-run finds no shaped
     segment and changes no key, and the restore gives every key back as it
