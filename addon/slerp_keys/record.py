@@ -1292,6 +1292,10 @@ def keys_in_place(written, current):
         if w is None or cur is None or not len(w) or not len(cur):
             continue
         w, cur = np.ascontiguousarray(_f32(w)), np.ascontiguousarray(_f32(cur))
+        if w.shape == cur.shape and np.array_equal(w.view(np.int32), cur.view(np.int32)) and \
+                np.all(np.isfinite(w)):              # untouched, bit for bit: all there (np.isin sorts both)
+            keys, frames = keys + len(w), frames + len(w)
+            continue
         keys += int(np.count_nonzero(np.isin(w.view(np.int64).ravel(), cur.view(np.int64).ravel())))
         frames += int(np.count_nonzero(np.isin(w[:, 0], cur[:, 0])))
     return keys, frames

@@ -31,8 +31,9 @@ class Transaction:
         self.created = []    # (spot, fcurve)
         self.removed = []    # (spot, data_path, index, group name)
         self.modes = []      # (rna, {prop: value})
-        self.records = {}    # action pointer -> (action, the record property before, or None)
+        self.records = {}    # action pointer -> (action, its name in the holder, or None: no record before)
         self.groups = []     # (spot, name): channel groups this run made
+        self._holder = None  # a scratch action holding copies of the record properties (save_record)
 
     def _backup(self, spot):
         key = spot.action.as_pointer()
@@ -71,18 +72,28 @@ class Transaction:
                                  for p in props}))
 
     def save_record(self, action):
+        """Keeps the action's record property as it is before its first
+        change: a copy Blender makes of the ID property (assigning one
+        copies it), not to_dict(), whose lists of every array took 2 of the
+        7 s of a re-run over the 50-bone, 2-million-key rig."""
         key = action.as_pointer()
         if key not in self.records:
             old = action.get(record.PROPERTY)
-            self.records[key] = (action, old.to_dict() if old is not None else None)
+            name = None
+            if old is not None:
+                if self._holder is None:
+                    self._holder = bpy.data.actions.new(".slerp_keys records before")
+                name = str(len(self.records))
+                self._holder[name] = old
+            self.records[key] = (action, name)
 
     def rollback(self):
-        for action, old in self.records.values():
-            if old is None:
+        for action, name in self.records.values():
+            if name is None:
                 if record.PROPERTY in action:
                     del action[record.PROPERTY]
             else:
-                action[record.PROPERTY] = old
+                action[record.PROPERTY] = self._holder[name]
         for rna, values in reversed(self.modes):
             rna.rotation_mode = values["rotation_mode"]
             for p, v in values.items():
@@ -106,6 +117,9 @@ class Transaction:
         for backup in self.backups.values():
             backup.discard()
         self.backups.clear()
+        if self._holder is not None:
+            bpy.data.actions.remove(self._holder)
+            self._holder = None
 
 
 def _put_back(fc, old):

@@ -1,6 +1,7 @@
 """Bad and odd input: clear messages naming target, channel and frame, and
 nothing lost: skipped targets and failed runs leave the scene as it was."""
 import contextlib
+import json
 import math
 import os
 import tempfile
@@ -268,6 +269,32 @@ def test_a_failed_re_run_puts_every_handle_back_to_the_bit(monkeypatch):
     with failing_save_record(monkeypatch, 2):
         api.convert([a, c], output="QUATERNION", interpolation="SQUAD")
     assert_unchanged(before, snapshot())
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_a_failed_re_run_gives_the_records_back_as_they_were(monkeypatch, n):
+    """The re-run drops each rotation's record before saving its new one: a
+    failure while saving them puts the action's record property back, every
+    entry and array as it was (and no scratch action is left behind), so a
+    restore after it still gives the source back."""
+    a, c = quat_object("A"), euler_object("C", "YXZ")
+    original = snapshot()
+    assert api.convert([a, c], output="QUATERNION")["status"] == "FINISHED"
+    actions = set(bpy.data.actions.keys())
+    records = {ob.name: ob.animation_data.action["slerp_keys"].to_dict() for ob in (a, c)}
+    before = snapshot()
+    with failing_save_record(monkeypatch, n):
+        api.convert([a, c], interpolation="SQUAD", output="QUATERNION")
+    assert_unchanged(before, snapshot())
+    assert set(bpy.data.actions.keys()) == actions
+    for ob in (a, c):
+        now = ob.animation_data.action["slerp_keys"].to_dict()
+        assert now.keys() == records[ob.name].keys()
+        for name, entry in records[ob.name].items():
+            assert json.dumps(now[name], sort_keys=True, default=list) == \
+                json.dumps(entry, sort_keys=True, default=list), (ob.name, name)
+    assert api.restore([a, c])["status"] == "FINISHED"
+    assert_unchanged(original, snapshot())
 
 
 def test_a_failure_while_removing_replaced_curves_restores_them(monkeypatch):
