@@ -307,7 +307,8 @@ def is_linked(id_data):
 
 #: every per-key attribute: what a source record keeps and a restore writes back
 ALL_ATTRS = _PAIRS + _ENUMS + _FLOATS + _BOOLS + _HANDLE_TYPES
-#: what planning needs of a live source curve: all but the selection, which
+#: what planning needs of a live source curve (or a re-run of the curves a
+#: conversion wrote, whose record keeps no selection): all but the selection, which
 #: only keys written back need (with_selection_of reads it then). From 5.0 on
 #: each selection flag, like co and each handle, is read key by key (~140 ns a
 #: key, against ~5 ns for interpolation or back): bench/results/RESULTS.md

@@ -732,7 +732,8 @@ class Gatherer:
         """(channels, static, curves) of a recorded source with the edits made
         since: its keys are written to scratch curves, which Blender evaluates
         (and recomputes automatic handles in) as it did the original ones."""
-        current = [animdata.read_keys(fc) if fc is not None else None for fc in job.current]
+        # no selection: the record knows none, and what is written back takes the live curve's
+        current = [animdata.read_keys(fc, animdata.SOURCE_ATTRS) if fc is not None else None for fc in job.current]
         rec = record.retimed(job.record, current)       # moved with its keys, if they were retimed together
         added = record.added_type_of(rec, current, animdata.KEY_TYPE_ADDED)
         keys = record.reconstruct(rec, current, added)
