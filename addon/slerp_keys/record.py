@@ -1238,7 +1238,10 @@ def deleted_of(rec, channels):
     reconstruct pairs it, not deleted)."""
     rec_f = np.asarray(rec.frames, np.float32).astype(float)
     frames = [k["co"][:, 0].astype(float) for k in channels if k is not None]
-    pairs, _ = _match(rec_f, np.unique(np.concatenate(frames)) if frames else np.zeros(0))
+    now = np.unique(np.concatenate(frames)) if frames else np.zeros(0)
+    if np.array_equal(now, rec_f):             # every recorded frame there (a re-run of untouched curves)
+        return rec_f[:0]
+    pairs, _ = _match(rec_f, now)
     paired = np.zeros(len(rec_f), bool)
     paired[[i for i, _ in pairs]] = True
     return rec_f[~paired]
