@@ -760,9 +760,10 @@ def _handle_kept(cur, written, key, other):
     times that bound, about 1e-7 of a frame's slope). Both the
     untouched-curve shortcut and the key-by-key walk of reconstruct decide
     by this, so that the shortcut returns what the walk would."""
-    cur = np.asarray(cur).reshape(-1, 2)
-    written = np.asarray(written).reshape(-1, 2)
-    near = np.all(np.abs(cur - written) <= 1e-5 * (1 + np.abs(cur)), axis=1)
+    cur, written = np.reshape(cur, (-1, 2)), np.reshape(written, (-1, 2))
+    near = (np.abs(cur - written) <= 1e-5 * (1 + np.abs(cur))).all(axis=1)
+    if near.all():                    # the walk asks key by key: most are near, the bound costs more
+        return near
     return near | _as_written(cur, written, key, other)
 
 
@@ -872,10 +873,9 @@ def _source_key(keys, i, frame, value, cur, w, same, facing=()):
             # an ALIGNED pair whose other handle an insertion shortened: Blender re-aligned this one
             # to the shorter, its rounding tilting this one by their ratio
             shortened = (k, _OTHER[name]) in facing
-            kept = [_handle_kept(cur[name][k], w[name][a] + d, w["co"][wi] + d,
-                                 cur[_OTHER[name]][k] if shortened else w[_OTHER[name]][a] + d)[0]
-                    for d in (moved_by, 0.0)]
-            if not (kept[0] or kept[1]):
+            if not any(_handle_kept(cur[name][k], w[name][a] + d, w["co"][wi] + d,
+                                    cur[_OTHER[name]][k] if shortened else w[_OTHER[name]][a] + d)[0]
+                       for d in (moved_by, 0.0)):
                 row[name] = cur[name][k].copy()
                 row[name + "_type"] = cur[name + "_type"][k]
     return row
